@@ -1,0 +1,19 @@
+"""MPS (moving particle semi-implicit) fluid solver in Numba, for d = 2 and 3.
+
+Knows nothing of rigid-body engines or scenes: body particles are boundary
+particles whose positions and velocities the caller sets (:func:`place_bodies`).
+"""
+
+from .bodies import BodyFrames, body_wrenches, place_bodies
+from .geometry import Domain, fill_box, lattice_points, solid_box, tank
+from .inflow import Inflow, initial_buffer
+from .kinds import Kind
+from .settings import Settings
+from .solver import AdvanceInfo, SimulationError, Solver, StepInfo
+from .state import ParticleState, concatenate, make_state
+
+__all__ = [
+    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "ParticleState", "Settings",
+    "SimulationError", "Solver", "StepInfo", "body_wrenches", "concatenate", "fill_box",
+    "initial_buffer", "lattice_points", "make_state", "place_bodies", "solid_box", "tank",
+]

@@ -1,0 +1,154 @@
+"""Rigid bodies seen by the fluid: placing body particles, and pressure wrenches.
+
+Body particles keep their body-frame position (``state.body_local``); the caller
+gives each body's pose and rigid velocity and :func:`place_bodies` moves its
+particles there. The pressure force on a body (Nakaza et al. 2010; SPEC §3) is
+Σ f_i over its surface particles with f_i = −p_face A_i n̂_i. Surface particles
+sit half a spacing inside the faces, so p_face is extrapolated from the
+particle's pressure with a linearly exact (matrix-corrected) gradient of its
+non-dummy neighbours; without it a submerged box would feel buoyancy for a box
+one spacing shorter.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from .neighbors import BODY, DUMMY
+from .operators import weight
+
+
+@dataclass
+class BodyFrames:
+    """Poses and rigid velocities of B bodies, in world axes.
+
+    Attributes:
+        center: (B, 3) centre of mass (m).
+        rotation: (B, 3, 3) body-to-world rotation matrices.
+        velocity: (B, 3) linear velocity of the centre (m/s).
+        angular_velocity: (B, 3) angular velocity (rad/s).
+        needs_force: (B,) bool, bodies whose wrench is wanted (the others are
+            skipped: a fixed block needs none).
+    """
+
+    center: np.ndarray
+    rotation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    needs_force: np.ndarray
+
+    @classmethod
+    def at_rest(cls, center, needs_force=None) -> "BodyFrames":
+        """Unrotated bodies at rest at ``center`` (B, 3)."""
+        center = np.asarray(center, dtype=np.float64).reshape(-1, 3)
+        b = center.shape[0]
+        needs = np.ones(b, dtype=bool) if needs_force is None else np.asarray(needs_force, bool)
+        return cls(center, np.tile(np.eye(3), (b, 1, 1)), np.zeros((b, 3)), np.zeros((b, 3)),
+                   needs)
+
+    @property
+    def count(self) -> int:
+        """Number of bodies B."""
+        return self.center.shape[0]
+
+
+@njit(cache=True, parallel=True)
+def _place(body_id, body_local, center, rotation, velocity, omega, position, out_velocity):
+    for i in prange(body_id.shape[0]):
+        b = body_id[i]
+        if b < 0:
+            continue
+        for a in range(3):
+            arm = 0.0
+            for c in range(3):
+                arm += rotation[b, a, c] * body_local[i, c]
+            position[i, a] = center[b, a] + arm
+        rx = position[i, 0] - center[b, 0]
+        ry = position[i, 1] - center[b, 1]
+        rz = position[i, 2] - center[b, 2]
+        out_velocity[i, 0] = velocity[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry
+        out_velocity[i, 1] = velocity[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz
+        out_velocity[i, 2] = velocity[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx
+
+
+def place_bodies(state, frames: BodyFrames) -> None:
+    """Move every body particle rigidly to its body's pose, with velocity v + ω × (r − c)."""
+    _place(state.body_id, state.body_local, frames.center, frames.rotation, frames.velocity,
+           frames.angular_velocity, state.position, state.velocity)
+
+
+@njit(cache=True, parallel=True)
+def _surface_forces(position, start, index, kind, pressure, body_id, body_area, rotation,
+                    rows, re, half_pitch, dim, force):
+    """f_i = −p_i a_i − ½ pitch |a_i| ⊙ ∇p_i (body frame), for the surface ``rows``."""
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        g = np.zeros((3, 3))
+        s = np.zeros(3)
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if kind[j] == DUMMY:
+                continue
+            d = position[j] - position[i]
+            r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+            if not 0.0 < r2 < re * re:
+                continue
+            w = weight(math.sqrt(r2), re) / r2
+            for a in range(3):
+                s[a] += w * (pressure[j] - pressure[i]) * d[a]
+                for c in range(3):
+                    g[a, c] += w * d[a] * d[c]
+        if dim == 2:
+            g[1, 1] += 1.0
+        grad = np.linalg.solve(g, s) if abs(np.linalg.det(g)) > 1e-300 else np.zeros(3)
+        rot = rotation[body_id[i]]
+        grad_local = rot.T @ grad
+        f_local = np.empty(3)
+        for a in range(3):
+            f_local[a] = (-pressure[i] * body_area[i, a]
+                          - half_pitch * abs(body_area[i, a]) * grad_local[a])
+        f_world = rot @ f_local
+        for a in range(3):
+            force[q, a] = f_world[a]
+
+
+def body_wrenches(state, neighbors, frames: BodyFrames, spacing: float, radius: float,
+                  dimension: int) -> tuple[np.ndarray, np.ndarray]:
+    """Net pressure force and torque about each body's centre, world axes.
+
+    Args:
+        state: the particle state (pressures solved at its positions).
+        neighbors: a neighbour list valid at the current positions.
+        frames: the bodies' poses; only ``needs_force`` bodies are summed.
+        spacing: l0 (m); surface particles sit l0/2 inside their faces.
+        radius: r_e of the face-pressure gradient (m).
+        dimension: 2 (forces per unit width, N/m) or 3 (N).
+
+    Returns:
+        (force, torque), each (B, 3); zero for bodies not needing a force.
+    """
+    n_bodies = frames.count
+    force = np.zeros((n_bodies, 3))
+    torque = np.zeros((n_bodies, 3))
+    if n_bodies == 0:
+        return force, torque
+    surface = (state.kind == BODY) & np.any(state.body_area != 0.0, axis=1)
+    surface &= frames.needs_force[np.maximum(state.body_id, 0)]
+    rows = np.flatnonzero(surface)
+    if rows.size == 0:
+        return force, torque
+    f = np.empty((rows.size, 3))
+    _surface_forces(state.position, neighbors.start, neighbors.index, state.kind,
+                    state.pressure, state.body_id, state.body_area, frames.rotation, rows,
+                    radius, 0.5 * spacing, dimension, f)
+    ids = state.body_id[rows]
+    arm = state.position[rows] - frames.center[ids]
+    t = np.cross(arm, f)
+    for a in range(3):
+        force[:, a] = np.bincount(ids, weights=f[:, a], minlength=n_bodies)
+        torque[:, a] = np.bincount(ids, weights=t[:, a], minlength=n_bodies)
+    return force, torque

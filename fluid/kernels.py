@@ -1,0 +1,173 @@
+"""Numba kernels of the MPS step that are not general operators: the explicit
+update, the collision model, free-surface detection, the pressure correction,
+and the domain check. Formulas: Koshizuka & Oka (1996), SPEC §2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .neighbors import BODY, DUMMY, FLUID, INFLOW, WALL
+
+
+@njit(cache=True, parallel=True)
+def move_fluid(position, velocity, kind, dt):
+    """r += Δt u for FLUID and INFLOW particles."""
+    for i in prange(position.shape[0]):
+        if kind[i] == FLUID or kind[i] == INFLOW:
+            for a in range(3):
+                position[i, a] += dt * velocity[i, a]
+
+
+@njit(cache=True, parallel=True)
+def add_gravity_and_viscosity(velocity, laplacian_u, kind, nu, gravity, dt, rows):
+    """u* = u + Δt (ν ∇²u + g) at the FLUID ``rows``; laplacian_u may be empty (ν = 0)."""
+    viscous = laplacian_u.shape[0] > 0
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        for a in range(3):
+            acc = gravity[a]
+            if viscous:
+                acc += nu * laplacian_u[i, a]
+            velocity[i, a] += dt * acc
+
+
+@njit(cache=True, parallel=True)
+def collide(position, velocity, start, index, kind, distance, restitution, dt, rows):
+    """Short-range collision model (MPS-Basic) for the FLUID ``rows``.
+
+    Pairs closer than ``distance`` (m) that approach lose the approaching part
+    of their relative normal velocity, with restitution e: a FLUID partner
+    shares the exchange (equal masses), a boundary partner takes none of it
+    (infinite mass). Positions move by Δt times the velocity change.
+    """
+    new_v = np.empty((rows.shape[0], 3))
+    d2 = distance * distance
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        vx = velocity[i, 0]
+        vy = velocity[i, 1]
+        vz = velocity[i, 2]
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = position[j, 0] - position[i, 0]
+            dy = position[j, 1] - position[i, 1]
+            dz = position[j, 2] - position[i, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if not 0.0 < r2 < d2:
+                continue
+            approach = ((velocity[i, 0] - velocity[j, 0]) * dx
+                        + (velocity[i, 1] - velocity[j, 1]) * dy
+                        + (velocity[i, 2] - velocity[j, 2]) * dz)
+            if approach <= 0.0:
+                continue
+            share = 0.5 if kind[j] == FLUID else 1.0
+            c = (1.0 + restitution) * share * approach / r2
+            vx -= c * dx
+            vy -= c * dy
+            vz -= c * dz
+        new_v[q, 0] = vx
+        new_v[q, 1] = vy
+        new_v[q, 2] = vz
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        for a in range(3):
+            position[i, a] += dt * (new_v[q, a] - velocity[i, a])
+            velocity[i, a] = new_v[q, a]
+
+
+@njit(cache=True, parallel=True)
+def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_count,
+             unknown, surface):
+    """Which particles are pressure unknowns, and which FLUID lies on the surface.
+
+    FLUID: on the free surface where n* < β n0, or (when min_count > 0) where
+    fewer than min_count neighbours lie within re_n. WALL/BODY: an unknown where
+    n* ≥ β n0 and some FLUID or INFLOW particle lies within re_lap (a boundary
+    particle no fluid can feel is left at p = 0). Everything else is known.
+    """
+    for i in prange(position.shape[0]):
+        k = kind[i]
+        unknown[i] = False
+        surface[i] = False
+        if k == DUMMY or k == INFLOW or start[i + 1] == start[i]:
+            continue
+        dense = n_star[i] >= beta_n0
+        if k == FLUID:
+            if dense and min_count > 0:
+                count = 0
+                for m in range(start[i], start[i + 1]):
+                    j = index[m]
+                    dx = position[j, 0] - position[i, 0]
+                    dy = position[j, 1] - position[i, 1]
+                    dz = position[j, 2] - position[i, 2]
+                    if dx * dx + dy * dy + dz * dz < re_n * re_n:
+                        count += 1
+                dense = count >= min_count
+            surface[i] = not dense
+            unknown[i] = dense
+        elif dense:
+            for m in range(start[i], start[i + 1]):
+                j = index[m]
+                if kind[j] != FLUID and kind[j] != INFLOW:
+                    continue
+                dx = position[j, 0] - position[i, 0]
+                dy = position[j, 1] - position[i, 1]
+                dz = position[j, 2] - position[i, 2]
+                if dx * dx + dy * dy + dz * dz < re_lap * re_lap:
+                    unknown[i] = True
+                    break
+
+
+@njit(cache=True, parallel=True)
+def correct(position, velocity, grad_p, dt, density, rows):
+    """u' = −(Δt/ρ)∇p; u += u'; r += Δt u' at the FLUID ``rows``."""
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        for a in range(3):
+            du = -dt / density * grad_p[i, a]
+            velocity[i, a] += du
+            position[i, a] += dt * du
+
+
+OK = 0
+LEFT = 1
+LEAKED = 2
+NOT_FINITE = 3
+
+
+@njit(cache=True, parallel=True)
+def check_domain(position, velocity, pressure, kind, lo, hi, wall_top, closed, tolerance,
+                 dimension, status):
+    """Status of each FLUID/INFLOW particle: OK, LEFT (through an open face or
+    over a wall top: to be removed), LEAKED (through a closed wall) or
+    NOT_FINITE (NaN or infinite position, velocity or pressure)."""
+    for i in prange(position.shape[0]):
+        status[i] = OK
+        if kind[i] != FLUID and kind[i] != INFLOW:
+            continue
+        finite = math.isfinite(pressure[i])
+        for a in range(3):
+            finite = finite and math.isfinite(position[i, a]) and math.isfinite(velocity[i, a])
+        if not finite:
+            status[i] = NOT_FINITE
+            continue
+        z = position[i, 2]
+        if z < lo[2] - tolerance:
+            status[i] = LEAKED
+            continue
+        for axis in range(2):
+            a = 0 if axis == 0 else 1
+            if a == 1 and dimension == 2:
+                continue
+            for side in range(2):
+                beyond = (lo[a] - position[i, a]) if side == 0 else (position[i, a] - hi[a])
+                if beyond <= 0.0:
+                    continue
+                if z > wall_top or not closed[2 * a + side]:
+                    status[i] = LEFT
+                elif beyond > tolerance and status[i] == OK:
+                    status[i] = LEAKED

@@ -1,0 +1,178 @@
+"""MPS weight, lattice constants and particle operators (Koshizuka & Oka 1996).
+
+With r_ij = r_j − r_i and sums over neighbours j ≠ i closer than r_e:
+
+- weight            w(r) = r_e/r − 1 for 0 < r < r_e, else 0
+- number density    n_i = Σ w_ij
+- gradient          ⟨∇φ⟩_i = (d/n0) Σ (φ_j − φ̂_i) r_ij w_ij / |r_ij|²,
+                    φ̂_i = min of φ over i and its neighbours
+- Laplacian         ⟨∇²φ⟩_i = (2d/(λ n0)) Σ (φ_j − φ_i) w_ij
+- divergence        ⟨∇·u⟩_i = (d/n0) Σ (u_j − u_i)·r_ij w_ij / |r_ij|²
+
+n0 and λ come from a full lattice of spacing l0 (:func:`lattice_constants`).
+Every kernel runs over the CSR rows of a :class:`fluid.neighbors.NeighborList`
+and takes a per-kind mask ``use_kind`` (length 5, indexed by Kind) of the
+neighbours that take part. Radii are in metres.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, inline="always")
+def weight(r, re):
+    """MPS weight w(r) = r_e/r − 1 inside r_e, 0 outside (r > 0)."""
+    if r >= re:
+        return 0.0
+    return re / r - 1.0
+
+
+def lattice_constants(radius: float, dimension: int) -> tuple[float, float]:
+    """n0 and λ/l0² of a full square/cubic lattice for r_e = radius·l0.
+
+    Returns:
+        (n0, lam): n0 = Σ w over lattice points, lam = Σ |r|² w / Σ w in units
+        of l0² (multiply by l0² for λ in m²).
+    """
+    reach = int(math.ceil(radius))
+    n0 = 0.0
+    second = 0.0
+    for offset in itertools.product(range(-reach, reach + 1), repeat=dimension):
+        r = math.sqrt(sum(o * o for o in offset))
+        if 0 < r < radius:
+            w = radius / r - 1.0
+            n0 += w
+            second += r * r * w
+    return n0, second / n0
+
+
+def lattice_neighbor_count(radius: float, dimension: int) -> int:
+    """Number of lattice points within r_e = radius·l0 of a point (itself excluded)."""
+    reach = int(math.ceil(radius))
+    return sum(1 for o in itertools.product(range(-reach, reach + 1), repeat=dimension)
+               if 0 < sum(v * v for v in o) < radius * radius)
+
+
+@njit(cache=True, parallel=True)
+def number_density(position, start, index, re, out):
+    """n_i = Σ_j w(|r_ij|) over every listed neighbour. position (N, 3); out (N,)."""
+    for i in prange(position.shape[0]):
+        s = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = position[j, 0] - position[i, 0]
+            dy = position[j, 1] - position[i, 1]
+            dz = position[j, 2] - position[i, 2]
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if 0.0 < r < re:
+                s += weight(r, re)
+        out[i] = s
+
+
+@njit(cache=True, parallel=True)
+def local_minimum(position, start, index, kind, use_kind, phi, re, out):
+    """φ̂_i = min of φ over i and its used neighbours within r_e, for every row."""
+    for i in prange(position.shape[0]):
+        phi_min = phi[i]
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if not use_kind[kind[j]]:
+                continue
+            dx = position[j, 0] - position[i, 0]
+            dy = position[j, 1] - position[i, 1]
+            dz = position[j, 2] - position[i, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if 0.0 < r2 < re * re and phi[j] < phi_min:
+                phi_min = phi[j]
+        out[i] = phi_min
+
+
+@njit(cache=True, parallel=True)
+def gradient(position, start, index, kind, use_kind, phi, phi_min, re, n0, dim, rows,
+             out):
+    """MPS gradient of a scalar φ (N,) at the particles ``rows`` (R,) into out (N, 3).
+
+    φ̂ = ``phi_min`` (N,) is the local minimum (:func:`local_minimum`), which
+    keeps pressure forces repulsive; pass φ itself for the plain gradient.
+    """
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        gx = 0.0
+        gy = 0.0
+        gz = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if not use_kind[kind[j]]:
+                continue
+            dx = position[j, 0] - position[i, 0]
+            dy = position[j, 1] - position[i, 1]
+            dz = position[j, 2] - position[i, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if 0.0 < r2 < re * re:
+                c = (phi[j] - phi_min[i]) * weight(math.sqrt(r2), re) / r2
+                gx += c * dx
+                gy += c * dy
+                gz += c * dz
+        scale = dim / n0
+        out[i, 0] = scale * gx
+        out[i, 1] = scale * gy
+        out[i, 2] = scale * gz
+
+
+@njit(cache=True, parallel=True)
+def laplacian(position, start, index, kind, use_kind, phi, re, n0, lam, dim, rows, out):
+    """MPS Laplacian of a field φ (N, m) at the particles ``rows`` into out (N, m)."""
+    m = phi.shape[1]
+    scale = 2.0 * dim / (lam * n0)
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        acc = np.zeros(m)
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if not use_kind[kind[j]]:
+                continue
+            dx = position[j, 0] - position[i, 0]
+            dy = position[j, 1] - position[i, 1]
+            dz = position[j, 2] - position[i, 2]
+            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if 0.0 < r < re:
+                w = weight(r, re)
+                for c in range(m):
+                    acc[c] += (phi[j, c] - phi[i, c]) * w
+        for c in range(m):
+            out[i, c] = scale * acc[c]
+
+
+@njit(cache=True, parallel=True)
+def divergence(position, start, index, kind, use_kind, u, re, n0, dim, rows, out):
+    """MPS divergence of a vector field u (N, 3) at the particles ``rows`` into out (N,)."""
+    scale = dim / n0
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        s = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            if not use_kind[kind[j]]:
+                continue
+            dx = position[j, 0] - position[i, 0]
+            dy = position[j, 1] - position[i, 1]
+            dz = position[j, 2] - position[i, 2]
+            r2 = dx * dx + dy * dy + dz * dz
+            if 0.0 < r2 < re * re:
+                du = ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy
+                      + (u[j, 2] - u[i, 2]) * dz)
+                s += du * weight(math.sqrt(r2), re) / r2
+        out[i] = scale * s
+
+
+def kind_mask(*kinds) -> np.ndarray:
+    """A ``use_kind`` mask (length 5, bool) that admits the given kinds."""
+    mask = np.zeros(5, dtype=np.bool_)
+    for k in kinds:
+        mask[int(k)] = True
+    return mask

@@ -1,0 +1,152 @@
+"""Numerical and physical settings of the MPS solver (one frozen dataclass).
+
+Defaults follow Koshizuka & Oka (1996) and MPS-Basic; the mixed source term is
+Tanaka & Masunaga (2010). Every value is validated when the object is made.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+PRESSURE_SOURCES = ("standard", "mixed")
+PRECONDITIONERS = ("jacobi", "none")
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Settings of :class:`fluid.Solver`. SI units throughout.
+
+    Attributes:
+        spacing: initial particle spacing l0 (m).
+        dimension: 2 (x–z plane, y ignored) or 3.
+        density: fluid density ρ (kg/m³).
+        viscosity: dynamic viscosity μ (Pa·s); 0 turns the viscous term off.
+        gravity: gravitational acceleration (m/s²), always three components.
+        radius_density: r_e of number density, gradient and divergence, in l0.
+        radius_laplacian: r_e of the Laplacian (viscosity and PPE), in l0;
+            ``None`` means 3.1 in 2D and 2.1 in 3D.
+        surface_beta: free surface where n* < β n0.
+        surface_neighbor_ratio: optional second criterion: also free surface
+            where the neighbour count within ``radius_density`` is below this
+            fraction of the full-lattice count; ``None`` turns it off.
+        pressure_source: ``"standard"`` (number-density deviation) or
+            ``"mixed"`` (velocity divergence plus a weak density term).
+        relaxation_standard: γ of the standard source (MPS-Basic: 0.2).
+        relaxation_mixed: γ of the mixed source (Tanaka & Masunaga: 0.01–0.05).
+        compressibility: κ on the PPE diagonal (1/Pa); water: 0.45e-9.
+        solver_tolerance: PCG stops at ‖r‖₂ ≤ tol·‖b‖₂.
+        max_iterations: PCG iteration cap per solve.
+        preconditioner: ``"jacobi"`` or ``"none"``.
+        clamp_negative_pressure: set p < 0 to 0 after each solve.
+        collision: apply the short-range collision model.
+        collision_distance: pairs closer than this (in l0) collide.
+        restitution: restitution coefficient of the collision model.
+        courant: cap on u_max·Δt/l0; longer steps are split into substeps.
+        wall_layers: boundary layers in the PPE (WALL or BODY); the rest of a
+            wall or body is DUMMY.
+        neighbor_skin: extra radius of the Verlet neighbour list (in l0); the
+            list is rebuilt when a particle has moved half of it.
+    """
+
+    spacing: float = 0.1
+    dimension: int = 3
+    density: float = 1000.0
+    viscosity: float = 0.001
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    radius_density: float = 2.1
+    radius_laplacian: float | None = None
+    surface_beta: float = 0.97
+    surface_neighbor_ratio: float | None = None
+    pressure_source: str = "mixed"
+    relaxation_standard: float = 0.2
+    relaxation_mixed: float = 0.01
+    compressibility: float = 0.45e-9
+    solver_tolerance: float = 1e-6
+    max_iterations: int = 2000
+    preconditioner: str = "jacobi"
+    clamp_negative_pressure: bool = True
+    collision: bool = True
+    collision_distance: float = 0.85
+    restitution: float = 0.2
+    courant: float = 0.2
+    wall_layers: int = 2
+    neighbor_skin: float = 0.3
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gravity", tuple(float(g) for g in self.gravity))
+        _validate(self)
+
+    @property
+    def laplacian_radius(self) -> float:
+        """r_e of the Laplacian in units of l0, resolved from the dimension."""
+        if self.radius_laplacian is not None:
+            return self.radius_laplacian
+        return 3.1 if self.dimension == 2 else 2.1
+
+    @property
+    def max_radius(self) -> float:
+        """The largest interaction radius, in units of l0."""
+        return max(self.radius_density, self.laplacian_radius)
+
+    @property
+    def relaxation(self) -> float:
+        """γ of the selected pressure source."""
+        if self.pressure_source == "standard":
+            return self.relaxation_standard
+        return self.relaxation_mixed
+
+    @property
+    def kinematic_viscosity(self) -> float:
+        """ν = μ/ρ (m²/s)."""
+        return self.viscosity / self.density
+
+
+def _require(condition: bool, name: str, problem: str, value: object) -> None:
+    if not condition:
+        raise ValueError(f"setting '{name}' {problem} (got {value!r})")
+
+
+def _finite_positive(s: Settings, name: str) -> None:
+    value = getattr(s, name)
+    ok = isinstance(value, (int, float)) and math.isfinite(value) and value > 0
+    _require(ok, name, "must be a finite number > 0", value)
+
+
+def _validate(s: Settings) -> None:
+    """Raise ValueError naming the first invalid setting."""
+    for name in ("spacing", "density", "radius_density", "compressibility",
+                 "solver_tolerance", "courant", "collision_distance"):
+        _finite_positive(s, name)
+    _require(s.dimension in (2, 3), "dimension", "must be 2 or 3", s.dimension)
+    _require(isinstance(s.viscosity, (int, float)) and math.isfinite(s.viscosity)
+             and s.viscosity >= 0, "viscosity", "must be a finite number >= 0", s.viscosity)
+    _require(len(s.gravity) == 3 and all(math.isfinite(g) for g in s.gravity),
+             "gravity", "must be three finite numbers", s.gravity)
+    if s.radius_laplacian is not None:
+        _finite_positive(s, "radius_laplacian")
+    _require(s.radius_density > 1.0, "radius_density", "must exceed 1 (in units of l0)",
+             s.radius_density)
+    _require(s.laplacian_radius > 1.0, "radius_laplacian", "must exceed 1 (in units of l0)",
+             s.laplacian_radius)
+    _require(0.0 < s.surface_beta < 1.0, "surface_beta", "must lie in (0, 1)", s.surface_beta)
+    if s.surface_neighbor_ratio is not None:
+        _require(0.0 < s.surface_neighbor_ratio < 1.0, "surface_neighbor_ratio",
+                 "must lie in (0, 1) or be None", s.surface_neighbor_ratio)
+    _require(s.pressure_source in PRESSURE_SOURCES, "pressure_source",
+             f"must be one of {PRESSURE_SOURCES}", s.pressure_source)
+    _require(0.0 <= s.relaxation_standard <= 1.0, "relaxation_standard",
+             "must lie in [0, 1]", s.relaxation_standard)
+    _require(0.0 <= s.relaxation_mixed <= 1.0, "relaxation_mixed",
+             "must lie in [0, 1]", s.relaxation_mixed)
+    _require(isinstance(s.max_iterations, int) and s.max_iterations > 0, "max_iterations",
+             "must be a positive integer", s.max_iterations)
+    _require(s.preconditioner in PRECONDITIONERS, "preconditioner",
+             f"must be one of {PRECONDITIONERS}", s.preconditioner)
+    _require(s.collision_distance < 1.0, "collision_distance", "must be below 1 (in l0)",
+             s.collision_distance)
+    _require(0.0 <= s.restitution <= 1.0, "restitution", "must lie in [0, 1]", s.restitution)
+    _require(isinstance(s.wall_layers, int) and s.wall_layers >= 1, "wall_layers",
+             "must be an integer >= 1", s.wall_layers)
+    _require(math.isfinite(s.neighbor_skin) and s.neighbor_skin >= 0, "neighbor_skin",
+             "must be a finite number >= 0", s.neighbor_skin)

@@ -1,0 +1,93 @@
+"""Operator identities on a perfect lattice, and the neighbour search."""
+
+import numpy as np
+import pytest
+
+import fluid
+from fluid import Kind
+from fluid.neighbors import neighbor_list
+from fluid.operators import (divergence, gradient, kind_mask, laplacian, lattice_constants,
+                             local_minimum, number_density)
+
+SPACING = 0.1
+ONLY_FLUID = kind_mask(Kind.FLUID)
+
+
+def lattice(dimension):
+    """A fluid block and the indices of its particles a full r_e inside."""
+    cells = 30 if dimension == 2 else 13
+    state = fluid.fill_box((0, 0, 0), (cells * SPACING,) * 3, SPACING, dimension)
+    axes = [0, 2] if dimension == 2 else [0, 1, 2]
+    centre = state.position.mean(axis=0)
+    margin = cells * SPACING / 2 - 3.2 * SPACING
+    inner = np.flatnonzero(np.all(np.abs(state.position - centre)[:, axes] < margin, axis=1))
+    return state, inner
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+@pytest.mark.parametrize("radius", [2.1, 3.1])
+def test_operators_exact_on_lattice(dimension, radius):
+    state, inner = lattice(dimension)
+    re = radius * SPACING
+    nl = neighbor_list(state.position, state.kind, re * 1.05)
+    n0, lam = lattice_constants(radius, dimension)
+    lam *= SPACING ** 2
+
+    n = np.zeros(state.size)
+    number_density(state.position, nl.start, nl.index, re, n)
+    assert np.allclose(n[inner], n0, rtol=1e-9)
+
+    r2 = (state.position ** 2).sum(axis=1)[:, None].copy()
+    lap = np.zeros_like(r2)
+    laplacian(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, r2, re, n0, lam,
+              dimension, inner, lap)
+    assert np.allclose(lap[inner, 0], 2 * dimension, rtol=0.01)
+
+    slope = np.array([1.0, 2.0, 3.0]) if dimension == 3 else np.array([1.0, 0.0, 3.0])
+    phi = state.position @ slope
+    phi_min = np.empty(state.size)
+    local_minimum(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, phi, re, phi_min)
+    grad = np.zeros_like(state.position)
+    gradient(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, phi, phi_min, re, n0,
+             dimension, inner, grad)
+    assert np.allclose(grad[inner], slope, rtol=0.02, atol=0.02)
+
+    u = state.position * slope
+    div = np.zeros(state.size)
+    divergence(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, u, re, n0,
+               dimension, inner, div)
+    assert np.allclose(div[inner], slope.sum(), rtol=0.01)
+
+
+def test_lattice_constants_known_values():
+    # 2D r_e = 2.1 l0: 4 points at 1, 4 at √2, 4 at 2 (Koshizuka & Oka's usual n0 = 6.539...)
+    n0, lam = lattice_constants(2.1, 2)
+    expected = 4 * (2.1 - 1) + 4 * (2.1 / np.sqrt(2) - 1) + 4 * (2.1 / 2 - 1)
+    assert n0 == pytest.approx(expected)
+    assert lam == pytest.approx((4 * 1.1 + 4 * 2 * (2.1 / np.sqrt(2) - 1) + 4 * 4 * 0.05)
+                                / expected)
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_neighbor_list_matches_brute_force(dimension):
+    rng = np.random.default_rng(1)
+    n = 600
+    pos = rng.uniform(0, 1.0, (n, 3))
+    if dimension == 2:
+        pos[:, 1] = 0.0
+    kind = np.full(n, Kind.FLUID, dtype=np.int8)
+    radius = 0.17
+    nl = neighbor_list(pos, kind, radius)
+    dist = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+    for i in range(n):
+        expected = set(np.flatnonzero((dist[i] < radius) & (np.arange(n) != i)))
+        assert set(nl.index[nl.start[i]:nl.start[i + 1]]) == expected
+
+
+def test_dummy_particles_get_no_rows():
+    pos = np.array([[0.0, 0, 0], [0.05, 0, 0], [0.1, 0, 0]])
+    kind = np.array([Kind.FLUID, Kind.DUMMY, Kind.WALL], dtype=np.int8)
+    nl = neighbor_list(pos, kind, 0.2)
+    assert nl.start[2] - nl.start[1] == 0
+    assert nl.start[1] - nl.start[0] == 2
+    assert nl.start[3] - nl.start[2] == 2
