@@ -1,0 +1,135 @@
+"""Still water, a submerged fixed box, and mass conservation."""
+
+import numpy as np
+import pytest
+
+import fluid
+from fluid import Kind
+
+from .scenes import fluid_speeds, still_tank, submerged_box
+
+RHO_G = 1000.0 * 9.81
+
+
+def run_still(dimension, spacing, depth, width, dt, duration):
+    """Run still water; return (max speed, time-averaged bottom-row pressure, state, n0)."""
+    state, solver = still_tank(dimension, spacing, depth, width)
+    count = state.count(Kind.FLUID)
+    peak = 0.0
+    bottom = []
+    while state.time < duration - 1e-9:
+        solver.step(state, dt)
+        peak = max(peak, fluid_speeds(state).max())
+        if state.time > duration / 3:
+            f = state.kind == Kind.FLUID
+            bottom.append(state.pressure[f & (state.position[:, 2] < spacing)].mean())
+    return peak, float(np.mean(bottom)), state, count
+
+
+def test_still_water_2d():
+    depth, spacing = 0.5, 0.05
+    peak, p_bottom, state, count = run_still(2, spacing, depth, 1.0, 0.002, 1.5)
+    assert state.count(Kind.FLUID) == count and state.removed == 0
+    assert p_bottom == pytest.approx(RHO_G * (depth - spacing / 2), rel=0.05)
+    # measured 0.10: spurious velocities of plain MPS on a square lattice (docs/fluid.md)
+    assert peak < 0.15 * np.sqrt(9.81 * depth)
+
+
+def test_still_water_3d():
+    depth, spacing = 0.6, 0.1
+    peak, p_bottom, state, count = run_still(3, spacing, depth, 1.0, 0.004, 1.5)
+    assert state.count(Kind.FLUID) == count and state.removed == 0
+    assert p_bottom == pytest.approx(RHO_G * (depth - spacing / 2), rel=0.05)
+    # measured 0.33 at six particles deep: the known gap of issue 2 (docs/fluid.md)
+    assert peak < 0.4 * np.sqrt(9.81 * depth)
+
+
+def test_submerged_fixed_box_feels_archimedes_2d():
+    size = (0.4, 0.4, 0.4)
+    state, solver, frames = submerged_box(2, 0.05, 1.2, 2.0, (1.0, 0.0, 0.5), size)
+    dt, forces = 0.002, []
+    while state.time < 1.0 - 1e-9:
+        info = solver.step(state, dt, frames)
+        if state.time > 0.3:
+            forces.append(info.force[0])
+    mean = np.mean(forces, axis=0)
+    buoyancy = RHO_G * size[0] * size[2]
+    assert mean[2] == pytest.approx(buoyancy, rel=0.05)
+    assert abs(mean[0]) < 0.05 * buoyancy
+
+
+def test_uniform_pressure_gives_no_net_force_and_rigid_placement():
+    s = fluid.Settings(spacing=0.1, dimension=3)
+    box = fluid.solid_box((1.0, 1.0, 1.0), (0.5, 0.7, 0.3), 0.1, 3, s.wall_layers, body_id=0)
+    assert np.allclose(box.body_area.sum(axis=0), 0.0)
+    total = np.abs(box.body_area).sum(axis=0)
+    assert np.allclose(total, 2 * np.array([0.7 * 0.3, 0.5 * 0.3, 0.5 * 0.7]))
+    angle = 0.3
+    c, s_ = np.cos(angle), np.sin(angle)
+    rotation = np.array([[c, -s_, 0], [s_, c, 0], [0, 0, 1.0]])
+    frames = fluid.BodyFrames(np.array([[2.0, 1.0, 1.0]]), rotation[None], np.array([[1.0, 0, 0]]),
+                              np.array([[0, 0, 2.0]]), np.array([True]))
+    fluid.place_bodies(box, frames)
+    arm = box.position - frames.center[0]
+    assert np.allclose(arm, box.body_local @ rotation.T)
+    assert np.allclose(box.velocity, [1.0, 0, 0] + np.cross([0, 0, 2.0], arm))
+
+
+def test_closed_tank_conserves_particles_and_splits_long_steps():
+    state, solver = still_tank(2, 0.05, 0.3, 0.6)
+    count = state.count(Kind.FLUID)
+    state.velocity[state.kind == Kind.FLUID, 0] = 0.5
+    info = solver.advance(state, 0.05)
+    # u_max·Δt/l0 = (0.5 + g Δt)·0.05/0.05 ≈ 0.99 → five substeps at Courant 0.2
+    assert info.substeps == 5
+    assert state.time == pytest.approx(0.05)
+    assert state.count(Kind.FLUID) == count
+
+
+def test_nan_stops_the_run_naming_the_particle():
+    state, solver = still_tank(2, 0.05, 0.3, 0.6)
+    bad = np.flatnonzero(state.kind == Kind.FLUID)[7]
+    state.velocity[bad, 2] = np.nan
+    with pytest.raises(fluid.SimulationError, match="non-finite") as err:
+        solver.step(state, 0.002)
+    assert err.value.step == 1 and err.value.particle >= 0
+
+
+def test_leak_through_closed_wall_is_an_error():
+    state, solver = still_tank(2, 0.05, 0.3, 0.6)
+    leaker = np.flatnonzero(state.kind == Kind.FLUID)[0]
+    tag = int(state.tag[leaker])
+    state.position[leaker] = (-0.2, 0.0, 0.1)
+    with pytest.raises(fluid.SimulationError, match="leaked") as err:
+        solver.step(state, 0.002)
+    assert err.value.particle == tag
+
+
+def test_over_the_wall_top_is_removed_and_counted():
+    state, solver = still_tank(2, 0.05, 0.3, 0.6)
+    flyer = np.flatnonzero(state.kind == Kind.FLUID)[0]
+    state.position[flyer] = (-0.3, 0.0, 2.0)
+    count = state.count(Kind.FLUID)
+    info = solver.step(state, 0.002)
+    assert info.removed == 1 and state.removed == 1
+    assert state.count(Kind.FLUID) == count - 1
+
+
+def test_inflow_delivers_depth_times_velocity():
+    spacing, depth, speed = 0.05, 0.3, 1.0
+    s = fluid.Settings(spacing=spacing, dimension=2)
+    inflow = fluid.Inflow(x=0.0, depth=depth, velocity=speed)
+    buffer, newest = fluid.initial_buffer(inflow, spacing, 2, s.max_radius)
+    upstream = inflow.buffer_length(spacing, s.max_radius)
+    walls, domain = fluid.tank((-upstream, 0, 0), (3.0, 0, 0), 0.8, spacing, 2, s.wall_layers,
+                               s.max_radius, open_ends=(True, True))
+    water = fluid.fill_box((0, 0, 0), (3.0, 0, depth), spacing, 2, velocity=(speed, 0, 0))
+    state = fluid.concatenate([water, buffer, walls])
+    state.inflow_last_x = newest
+    solver = fluid.Solver(s, domain, inflow=inflow)
+    start = state.count(Kind.FLUID)
+    while state.time < 1.0 - 1e-9:
+        solver.step(state, 0.002)
+    delivered = (state.count(Kind.FLUID) + state.removed - start) * spacing ** 2
+    assert delivered == pytest.approx(depth * speed * state.time, rel=0.03)
+    assert state.count(Kind.INFLOW) == buffer.size
