@@ -49,10 +49,6 @@ def spacing_for(target: int) -> float:
 
 def measure(spacing: float, steps: int) -> dict:
     """Time ``steps`` steps (after the flow has started) of the dam break at ``spacing``."""
-    warm, warm_solver = dam_break_3d(0.1)
-    for _ in range(2):
-        warm_solver.step(warm, 0.01)
-    del warm, warm_solver
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     state, solver = dam_break_3d(spacing)
     dt = 0.2 * spacing / math.sqrt(2 * 9.81 * 1.0)
@@ -86,6 +82,10 @@ def main() -> None:
     if args.one:
         print(json.dumps(measure(args.one, args.steps)))
         return
+    # a first process compiles every kernel into the cache, so that the measured
+    # processes load them and their peak memory is the simulation's
+    subprocess.run([sys.executable, __file__, "--one", "0.1", "--steps", "1"],
+                   capture_output=True, check=True)
     rows = []
     for size in args.sizes:
         one = ["--one", repr(spacing_for(size)), "--steps", str(args.steps)]
