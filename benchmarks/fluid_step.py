@@ -15,10 +15,10 @@ import argparse
 import json
 import math
 import os
-import resource
 import subprocess
 import sys
 import time
+import tracemalloc
 
 import numpy as np
 
@@ -49,11 +49,14 @@ def spacing_for(target: int) -> float:
 
 def measure(spacing: float, steps: int) -> dict:
     """Time ``steps`` steps (after the flow has started) of the dam break at ``spacing``."""
-    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    tracemalloc.start()
     state, solver = dam_break_3d(spacing)
     dt = 0.2 * spacing / math.sqrt(2 * 9.81 * 1.0)
     for _ in range(5):
-        solver.step(state, dt)
+        info = solver.step(state, dt)
+    # NumPy allocations are traced; the four PCG vectors allocated inside Numba are not
+    peak = tracemalloc.get_traced_memory()[1] + 4 * 8 * info.unknowns
+    tracemalloc.stop()
     seconds = dict.fromkeys(STAGES, 0.0)
     iterations = []
     clock = time.perf_counter()
@@ -63,13 +66,12 @@ def measure(spacing: float, steps: int) -> dict:
             seconds[k] += info.seconds[k] / steps
         iterations.append(info.iterations)
     total = (time.perf_counter() - clock) / steps
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {
         "particles": state.size, "fluid": state.count(fluid.Kind.FLUID), "spacing": spacing,
         "seconds_per_step": total, "stages": seconds,
         "cg_iterations": float(np.median(iterations)), "unknowns": info.unknowns,
         "particle_steps_per_second": state.size / total,
-        "peak_bytes_per_particle": (peak - base) / state.size,
+        "peak_bytes_per_particle": peak / state.size,
     }
 
 

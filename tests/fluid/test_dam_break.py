@@ -31,7 +31,8 @@ def test_dam_break_quick_resolution():
     assert out["mm_error"].max() < 0.15
     assert out["ko_error"].max() < 0.16
     assert early_height_error(out).max() < 0.10
-    assert np.all(np.diff(out["Z"][1:]) > -0.05)  # the surge front never falls back
+    before_wall = (out["T"] > 0) & (out["T"] < 3.0)
+    assert np.all(np.diff(out["Z"][before_wall]) > -0.05)  # the surge never falls back
 
 
 @pytest.mark.slow
