@@ -23,7 +23,7 @@ def move_fluid(position, velocity, kind, dt):
 
 
 @njit(cache=True, parallel=True)
-def add_gravity_and_viscosity(velocity, laplacian_u, kind, nu, gravity, dt, rows):
+def add_gravity_and_viscosity(velocity, laplacian_u, nu, gravity, dt, rows):
     """u* = u + Δt (ν ∇²u + g) at the FLUID ``rows``; laplacian_u may be empty (ν = 0)."""
     viscous = laplacian_u.shape[0] > 0
     for q in prange(rows.shape[0]):
@@ -159,8 +159,7 @@ def check_domain(position, velocity, pressure, kind, lo, hi, wall_top, closed, t
         if z < lo[2] - tolerance:
             status[i] = LEAKED
             continue
-        for axis in range(2):
-            a = 0 if axis == 0 else 1
+        for a in range(2):
             if a == 1 and dimension == 2:
                 continue
             for side in range(2):

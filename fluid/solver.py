@@ -277,8 +277,8 @@ class Solver:
             lap_u = np.zeros_like(state.velocity)
             laplacian(state.position, nl.start, nl.index, state.kind, _ALL, state.velocity,
                       self.re_lap, self.n0_lap, self.lam_lap, s.dimension, fluid, lap_u)
-        kernels.add_gravity_and_viscosity(state.velocity, lap_u, state.kind,
-                                          s.kinematic_viscosity, self._gravity, dt, fluid)
+        kernels.add_gravity_and_viscosity(state.velocity, lap_u, s.kinematic_viscosity,
+                                          self._gravity, dt, fluid)
         kernels.move_fluid(state.position, state.velocity, state.kind, dt)
         if self.inflow is not None:
             state.inflow_last_x += dt * self.inflow.velocity
