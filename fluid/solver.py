@@ -262,7 +262,7 @@ class Solver:
             self._token = None
         else:
             self._token = self._token_of(state)
-        lap("neighbors")
+        lap("correction")
         return info
 
     def _explicit(self, state, nl, fluid, dt):

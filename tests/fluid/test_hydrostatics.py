@@ -26,22 +26,16 @@ def run_still(dimension, spacing, depth, width, dt, duration):
     return peak, float(np.mean(bottom)), state, count
 
 
-def test_still_water_2d():
-    depth, spacing = 0.5, 0.05
-    peak, p_bottom, state, count = run_still(2, spacing, depth, 1.0, 0.002, 1.5)
+@pytest.mark.parametrize("dimension,spacing,depth,dt,peak_bound", [
+    (2, 0.05, 0.5, 0.002, 0.15),  # measured 0.10
+    (3, 0.1, 0.6, 0.004, 0.4),    # measured 0.33 at six particles deep
+])
+def test_still_water(dimension, spacing, depth, dt, peak_bound):
+    peak, p_bottom, state, count = run_still(dimension, spacing, depth, 1.0, dt, 1.5)
     assert state.count(Kind.FLUID) == count and state.removed == 0
     assert p_bottom == pytest.approx(RHO_G * (depth - spacing / 2), rel=0.05)
-    # measured 0.10: spurious velocities of plain MPS on a square lattice (docs/fluid.md)
-    assert peak < 0.15 * np.sqrt(9.81 * depth)
-
-
-def test_still_water_3d():
-    depth, spacing = 0.6, 0.1
-    peak, p_bottom, state, count = run_still(3, spacing, depth, 1.0, 0.004, 1.5)
-    assert state.count(Kind.FLUID) == count and state.removed == 0
-    assert p_bottom == pytest.approx(RHO_G * (depth - spacing / 2), rel=0.05)
-    # measured 0.33 at six particles deep: the known gap of issue 2 (docs/fluid.md)
-    assert peak < 0.4 * np.sqrt(9.81 * depth)
+    # spurious velocities of plain MPS in still water: the known gap (docs/fluid.md)
+    assert peak < peak_bound * np.sqrt(9.81 * depth)
 
 
 def test_submerged_fixed_box_feels_archimedes_2d():
