@@ -32,7 +32,7 @@ def capture_system(particles: int):
     solver._refresh(state, reorder=True)
     nl = solver._neighbors
     n_k = solver._explicit(state, nl, np.flatnonzero(state.kind == 0), dt)
-    system, _ = solver._pressure_system(state, nl, dt, n_k)
+    system = solver._pressure_system(state, nl, dt, n_k)
     indptr, cols, vals, b, diag, particle, _ = system
     a = sp.csr_matrix((vals, cols, indptr), shape=(b.size, b.size))
     return a, b, state.pressure[particle].copy(), solver.settings.solver_tolerance, state.size

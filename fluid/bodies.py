@@ -19,7 +19,7 @@ import numpy as np
 from numba import njit, prange
 
 from .neighbors import BODY, DUMMY
-from .operators import weight
+from .operators import offset, weight
 
 
 @dataclass
@@ -93,11 +93,11 @@ def _surface_forces(position, start, index, kind, pressure, body_id, body_area, 
             j = index[k]
             if kind[j] == DUMMY:
                 continue
-            d = position[j] - position[i]
-            r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+            dx, dy, dz, r2 = offset(position, i, j)
             if not 0.0 < r2 < re * re:
                 continue
             w = weight(math.sqrt(r2), re) / r2
+            d = (dx, dy, dz)
             for a in range(3):
                 s[a] += w * (pressure[j] - pressure[i]) * d[a]
                 for c in range(3):

@@ -10,7 +10,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import BODY, DUMMY, FLUID, INFLOW, WALL
+from .neighbors import DUMMY, FLUID, INFLOW
+from .operators import offset
 
 
 @njit(cache=True, parallel=True)
@@ -53,10 +54,7 @@ def collide(position, velocity, start, index, kind, distance, restitution, dt, r
         vz = velocity[i, 2]
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = offset(position, i, j)
             if not 0.0 < r2 < d2:
                 continue
             approach = ((velocity[i, 0] - velocity[j, 0]) * dx
@@ -101,10 +99,8 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_co
                 count = 0
                 for m in range(start[i], start[i + 1]):
                     j = index[m]
-                    dx = position[j, 0] - position[i, 0]
-                    dy = position[j, 1] - position[i, 1]
-                    dz = position[j, 2] - position[i, 2]
-                    if dx * dx + dy * dy + dz * dz < re_n * re_n:
+                    dx, dy, dz, r2 = offset(position, i, j)
+                    if r2 < re_n * re_n:
                         count += 1
                 dense = count >= min_count
             surface[i] = not dense
@@ -114,10 +110,8 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_co
                 j = index[m]
                 if kind[j] != FLUID and kind[j] != INFLOW:
                     continue
-                dx = position[j, 0] - position[i, 0]
-                dy = position[j, 1] - position[i, 1]
-                dz = position[j, 2] - position[i, 2]
-                if dx * dx + dy * dy + dz * dz < re_lap * re_lap:
+                dx, dy, dz, r2 = offset(position, i, j)
+                if r2 < re_lap * re_lap:
                     unknown[i] = True
                     break
 

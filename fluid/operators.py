@@ -32,6 +32,15 @@ def weight(r, re):
     return re / r - 1.0
 
 
+@njit(cache=True, inline="always")
+def offset(position, i, j):
+    """r_ij = r_j − r_i as (dx, dy, dz) and |r_ij|², for rows i, j of position (N, 3)."""
+    dx = position[j, 0] - position[i, 0]
+    dy = position[j, 1] - position[i, 1]
+    dz = position[j, 2] - position[i, 2]
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
 def lattice_constants(radius: float, dimension: int) -> tuple[float, float]:
     """n0 and λ/l0² of a full square/cubic lattice for r_e = radius·l0.
 
@@ -65,10 +74,8 @@ def number_density(position, start, index, re, out):
         s = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r2 = offset(position, i, j)
+            r = math.sqrt(r2)
             if 0.0 < r < re:
                 s += weight(r, re)
         out[i] = s
@@ -83,10 +90,7 @@ def local_minimum(position, start, index, kind, use_kind, phi, re, out):
             j = index[k]
             if not use_kind[kind[j]]:
                 continue
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = offset(position, i, j)
             if 0.0 < r2 < re * re and phi[j] < phi_min:
                 phi_min = phi[j]
         out[i] = phi_min
@@ -109,10 +113,7 @@ def gradient(position, start, index, kind, use_kind, phi, phi_min, re, n0, dim, 
             j = index[k]
             if not use_kind[kind[j]]:
                 continue
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = offset(position, i, j)
             if 0.0 < r2 < re * re:
                 c = (phi[j] - phi_min[i]) * weight(math.sqrt(r2), re) / r2
                 gx += c * dx
@@ -136,10 +137,8 @@ def laplacian(position, start, index, kind, use_kind, phi, re, n0, lam, dim, row
             j = index[k]
             if not use_kind[kind[j]]:
                 continue
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r = math.sqrt(dx * dx + dy * dy + dz * dz)
+            dx, dy, dz, r2 = offset(position, i, j)
+            r = math.sqrt(r2)
             if 0.0 < r < re:
                 w = weight(r, re)
                 for c in range(m):
@@ -159,10 +158,7 @@ def divergence(position, start, index, kind, use_kind, u, re, n0, dim, rows, out
             j = index[k]
             if not use_kind[kind[j]]:
                 continue
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = offset(position, i, j)
             if 0.0 < r2 < re * re:
                 du = ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy
                       + (u[j, 2] - u[i, 2]) * dz)

@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit, prange
 
 from .neighbors import DUMMY
-from .operators import weight
+from .operators import offset, weight
 
 
 @njit(cache=True)
@@ -49,10 +49,7 @@ def _row_lengths(position, start, index, row, particle, re, length):
             j = index[k]
             if row[j] < 0:
                 continue
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = offset(position, i, j)
             if 0.0 < r2 < re * re:
                 m += 1
         length[q + 1] = m
@@ -70,10 +67,7 @@ def _fill_rows(position, start, index, kind, row, particle, known_pressure, re, 
             j = index[k]
             if kind[j] == DUMMY:
                 continue
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            r2 = dx * dx + dy * dy + dz * dz
+            dx, dy, dz, r2 = offset(position, i, j)
             if not 0.0 < r2 < re * re:
                 continue
             a = coef * weight(math.sqrt(r2), re)

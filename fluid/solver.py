@@ -234,7 +234,7 @@ class Solver:
         nl = self._neighbors
         lap("neighbors")
 
-        system, unknown = self._pressure_system(state, nl, dt, n_k)
+        system = self._pressure_system(state, nl, dt, n_k)
         info.unknowns = system[5].size
         info.surface = int(np.count_nonzero(state.free_surface))
         lap("assembly")
@@ -319,7 +319,7 @@ class Solver:
         known = self._known_pressure(state)
         system = assemble(state.position, nl.start, nl.index, state.kind, unknown, known,
                           self.re_lap, coef, shift, source[unknown])
-        return system + (known,), unknown
+        return system + (known,)
 
     def _solve(self, state, system, info):
         s = self.settings
