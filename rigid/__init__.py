@@ -1,4 +1,12 @@
 """Rigid-body backends behind one protocol; contact queries and contact stacks.
 
-Knows nothing of :mod:`fluid` or :mod:`cosim`.
+Knows nothing of :mod:`fluid` or :mod:`cosim`. ``pybullet`` is imported only by
+:mod:`rigid.pybullet_backend`, when a PyBullet backend is made.
 """
+
+from .protocol import BACKENDS, FEATURES, RigidBackend, make_backend
+from .stack import ContactStack, contact_stack
+from .types import BoxSpec, Contact, pair_friction
+
+__all__ = ["BACKENDS", "FEATURES", "BoxSpec", "Contact", "ContactStack", "RigidBackend",
+           "contact_stack", "make_backend", "pair_friction"]

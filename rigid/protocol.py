@@ -1,0 +1,83 @@
+"""The protocol every rigid backend implements, and the backend factory."""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from .types import BoxSpec, Contact
+
+#: features a backend may declare; conformance tests run where the feature is
+FEATURES = frozenset({
+    "free",      # gravity and applied wrenches without contact
+    "floor",     # a box on a fixed box below it, Coulomb friction μs/μd
+    "contact",   # general box–box contact: stacks, side walls, toppling
+    "state",     # state() / restore() replay bit-identically
+})
+
+
+@runtime_checkable
+class RigidBackend(Protocol):
+    """A world of boxes advanced in fixed steps of ``dt`` (s), ``substeps`` each."""
+
+    name: str
+    features: frozenset
+    dt: float
+    substeps: int
+
+    def add_box(self, spec: BoxSpec) -> int:
+        """Add a box; returns its handle."""
+
+    def name_of(self, body: int) -> str:
+        """The box's name."""
+
+    def apply_wrench(self, body: int, force, torque) -> None:
+        """Force (N) and torque (N m) in world axes about the centre of mass, held
+        through the next :meth:`step` and then cleared."""
+
+    def step(self) -> None:
+        """Advance by ``dt``."""
+
+    def pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        """(position (3,), quaternion (x, y, z, w))."""
+
+    def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        """(linear (3,), angular (3,)) velocity in world axes."""
+
+    def set_pose(self, body: int, position, orientation) -> None:
+        """Place a body."""
+
+    def set_velocity(self, body: int, linear, angular) -> None:
+        """Set a body's velocity."""
+
+    def contacts(self) -> list[Contact]:
+        """The contacts of the last step, one per touching pair."""
+
+    def state(self) -> object:
+        """An opaque snapshot for :meth:`restore`."""
+
+    def restore(self, state: object) -> None:
+        """Return to a snapshot taken by :meth:`state`."""
+
+
+BACKENDS = ("pybullet", "reference")
+
+
+def make_backend(name: str, gravity=(0.0, 0.0, -9.81), dt: float = 0.005,
+                 substeps: int = 1, **settings) -> RigidBackend:
+    """A backend by name: ``"pybullet"`` or ``"reference"``.
+
+    pybullet is imported only when its backend is asked for.
+    """
+    if name not in BACKENDS:
+        raise ValueError(f"unknown rigid backend '{name}'; choose one of {BACKENDS}")
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise ValueError(f"'substeps' must be an integer >= 1 (got {substeps!r})")
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"'dt' must be a finite number > 0 (got {dt!r})")
+    if name == "pybullet":
+        from .pybullet_backend import PyBulletBackend
+        return PyBulletBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)
+    from .reference import ReferenceBackend
+    return ReferenceBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)

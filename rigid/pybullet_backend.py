@@ -1,0 +1,209 @@
+"""The PyBullet backend (the only module that imports pybullet).
+
+Facts it rests on (SPEC §4, measured on pybullet 3.2.7):
+- a pair's friction is the product of both bodies' ``lateralFriction``: every
+  body gets √μs, so a pair gets √(μs_A μs_B), the geometric mean;
+- Bullet has one Coulomb coefficient: it runs with μs, and on every pair that
+  slips (tangential speed at the contact centroid above ``slip_threshold``)
+  equal and opposite forces (μs − μd)·N along the slip are added through the
+  step (N from the last step's contacts, the slip from the velocities at the
+  step's start), which gives μd while sliding;
+- ``solverResidualThreshold=0``, 200 solver iterations and pyramid (not cone)
+  friction stop static creep: a block pushed at 0.99 μs·W creeps 0.09 mm in
+  2 s with cone friction and 4e-6 mm without; a block on a block 0.034 mm
+  with 100 iterations and 0.0002 mm with 200 (measured here);
+  damping is switched off; bodies use reduced (not maximal) coordinates;
+- external forces are cleared after every ``stepSimulation``; ``normalForce``
+  is the last substep's value, so it is multiplied by the substep count;
+- contact queries are unfiltered; ``contactNormalOnB`` points from B to A.
+Each backend owns a private DIRECT client, so two backends never share a world.
+"""
+
+from __future__ import annotations
+
+import math
+import numpy as np
+import pybullet
+
+from .types import BoxSpec, Contact, check_wrench, pair_friction
+
+
+class PyBulletBackend:
+    """Boxes in a private PyBullet world.
+
+    Args:
+        gravity: m/s², (3,).
+        dt: step (s) of :meth:`step`.
+        substeps: Bullet substeps per step.
+        solver_iterations: constraint-solver iterations.
+        slip_threshold: tangential speed (m/s) above which a pair slips.
+        cone_friction: Bullet's friction cone instead of its pyramid: isotropic,
+            but it lets a block creep under static load (see above).
+    """
+
+    name = "pybullet"
+    features = frozenset({"free", "floor", "contact", "state"})
+
+    def __init__(self, gravity=(0.0, 0.0, -9.81), dt: float = 0.005, substeps: int = 1,
+                 solver_iterations: int = 200, slip_threshold: float = 1e-4,
+                 cone_friction: bool = False):
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.slip_threshold = float(slip_threshold)
+        self._c = pybullet.connect(pybullet.DIRECT)
+        pybullet.setGravity(*[float(g) for g in gravity], physicsClientId=self._c)
+        pybullet.setPhysicsEngineParameter(
+            fixedTimeStep=self.dt, numSubSteps=self.substeps,
+            numSolverIterations=int(solver_iterations), solverResidualThreshold=0.0,
+            enableConeFriction=int(cone_friction), physicsClientId=self._c)
+        self._specs: dict[int, BoxSpec] = {}
+        self._names: dict[int, str] = {}
+        self._wrench: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._ids: dict[str, int] = {}
+        self._contacts: list[Contact] = []
+
+    def close(self) -> None:
+        """Disconnect the private client."""
+        if self._c is not None and pybullet.isConnected(self._c):
+            pybullet.disconnect(self._c)
+        self._c = None
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:  # interpreter shutdown: pybullet may be gone already
+            pass
+
+    # ---------------------------------------------------------------- bodies
+    def add_box(self, spec: BoxSpec) -> int:
+        """Add a box with analytic inertia; fixed boxes have zero mass."""
+        name = spec.name or f"body{len(self._specs)}"
+        if name in self._names.values():
+            raise ValueError(f"a body named '{name}' already exists")
+        shape = pybullet.createCollisionShape(
+            pybullet.GEOM_BOX, halfExtents=[0.5 * s for s in spec.size],
+            physicsClientId=self._c)
+        body = pybullet.createMultiBody(
+            baseMass=0.0 if spec.fixed else spec.body_mass, baseCollisionShapeIndex=shape,
+            basePosition=spec.center, baseOrientation=spec.orientation,
+            physicsClientId=self._c)
+        pybullet.changeDynamics(
+            body, -1, lateralFriction=math.sqrt(spec.static_friction), restitution=0.0,
+            rollingFriction=0.0, spinningFriction=0.0, linearDamping=0.0, angularDamping=0.0,
+            physicsClientId=self._c)
+        self._specs[body] = spec
+        self._names[body] = name
+        self._ids[name] = body
+        return body
+
+    def name_of(self, body: int) -> str:
+        """The name given to (or made up for) a body."""
+        return self._names[body]
+
+    def apply_wrench(self, body: int, force, torque) -> None:
+        """World-axes force and torque about the COM, held through the next step."""
+        if body not in self._specs:
+            raise ValueError(f"unknown body handle {body!r}")
+        self._wrench[body] = check_wrench(force, torque)
+
+    def pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        pos, quat = pybullet.getBasePositionAndOrientation(body, physicsClientId=self._c)
+        return np.array(pos), np.array(quat)
+
+    def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        lin, ang = pybullet.getBaseVelocity(body, physicsClientId=self._c)
+        return np.array(lin), np.array(ang)
+
+    def set_pose(self, body: int, position, orientation) -> None:
+        pybullet.resetBasePositionAndOrientation(body, list(position), list(orientation),
+                                                 physicsClientId=self._c)
+
+    def set_velocity(self, body: int, linear, angular) -> None:
+        pybullet.resetBaseVelocity(body, list(linear), list(angular), physicsClientId=self._c)
+
+    # ------------------------------------------------------------------ step
+    def step(self) -> None:
+        """Apply the held wrenches and the kinetic corrections; advance ``dt``."""
+        for body, (force, torque) in self._wrench.items():
+            if self._specs[body].fixed:
+                continue
+            com, _ = self.pose(body)
+            pybullet.applyExternalForce(body, -1, force.tolist(), com.tolist(),
+                                        pybullet.WORLD_FRAME, physicsClientId=self._c)
+            pybullet.applyExternalTorque(body, -1, torque.tolist(), pybullet.WORLD_FRAME,
+                                         physicsClientId=self._c)
+        for a, b, point, force_on_a in self._kinetic_corrections():
+            for body, sign in ((a, 1.0), (b, -1.0)):
+                if not self._specs[body].fixed:
+                    pybullet.applyExternalForce(body, -1, (sign * force_on_a).tolist(),
+                                                point.tolist(), pybullet.WORLD_FRAME,
+                                                physicsClientId=self._c)
+        self._wrench.clear()
+        pybullet.stepSimulation(physicsClientId=self._c)
+        self._contacts = self._gather_contacts()
+
+    def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:
+        com, _ = self.pose(body)
+        lin, ang = self.velocity(body)
+        return lin + np.cross(ang, point - com)
+
+    def _slip(self, a: int, b: int, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
+        """Tangential velocity (m/s) of A relative to B at ``point``."""
+        relative = self._point_velocity(a, point) - self._point_velocity(b, point)
+        return relative - relative.dot(normal) * normal
+
+    def _kinetic_corrections(self) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
+        """(A, B, point, force on A) along the slip for every slipping pair with μs > μd."""
+        out = []
+        for c in self._contacts:
+            a, b = self._ids[c.body_a], self._ids[c.body_b]
+            mu_s, mu_d = pair_friction(self._specs[a], self._specs[b])
+            if mu_s <= mu_d or c.normal_force <= 0:
+                continue
+            tangential = self._slip(a, b, c.point, c.normal)
+            speed = float(np.linalg.norm(tangential))
+            if speed > self.slip_threshold:
+                out.append((a, b, c.point, (mu_s - mu_d) * c.normal_force * tangential / speed))
+        return out
+
+    def _gather_contacts(self) -> list[Contact]:
+        """The contact points of the last step, summed per pair."""
+        pairs: dict[tuple[int, int], list] = {}
+        for pt in pybullet.getContactPoints(physicsClientId=self._c):
+            a, b = pt[1], pt[2]
+            sign = 1.0
+            if a > b:
+                a, b, sign = b, a, -1.0
+            normal = sign * np.array(pt[7])
+            friction = sign * (pt[10] * np.array(pt[11]) + pt[12] * np.array(pt[13]))
+            pairs.setdefault((a, b), []).append(
+                (np.array(pt[6]), normal, pt[9] * self.substeps, friction * self.substeps))
+        contacts = []
+        for (a, b), points in pairs.items():
+            forces = np.array([p[2] for p in points])
+            total = float(forces.sum())
+            weights = forces / total if total > 0 else np.full(len(points), 1 / len(points))
+            centroid = sum(w * p[0] for w, p in zip(weights, points))
+            normal = sum(w * p[1] for w, p in zip(weights, points))
+            normal = normal / np.linalg.norm(normal)
+            slip = float(np.linalg.norm(self._slip(a, b, centroid, normal)))
+            contacts.append(Contact(self._names[a], self._names[b], centroid, normal, total,
+                                    sum(p[3] for p in points), slip))
+        return contacts
+
+    def contacts(self) -> list[Contact]:
+        """The contacts of the last step, one per touching pair."""
+        return list(self._contacts)
+
+    # ------------------------------------------------------------- snapshots
+    def state(self) -> dict:
+        """A snapshot of this world (Bullet's in-memory state, contact caches included)."""
+        return {"bullet": pybullet.saveState(physicsClientId=self._c),
+                "contacts": list(self._contacts),
+                "wrench": dict(self._wrench)}
+
+    def restore(self, state: dict) -> None:
+        """Return to a snapshot of this same backend."""
+        pybullet.restoreState(stateId=state["bullet"], physicsClientId=self._c)
+        self._contacts = list(state["contacts"])
+        self._wrench = dict(state["wrench"])

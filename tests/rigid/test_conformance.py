@@ -1,0 +1,250 @@
+"""One conformance suite for every rigid backend that has the feature (SPEC §4)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import rigid
+from rigid import BoxSpec
+
+G = 9.81
+DT = 0.005
+BLOCK = dict(size=(0.5, 1.5, 0.5), density=2300.0, static_friction=0.4, dynamic_friction=0.3)
+MASS = 0.5 * 1.5 * 0.5 * 2300.0
+
+
+def backends_with(feature):
+    return [name for name in rigid.BACKENDS
+            if feature in _features(name)]
+
+
+def _features(name):
+    backend = rigid.make_backend(name)
+    return backend.features
+
+
+def floor(backend, **kw):
+    return backend.add_box(BoxSpec(size=(41, 5, 0.2), center=(20.5, 2.5, -0.1), fixed=True,
+                                   name="floor", **kw))
+
+
+def settle(backend, steps=20):
+    for _ in range(steps):
+        backend.step()
+
+
+def push(backend, body, force, steps):
+    """Apply a constant world force for ``steps`` steps; return the x velocities."""
+    out = []
+    for _ in range(steps):
+        backend.apply_wrench(body, force, (0, 0, 0))
+        backend.step()
+        out.append(backend.velocity(body)[0].copy())
+    return np.array(out)
+
+
+# ------------------------------------------------------------------ free motion
+@pytest.mark.parametrize("name", backends_with("free"))
+def test_free_fall_and_constant_wrench_are_exact(name):
+    b = rigid.make_backend(name, gravity=(0, 0, -G), dt=DT)
+    body = b.add_box(BoxSpec(center=(0, 0, 100.0), **BLOCK))
+    force = np.array([100.0, -50.0, 25.0])
+    n = 200
+    for _ in range(n):
+        b.apply_wrench(body, force, (0, 0, 0))
+        b.step()
+    accel = force / MASS + np.array([0, 0, -G])
+    v, w = b.velocity(body)
+    pos, quat = b.pose(body)
+    assert np.allclose(v, accel * n * DT, rtol=1e-9, atol=0)
+    # semi-implicit Euler: x_n = x_0 + a Δt² n(n + 1)/2
+    displacement = accel * DT * DT * n * (n + 1) / 2
+    assert np.allclose(pos - [0, 0, 100.0], displacement, rtol=1e-9, atol=0)
+    assert np.allclose(w, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", backends_with("free"))
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_torque_about_a_principal_axis(name, axis):
+    b = rigid.make_backend(name, gravity=(0, 0, 0), dt=DT)
+    spec = BoxSpec(center=(0, 0, 10.0), **BLOCK)
+    body = b.add_box(spec)
+    torque = np.zeros(3)
+    torque[axis] = 200.0
+    b.apply_wrench(body, (0, 0, 0), torque)
+    b.step()
+    expected = torque[axis] / spec.inertia[axis] * DT
+    assert b.velocity(body)[1][axis] == pytest.approx(expected, rel=1e-6)
+
+
+@pytest.mark.parametrize("name", backends_with("free"))
+def test_wrench_is_cleared_after_a_step(name):
+    b = rigid.make_backend(name, gravity=(0, 0, 0), dt=DT)
+    body = b.add_box(BoxSpec(center=(0, 0, 10.0), **BLOCK))
+    b.apply_wrench(body, (MASS, 0, 0), (0, 0, 0))
+    b.step()
+    b.step()
+    assert b.velocity(body)[0][0] == pytest.approx(DT, rel=1e-9)
+
+
+# -------------------------------------------------------------------- friction
+def block_on_floor(name):
+    b = rigid.make_backend(name, dt=DT)
+    floor(b)
+    body = b.add_box(BoxSpec(center=(10.25, 2.45, 0.25), name="b0", **BLOCK))
+    settle(b)
+    return b, body
+
+
+def block_on_block(name):
+    """A block on a 6 m long base block (room to slide) on the floor."""
+    b = rigid.make_backend(name, dt=DT)
+    floor(b)
+    base = dict(BLOCK, size=(6.0, 1.5, 0.5))
+    b.add_box(BoxSpec(center=(10.25, 2.45, 0.25), name="base", **base))
+    top = b.add_box(BoxSpec(center=(10.25, 2.45, 0.75), name="top", **BLOCK))
+    settle(b)
+    return b, top
+
+
+def block_against_wall(name):
+    """No gravity; the block's 1.5 × 0.5 m face is pressed onto a wall (normal +x)
+    with W, and the pushes run along y (DIRECTION["wall"])."""
+    b = rigid.make_backend(name, gravity=(0, 0, 0), dt=DT)
+    b.add_box(BoxSpec(size=(0.2, 41, 2.0), center=(-0.1, 20.5, 1.0), fixed=True, name="wall"))
+    body = b.add_box(BoxSpec(center=(0.25, 10.0, 1.0), name="b0", **BLOCK))
+    for _ in range(20):
+        b.apply_wrench(body, (-MASS * G, 0, 0), (0, 0, 0))
+        b.step()
+    return b, body
+
+
+SCENES = [("floor", block_on_floor, (0, 0, 0), 0), ("contact", block_on_block, (0, 0, 0), 0),
+          ("contact", block_against_wall, (-MASS * G, 0, 0), 1)]
+FRICTION_CASES = [pytest.param(name, make, press, axis, id=f"{name}-{make.__name__}")
+                  for feature, make, press, axis in SCENES for name in backends_with(feature)]
+
+
+def along(axis, value):
+    out = np.zeros(3)
+    out[axis] = value
+    return out
+
+
+@pytest.mark.parametrize("name,make,press,axis", FRICTION_CASES)
+def test_static_friction_holds_below_mu_s(name, make, press, axis):
+    b, body = make(name)
+    x0 = b.pose(body)[0]
+    push(b, body, np.add(press, along(axis, 0.99 * 0.4 * MASS * G)), 400)
+    assert abs(b.pose(body)[0][axis] - x0[axis]) < 1e-5
+
+
+@pytest.mark.parametrize("name,make,press,axis", FRICTION_CASES)
+def test_kinetic_friction_when_sliding(name, make, press, axis):
+    b, body = make(name)
+    v = push(b, body, np.add(press, along(axis, 1.01 * 0.4 * MASS * G)), 400)
+    assert v[-1][axis] > 1.0
+    accel = (v[-1][axis] - v[99][axis]) / (300 * DT)
+    assert accel == pytest.approx((1.01 * 0.4 - 0.3) * G, rel=0.01)
+
+
+@pytest.mark.parametrize("name,make,press,axis", FRICTION_CASES)
+def test_sliding_block_stops_at_the_coulomb_distance(name, make, press, axis):
+    b, body = make(name)
+    x0 = b.pose(body)[0][axis]
+    b.set_velocity(body, along(axis, 2.0), (0, 0, 0))
+    for _ in range(1000):
+        b.apply_wrench(body, press, (0, 0, 0))
+        b.step()
+        if b.velocity(body)[0][axis] < 1e-6:
+            break
+    assert b.pose(body)[0][axis] - x0 == pytest.approx(2.0 ** 2 / (2 * 0.3 * G), rel=0.01)
+
+
+# ----------------------------------------------------------------------- stacks
+def case4(name):
+    b = rigid.make_backend(name, dt=DT)
+    floor(b)
+    ys = [(0.1, 1.6), (1.8, 3.3), (3.4, 4.9)]
+    names = []
+    for level in (0, 1):
+        for k, (y0, y1) in enumerate(ys):
+            n = f"b{3 * level + k}"
+            b.add_box(BoxSpec(center=(10.25, 0.5 * (y0 + y1), 0.25 + 0.5 * level), name=n,
+                              **BLOCK))
+            names.append(n)
+    return b, names
+
+
+@pytest.mark.parametrize("name", backends_with("contact"))
+def test_case4_stack_rests(name):
+    b, names = case4(name)
+    start = [b.pose(k)[0] for k in range(1, 7)]
+    for _ in range(2000):
+        b.step()
+    drift = max(np.linalg.norm(b.pose(k)[0] - s) for k, s in zip(range(1, 7), start))
+    assert drift < 1e-4
+    stack = rigid.contact_stack(b.contacts())
+    assert stack.load_on("floor") == pytest.approx(6 * MASS * G, rel=0.005)
+    for k in range(3):
+        assert stack.supporters_of(f"b{k}") == ["floor"]
+        assert stack.supporters_of(f"b{k + 3}") == [f"b{k}"]
+        assert stack.load_on(f"b{k}") == pytest.approx(MASS * G, rel=0.005)
+    text = stack.text()
+    assert text.splitlines()[0] == "floor" and "└── b3" in text
+
+
+def tipped_column(name, angle):
+    """A 0.2 × 0.2 × 1.0 m column standing on an edge, tilted ``angle`` about y."""
+    b = rigid.make_backend(name, dt=DT)
+    floor(b)
+    w, h = 0.2, 1.0
+    z = 0.5 * h * math.cos(angle) + 0.5 * w * math.sin(angle)
+    quat = (0.0, math.sin(angle / 2), 0.0, math.cos(angle / 2))
+    body = b.add_box(BoxSpec(size=(w, w, h), center=(10.0, 2.5, z + 1e-4), orientation=quat))
+    for _ in range(1200):  # rocking on its edges dies out within about 5 s
+        b.step()
+    _, q = b.pose(body)
+    return 2 * math.degrees(math.acos(min(1.0, abs(q[3]))))
+
+
+@pytest.mark.parametrize("name", backends_with("contact"))
+def test_column_topples_past_balance_and_rights_before(name):
+    balance = math.degrees(math.atan(0.2 / 1.0))
+    assert tipped_column(name, math.radians(balance + 4)) > 80
+    assert tipped_column(name, math.radians(balance - 4)) < 1
+
+
+# ----------------------------------------------------------------- determinism
+@pytest.mark.parametrize("name", backends_with("state"))
+def test_determinism_and_state_restore(name):
+    def run(b, steps):
+        for k in range(steps):
+            b.apply_wrench(1, (0.5 * MASS * G * math.sin(k * 0.1), 0, 0), (0, 0, 10.0))
+            b.step()
+        return [np.concatenate(b.pose(i)) for i in range(1, 3)]
+
+    def make():
+        b = rigid.make_backend(name, dt=DT)
+        floor(b)
+        b.add_box(BoxSpec(center=(10.25, 2.45, 0.25), name="b0", **BLOCK))
+        b.add_box(BoxSpec(center=(10.25, 2.45, 0.75), name="b1", **BLOCK))
+        return b
+
+    first, second = make(), make()
+    assert all(np.array_equal(p, q) for p, q in zip(run(first, 300), run(second, 300)))
+    snapshot = first.state()
+    after = run(first, 200)
+    first.restore(snapshot)
+    assert all(np.array_equal(p, q) for p, q in zip(after, run(first, 200)))
+
+
+def test_two_pybullet_backends_do_not_share_a_world():
+    a = rigid.make_backend("pybullet", dt=DT)
+    b = rigid.make_backend("pybullet", dt=DT)
+    a.add_box(BoxSpec(center=(0, 0, 5.0), **BLOCK))
+    b.add_box(BoxSpec(center=(0, 0, 5.0), **BLOCK))
+    b.add_box(BoxSpec(center=(3, 0, 5.0), name="extra", **BLOCK))
+    a.step()
+    assert a.pose(0)[0][2] < 5.0 and b.pose(0)[0][2] == 5.0
