@@ -143,9 +143,13 @@ class PyBulletBackend:
         self._contacts = self._gather_contacts()
 
     def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:
-        com, _ = self.pose(body)
-        lin, ang = self.velocity(body)
-        return lin + np.cross(ang, point - com)
+        """Velocity (m/s) of the body's material point at ``point``: v + ω × (p − c)."""
+        (cx, cy, cz), _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=self._c)
+        (vx, vy, vz), (wx, wy, wz) = pybullet.getBaseVelocity(body, physicsClientId=self._c)
+        rx, ry, rz = point[0] - cx, point[1] - cy, point[2] - cz
+        # written out: np.cross costs ~40 µs a call, most of a step's overhead
+        return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz,
+                         vz + wx * ry - wy * rx])
 
     def _slip(self, a: int, b: int, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """Tangential velocity (m/s) of A relative to B at ``point``."""
