@@ -110,7 +110,10 @@ def block_on_block(name):
 
 def block_against_wall(name):
     """No gravity; the block's 1.5 × 0.5 m face is pressed onto a wall (normal +x)
-    with W, and the pushes run along y (DIRECTION["wall"])."""
+    with W, and the pushes run along y.
+
+    End-on (its 1.5 m axis along the normal) the block would topple instead of
+    sliding, in Bullet as in reality: 0.396 W × 0.75 m > W × 0.25 m."""
     b = rigid.make_backend(name, gravity=(0, 0, 0), dt=DT)
     b.add_box(BoxSpec(size=(0.2, 41, 2.0), center=(-0.1, 20.5, 1.0), fixed=True, name="wall"))
     body = b.add_box(BoxSpec(center=(0.25, 10.0, 1.0), name="b0", **BLOCK))
@@ -120,8 +123,22 @@ def block_against_wall(name):
     return b, body
 
 
+def cube_against_side_wall(name):
+    """No gravity; a 0.5 m cube pressed with its weight onto a channel side wall
+    (normal +y), pushed along the channel (x)."""
+    b = rigid.make_backend(name, gravity=(0, 0, 0), dt=DT)
+    b.add_box(BoxSpec(size=(41, 0.2, 2.0), center=(20.5, -0.1, 1.0), fixed=True, name="wall"))
+    body = b.add_box(BoxSpec(center=(10.25, 0.25, 1.0), name="b0",
+                             **dict(BLOCK, size=(0.5, 0.5, 0.5), mass=MASS)))
+    for _ in range(20):
+        b.apply_wrench(body, (0, -MASS * G, 0), (0, 0, 0))
+        b.step()
+    return b, body
+
+
 SCENES = [("floor", block_on_floor, (0, 0, 0), 0), ("contact", block_on_block, (0, 0, 0), 0),
-          ("contact", block_against_wall, (-MASS * G, 0, 0), 1)]
+          ("contact", block_against_wall, (-MASS * G, 0, 0), 1),
+          ("contact", cube_against_side_wall, (0, -MASS * G, 0), 0)]
 FRICTION_CASES = [pytest.param(name, make, press, axis, id=f"{name}-{make.__name__}")
                   for feature, make, press, axis in SCENES for name in backends_with(feature)]
 
@@ -248,3 +265,20 @@ def test_two_pybullet_backends_do_not_share_a_world():
     b.add_box(BoxSpec(center=(3, 0, 5.0), name="extra", **BLOCK))
     a.step()
     assert a.pose(0)[0][2] < 5.0 and b.pose(0)[0][2] == 5.0
+
+
+@pytest.mark.parametrize("name", backends_with("contact"))
+@pytest.mark.parametrize("substeps", [2, 4])
+def test_substeps_keep_wrenches_and_contact_forces(name, substeps):
+    b = rigid.make_backend(name, dt=DT, substeps=substeps)
+    floor(b)
+    body = b.add_box(BoxSpec(center=(10.25, 2.45, 0.25), name="b0", **BLOCK))
+    for _ in range(100):
+        b.step()
+    stack = rigid.contact_stack(b.contacts())
+    assert stack.load_on("floor") == pytest.approx(MASS * G, rel=0.005)
+    free = b.add_box(BoxSpec(center=(0.0, 0.0, 50.0), name="free", **BLOCK))
+    b.apply_wrench(free, (MASS, 0, 0), (0, 0, 0))
+    b.step()
+    assert b.velocity(free)[0][0] == pytest.approx(DT, rel=1e-9)
+    assert b.pose(body)[0][2] == pytest.approx(0.25, abs=1e-4)
