@@ -1,16 +1,34 @@
 """The ``cosim`` command line."""
 
+from __future__ import annotations
+
 import argparse
 import sys
+
+from .cases import PRESETS, resolve
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``cosim`` command."""
     parser = argparse.ArgumentParser(
         prog="cosim",
-        description="Fluid–rigid co-simulation of tsunami bores hitting blocks (MPS + PyBullet).",
-    )
-    parser.add_subparsers(dest="command", metavar="COMMAND")
+        description="Fluid–rigid co-simulation of tsunami bores hitting blocks (MPS + PyBullet).")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    run = sub.add_parser("run", help="run a scene file or a Case (case1..case4)")
+    run.add_argument("scene", help="a scene file (TOML) or case1..case4")
+    run.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a scene key, e.g. numerics.spacing=0.2 or block.b0.density=500")
+    run.add_argument("--out", help="HDF5 output file (default: output.path of the scene)")
+    run.add_argument("--backend", choices=["pybullet", "reference"], help="rigid backend")
+    run.add_argument("--quiet", action="store_true", help="no progress line")
+    plan = sub.add_parser("plan", help="print the effects a scene will simulate and why")
+    plan.add_argument("scene")
+    plan.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    contacts = sub.add_parser("contacts", help="the contact stack at a saved time")
+    contacts.add_argument("file")
+    contacts.add_argument("--time", type=float, required=True)
     return parser
 
 
@@ -21,7 +39,43 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    try:
+        return COMMANDS[args.command](args)
+    except ValueError as err:
+        print(f"cosim: error: {err}", file=sys.stderr)
+        return 2
+
+
+def _run(args) -> int:
+    from .run import run
+    scene = resolve(args.scene, args.preset, args.set)
+    out = args.out or scene.output.path or f"{scene.scene.name}.h5"
+    summary = run(scene, out=out, progress=not args.quiet, backend=args.backend)
+    share = summary.coupling_seconds / summary.wall_seconds if summary.wall_seconds else 0.0
+    print(f"{scene.scene.name}: {summary.steps} steps to t = {summary.time:.3f} s in "
+          f"{summary.wall_seconds:.1f} s ({summary.particles} particles; coupling + rigid "
+          f"{share:.1%}); fluid inside blocks: {summary.inside_blocks}; wrote {out}"
+          + (" (interrupted)" if summary.interrupted else ""))
+    for name, r in summary.simulation.records().items():
+        print(f"  {name}: position {r.position.round(3).tolist()}")
+    return 130 if summary.interrupted else 0
+
+
+def _plan(args) -> int:
+    from .plan import make_plan
+    print(make_plan(resolve(args.scene, args.preset, args.set)).text())
     return 0
+
+
+def _contacts(args) -> int:
+    import rigid
+    from .output import open_run
+    run = open_run(args.file)
+    print(rigid.contact_stack(run.contacts(args.time)).text())
+    return 0
+
+
+COMMANDS = {"run": _run, "plan": _plan, "contacts": _contacts}
 
 
 if __name__ == "__main__":

@@ -33,6 +33,9 @@ class BodyFrames:
         angular_velocity: (B, 3) angular velocity (rad/s).
         needs_force: (B,) bool, bodies whose wrench is wanted (the others are
             skipped: a fixed block needs none).
+        dry_faces: (B, 6) bool, body-frame faces (−x, +x, −y, +y, −z, +z) in
+            contact with something solid: no water there, so they are left out
+            of the pressure force; None means all faces are wet.
     """
 
     center: np.ndarray
@@ -40,6 +43,7 @@ class BodyFrames:
     velocity: np.ndarray
     angular_velocity: np.ndarray
     needs_force: np.ndarray
+    dry_faces: np.ndarray | None = None
 
     @classmethod
     def at_rest(cls, center, needs_force=None) -> "BodyFrames":
@@ -83,7 +87,7 @@ def place_bodies(state, frames: BodyFrames) -> None:
 
 @njit(cache=True, parallel=True)
 def _surface_forces(position, start, index, kind, pressure, body_id, body_area, rotation,
-                    rows, re, half_pitch, dim, force):
+                    dry, rows, re, half_pitch, dim, force):
     """f_i = −p_i a_i − ½ pitch |a_i| ⊙ ∇p_i (body frame), for the surface ``rows``."""
     for q in prange(rows.shape[0]):
         i = rows[q]
@@ -107,10 +111,12 @@ def _surface_forces(position, start, index, kind, pressure, body_id, body_area, 
         grad = np.linalg.solve(g, s) if abs(np.linalg.det(g)) > 1e-300 else np.zeros(3)
         rot = rotation[body_id[i]]
         grad_local = rot.T @ grad
-        f_local = np.empty(3)
+        f_local = np.zeros(3)
         for a in range(3):
-            f_local[a] = (-pressure[i] * body_area[i, a]
-                          - half_pitch * abs(body_area[i, a]) * grad_local[a])
+            area = body_area[i, a]
+            if area == 0.0 or dry[body_id[i], 2 * a + (1 if area > 0 else 0)]:
+                continue
+            f_local[a] = -pressure[i] * area - half_pitch * abs(area) * grad_local[a]
         f_world = rot @ f_local
         for a in range(3):
             force[q, a] = f_world[a]
@@ -118,7 +124,8 @@ def _surface_forces(position, start, index, kind, pressure, body_id, body_area, 
 
 def body_wrenches(state, neighbors, frames: BodyFrames, spacing: float, radius: float,
                   dimension: int) -> tuple[np.ndarray, np.ndarray]:
-    """Net pressure force and torque about each body's centre, world axes.
+    """Net pressure force and torque about each body's centre, world axes
+    (dry faces left out).
 
     Args:
         state: the particle state (pressures solved at its positions).
@@ -142,8 +149,10 @@ def body_wrenches(state, neighbors, frames: BodyFrames, spacing: float, radius: 
     if rows.size == 0:
         return force, torque
     f = np.empty((rows.size, 3))
+    dry = (np.zeros((n_bodies, 6), dtype=np.bool_) if frames.dry_faces is None
+           else np.ascontiguousarray(frames.dry_faces, dtype=np.bool_))
     _surface_forces(state.position, neighbors.start, neighbors.index, state.kind,
-                    state.pressure, state.body_id, state.body_area, frames.rotation, rows,
+                    state.pressure, state.body_id, state.body_area, frames.rotation, dry, rows,
                     radius, 0.5 * spacing, dimension, f)
     ids = state.body_id[rows]
     arm = state.position[rows] - frames.center[ids]

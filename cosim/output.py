@@ -1,0 +1,193 @@
+"""HDF5 output of a run, and the reader users open it with.
+
+Layout (one file per run):
+    /                 attrs: version, scene (resolved TOML), scene_source (as given),
+                      complete (bool)
+    /frames/NNNNNN    attrs: time; datasets position, velocity (N, 3), pressure (N,),
+                      kind (N,) int8, body_id (N,) int32 — gzip-compressed
+    /bodies/NAME      datasets time (S,), position, velocity, angular_velocity,
+                      force, torque (S, 3), orientation (S, 4) — one row per step
+    /contacts         datasets time (S,), offset (S + 1,) into the per-contact
+                      datasets body_a, body_b (names), point, normal,
+                      friction_force (M, 3), normal_force, slip_speed (M,)
+Every frame and step is flushed as it is written, so a killed run keeps them.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+
+import h5py
+import numpy as np
+
+from . import __version__
+from .scene import Scene, scene_from_dict, to_toml
+
+VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
+
+
+def _append(group, name, row):
+    data = group[name]
+    data.resize(data.shape[0] + 1, axis=0)
+    data[-1] = row
+
+
+class RunWriter:
+    """Writes a run as it goes (frames, per-step bodies and contacts)."""
+
+    def __init__(self, path, scene: Scene, body_names: list[str]):
+        self.path = str(path)
+        self.file = h5py.File(self.path, "w")
+        self.file.attrs["version"] = __version__
+        self.file.attrs["scene"] = to_toml(scene)
+        self.file.attrs["scene_source"] = scene.source
+        self.file.attrs["complete"] = False
+        self.frames = self.file.create_group("frames")
+        self.bodies = self.file.create_group("bodies")
+        for name in body_names:
+            g = self.bodies.create_group(name)
+            g.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,))
+            g.create_dataset("orientation", (0, 4), maxshape=(None, 4), chunks=(1024, 4))
+            for v in VECTORS:
+                g.create_dataset(v, (0, 3), maxshape=(None, 3), chunks=(1024, 3))
+        c = self.file.create_group("contacts")
+        c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,))
+        c.create_dataset("offset", data=np.zeros(1, dtype=np.int64), maxshape=(None,),
+                         chunks=(1024,))
+        text = h5py.string_dtype()
+        for name, shape, dtype in (("body_a", (), text), ("body_b", (), text),
+                                   ("point", (3,), "f8"), ("normal", (3,), "f8"),
+                                   ("friction_force", (3,), "f8"), ("normal_force", (), "f8"),
+                                   ("slip_speed", (), "f8")):
+            c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype,
+                             chunks=(1024, *shape))
+
+    def frame(self, time: float, state) -> None:
+        """Write the particles at ``time`` (s)."""
+        g = self.frames.create_group(f"{len(self.frames):06d}")
+        g.attrs["time"] = time
+        for name in ("position", "velocity", "pressure", "kind", "body_id"):
+            g.create_dataset(name, data=getattr(state, name), compression="gzip",
+                             compression_opts=4)
+        self.file.flush()
+
+    def step(self, time: float, records: dict, contacts: list) -> None:
+        """Write one step's block records and contacts."""
+        for name, r in records.items():
+            g = self.bodies[name]
+            _append(g, "time", time)
+            _append(g, "orientation", r.orientation)
+            for v in VECTORS:
+                _append(g, v, getattr(r, v))
+        c = self.file["contacts"]
+        _append(c, "time", time)
+        start = c["offset"][-1]
+        _append(c, "offset", start + len(contacts))
+        if contacts:
+            n = start + len(contacts)
+            for name in ("body_a", "body_b", "point", "normal", "friction_force",
+                         "normal_force", "slip_speed"):
+                c[name].resize(n, axis=0)
+                c[name][start:n] = [getattr(k, name) for k in contacts]
+        self.file.flush()
+
+    def close(self, complete: bool) -> None:
+        """Mark the run complete (or not) and close the file."""
+        if self.file:
+            self.file.attrs["complete"] = complete
+            self.file.close()
+            self.file = None
+
+
+@dataclass
+class Frame:
+    """The particles at one saved time."""
+
+    time: float
+    position: np.ndarray
+    velocity: np.ndarray
+    pressure: np.ndarray
+    kind: np.ndarray
+    body_id: np.ndarray
+
+
+@dataclass
+class BodyHistory:
+    """Per-step history of one block (world axes)."""
+
+    time: np.ndarray
+    position: np.ndarray
+    orientation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+
+
+class Run:
+    """A run read back from its HDF5 file (see :func:`open_run`)."""
+
+    def __init__(self, path):
+        self.path = str(path)
+        try:
+            self._file = h5py.File(self.path, "r")
+        except (OSError, FileNotFoundError) as err:
+            raise ValueError(f"{self.path}: not a readable run file ({err})") from None
+        f = self._file
+        if "frames" not in f or "bodies" not in f:
+            raise ValueError(f"{self.path}: not a cosim run file (no frames/bodies)")
+        self.scene = scene_from_dict(tomllib.loads(f.attrs["scene"]),
+                                     source=f.attrs["scene_source"])
+        keys = sorted(f["frames"])
+        self._frames = keys
+        self.times = np.array([f["frames"][k].attrs["time"] for k in keys])
+        self.body_names = list(f["bodies"])
+        self.complete = bool(f.attrs["complete"])
+
+    def _check_time(self, t, times):
+        if len(times) == 0 or t < times[0] - 1e-9 or t > times[-1] + 1e-9:
+            span = f"[{times[0]:.4g}, {times[-1]:.4g}] s" if len(times) else "nothing"
+            raise ValueError(f"time {t} s is outside the run ({span})")
+
+    def frame(self, t: float) -> Frame:
+        """The saved frame nearest ``t`` (s)."""
+        self._check_time(t, self.times)
+        g = self._file["frames"][self._frames[int(np.argmin(np.abs(self.times - t)))]]
+        return Frame(float(g.attrs["time"]), *(g[n][()] for n in
+                                               ("position", "velocity", "pressure", "kind",
+                                                "body_id")))
+
+    def body(self, name: str) -> BodyHistory:
+        """The per-step history of block ``name``."""
+        if name not in self.body_names:
+            raise ValueError(f"no block '{name}' in this run ({', '.join(self.body_names)})")
+        g = self._file["bodies"][name]
+        return BodyHistory(g["time"][()], g["position"][()], g["orientation"][()],
+                           g["velocity"][()], g["angular_velocity"][()], g["force"][()],
+                           g["torque"][()])
+
+    def contacts(self, t: float) -> list:
+        """The contacts at the step nearest ``t`` (s)."""
+        import rigid
+        c = self._file["contacts"]
+        times = c["time"][()]
+        self._check_time(t, times)
+        k = int(np.argmin(np.abs(times - t)))
+        a, b = c["offset"][k], c["offset"][k + 1]
+        return [rigid.Contact(_text(c["body_a"][i]), _text(c["body_b"][i]), c["point"][i],
+                              c["normal"][i], float(c["normal_force"][i]),
+                              c["friction_force"][i], float(c["slip_speed"][i]))
+                for i in range(a, b)]
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _text(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def open_run(path) -> Run:
+    """Open a run file for reading: frames, bodies and contacts by time."""
+    return Run(path)

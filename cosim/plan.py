@@ -1,0 +1,98 @@
+"""The effect plan: a scene compiled into the stages it needs (simulate only what
+the scene calls for). A stage that is off is not built, and its module is not
+imported: a scene without dynamic blocks never imports pybullet."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .scene import Scene
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One effect: ``on`` whether it is simulated, ``reason`` one line why (not)."""
+
+    name: str
+    on: bool
+    reason: str
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The stages of a scene, in the order they run."""
+
+    stages: tuple[Stage, ...]
+
+    def has(self, name: str) -> bool:
+        """Whether the stage ``name`` is on."""
+        return any(s.name == name and s.on for s in self.stages)
+
+    def text(self) -> str:
+        """One line per stage: on/off, name, reason."""
+        width = max(len(s.name) for s in self.stages)
+        return "\n".join(f"[{'x' if s.on else ' '}] {s.name:<{width}}  {s.reason}"
+                         for s in self.stages)
+
+
+def _pairs_with_kinetic_friction(scene: Scene) -> list[str]:
+    """Names of the surface pairs a dynamic block can touch with μs ≠ μd."""
+    ch = scene.channel
+    surfaces = [("channel", ch.static_friction, ch.dynamic_friction)]
+    surfaces += [(b.name, b.static_friction, b.dynamic_friction) for b in scene.block]
+    out = []
+    for block in scene.dynamic_blocks:
+        for name, mu_s, mu_d in surfaces:
+            if name == block.name:
+                continue
+            pair_s = math.sqrt(block.static_friction * mu_s)
+            pair_d = math.sqrt(block.dynamic_friction * mu_d)
+            if pair_s - pair_d > 1e-12:
+                out.append(f"{block.name}–{name}")
+    return out
+
+
+def make_plan(scene: Scene) -> Plan:
+    """Compile a (validated) scene into its stages."""
+    wet = bool(scene.water) or scene.inflow is not None
+    dim = scene.dimension
+    dynamic = [b.name for b in scene.dynamic_blocks]
+    fixed = [b.name for b in scene.block if b.motion == "fixed"]
+    stages = [
+        Stage(f"fluid-{dim}d", wet, f"MPS in {dim}D with {len(scene.water)} water box(es)"
+              if wet else "no [[water]] and no [inflow]: a dry scene, no fluid solver"),
+        Stage("viscosity", wet and scene.fluid.viscosity > 0,
+              f"μ = {scene.fluid.viscosity} Pa·s" if scene.fluid.viscosity > 0
+              else "viscosity is 0: no viscous term"),
+        Stage("inflow", scene.inflow is not None,
+              (f"x = {scene.inflow.x} m keeps receiving {scene.inflow.depth} m at "
+               f"{scene.inflow.velocity} m/s") if scene.inflow else "no [inflow] table"),
+        Stage("fixed-blocks", bool(fixed), (f"{', '.join(fixed)}: boundary particles only, "
+                                            "no rigid dynamics") if fixed else "no fixed block"),
+        Stage("fixed-block-forces", wet and bool(fixed) and scene.numerics.fixed_block_forces,
+              "numerics.fixed_block_forces: the load on the fixed blocks is recorded"
+              if scene.numerics.fixed_block_forces and fixed
+              else "fixed blocks need no force (numerics.fixed_block_forces = false)"),
+        Stage("body-forces", wet and bool(dynamic),
+              f"pressure force and torque on {', '.join(dynamic)}" if dynamic and wet
+              else ("no dynamic block" if not dynamic else "no fluid to push the blocks")),
+        Stage("uplift", wet and bool(dynamic) and scene.numerics.uplift,
+              ("faces in contact feel the surrounding water pressure"
+               if wet and dynamic else "no dynamic block in water")
+              if scene.numerics.uplift else "numerics.uplift = false: faces in contact feel "
+                                            "no water"),
+        Stage(f"rigid-{scene.rigid.backend}", bool(dynamic),
+              (f"{len(dynamic)} dynamic block(s), {scene.rigid.substeps} substep(s)")
+              if dynamic else "no dynamic block: no rigid engine"),
+    ]
+    kinetic = _pairs_with_kinetic_friction(scene)
+    if not dynamic:
+        why = "no dynamic block"
+    elif kinetic:
+        shown = ", ".join(kinetic[:3]) + (", …" if len(kinetic) > 3 else "")
+        why = f"μs ≠ μd on {len(kinetic)} pair(s): {shown}"
+    else:
+        why = "μs = μd on every pair: Bullet's Coulomb friction is exact"
+    stages.append(Stage("kinetic-friction", bool(dynamic) and bool(kinetic), why))
+    return Plan(tuple(stages))

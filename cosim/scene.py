@@ -1,0 +1,434 @@
+"""Scenes: the TOML contract of DESIGN.md as Python dataclasses, with validation.
+
+A scene is validated as a whole before any particle is made; every problem
+raises :class:`SceneError` naming the key (``block[1].center``,
+``numerics.spacing`` …). ``load_scene`` reads TOML; ``Scene`` can be built and
+changed from Python alone (``dataclasses.replace`` or :func:`override`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import tomllib
+from dataclasses import dataclass, field, fields
+
+import fluid
+
+Vector = tuple[float, float, float]
+
+
+class SceneError(ValueError):
+    """An invalid scene; the message starts with the offending key."""
+
+
+@dataclass(frozen=True)
+class SceneInfo:
+    """[scene]: name; dimension 2 (x–z plane) or 3; end_time (s)."""
+
+    name: str = "scene"
+    dimension: int = 3
+    end_time: float = 5.5
+
+
+#: fluid.Settings keys a scene may set in [numerics] (the physical ones come from [fluid])
+NUMERIC_KEYS = tuple(f.name for f in fields(fluid.Settings)
+                     if f.name not in ("dimension", "density", "viscosity", "gravity"))
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """[numerics]: the step ``dt`` (s), the uplift model of contact faces,
+    ``fixed_block_forces`` (also compute the fluid wrench on fixed blocks, to
+    record the load they take), and any :class:`fluid.Settings` key (spacing, courant, pressure_source,
+    solver_tolerance, …) with its documented default."""
+
+    dt: float = 0.005
+    uplift: bool = True
+    fixed_block_forces: bool = False
+    fluid: dict = field(default_factory=dict)
+
+    @property
+    def spacing(self) -> float:
+        """l0 (m)."""
+        return self.fluid.get("spacing", fluid.Settings().spacing)
+
+
+@dataclass(frozen=True)
+class FluidProps:
+    """[fluid]: density (kg/m³), dynamic viscosity (Pa·s), gravity (m/s²)."""
+
+    density: float = 1000.0
+    viscosity: float = 0.001
+    gravity: Vector = (0.0, 0.0, -9.81)
+
+
+@dataclass(frozen=True)
+class Channel:
+    """[channel]: an open-top box, floor at z = 0, walls ``height`` tall (m)."""
+
+    length: float = 41.0
+    width: float = 5.0
+    height: float = 2.0
+    static_friction: float = 0.4
+    dynamic_friction: float = 0.3
+
+
+@dataclass(frozen=True)
+class Water:
+    """[[water]]: a box of fluid (m) with a velocity (m/s); boxes are unioned."""
+
+    min: Vector
+    max: Vector
+    velocity: Vector = (0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class InflowSpec:
+    """[inflow]: the plane x (m) keeps receiving ``depth`` (m) at ``velocity`` (m/s)."""
+
+    x: float = 0.0
+    depth: float = 1.0
+    velocity: float = 2.5
+
+
+@dataclass(frozen=True)
+class Block:
+    """[[block]]: a concrete block, ``motion`` "dynamic" or "fixed"."""
+
+    name: str
+    size: Vector
+    center: Vector
+    density: float = 2300.0
+    motion: str = "dynamic"
+    static_friction: float = 0.4
+    dynamic_friction: float = 0.3
+
+
+@dataclass(frozen=True)
+class RigidSpec:
+    """[rigid]: backend "pybullet" or "reference"; rigid substeps per step."""
+
+    backend: str = "pybullet"
+    substeps: int = 1
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """[output]: HDF5 path; frame interval ``every`` (s)."""
+
+    path: str = ""
+    every: float = 0.1
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A whole scene; see DESIGN.md for the TOML form."""
+
+    scene: SceneInfo = SceneInfo()
+    numerics: Numerics = Numerics()
+    fluid: FluidProps = FluidProps()
+    channel: Channel = Channel()
+    water: tuple[Water, ...] = ()
+    inflow: InflowSpec | None = None
+    block: tuple[Block, ...] = ()
+    rigid: RigidSpec = RigidSpec()
+    output: OutputSpec = OutputSpec()
+    source: str = field(default="", compare=False)
+
+    @property
+    def dimension(self) -> int:
+        return self.scene.dimension
+
+    @property
+    def dynamic_blocks(self) -> tuple[Block, ...]:
+        return tuple(b for b in self.block if b.motion == "dynamic")
+
+    def fluid_settings(self) -> fluid.Settings:
+        """The :class:`fluid.Settings` of this scene."""
+        return fluid.Settings(dimension=self.dimension, density=self.fluid.density,
+                              viscosity=self.fluid.viscosity, gravity=self.fluid.gravity,
+                              **self.numerics.fluid)
+
+
+# ------------------------------------------------------------------ parsing
+def _number(value, key, integer=False):
+    ok = isinstance(value, int) if integer else isinstance(value, (int, float))
+    if isinstance(value, bool) or not ok or not math.isfinite(value):
+        raise SceneError(f"{key}: must be {'an integer' if integer else 'a number'} "
+                         f"(got {value!r})")
+    return int(value) if integer else float(value)
+
+
+def _vector(value, key):
+    if not isinstance(value, (list, tuple)) or len(value) != 3:
+        raise SceneError(f"{key}: must be three numbers (got {value!r})")
+    return tuple(_number(v, f"{key}[{k}]") for k, v in enumerate(value))
+
+
+def _convert(value, annotation: str, key: str):
+    if annotation == "float":
+        return _number(value, key)
+    if annotation == "int":
+        return _number(value, key, integer=True)
+    if annotation == "bool":
+        if not isinstance(value, bool):
+            raise SceneError(f"{key}: must be true or false (got {value!r})")
+        return value
+    if annotation == "str":
+        if not isinstance(value, str):
+            raise SceneError(f"{key}: must be a string (got {value!r})")
+        return value
+    if annotation == "Vector":
+        return _vector(value, key)
+    raise AssertionError(annotation)
+
+
+def _section(cls, table, key):
+    if not isinstance(table, dict):
+        raise SceneError(f"{key}: must be a table (got {table!r})")
+    known = {f.name: f for f in fields(cls)}
+    values = {}
+    for name, value in table.items():
+        if name not in known:
+            raise SceneError(f"{key}.{name}: unknown key (known: {', '.join(known)})")
+        values[name] = _convert(value, known[name].type, f"{key}.{name}")
+    missing = [f.name for f in fields(cls) if f.name not in values
+               and f.default is dataclasses.MISSING]
+    if missing:
+        raise SceneError(f"{key}.{missing[0]}: required")
+    return cls(**values)
+
+
+def _numerics(table):
+    if not isinstance(table, dict):
+        raise SceneError(f"numerics: must be a table (got {table!r})")
+    table = dict(table)
+    own = {}
+    for name, kind in (("dt", "float"), ("uplift", "bool"), ("fixed_block_forces", "bool")):
+        if name in table:
+            own[name] = _convert(table.pop(name), kind, f"numerics.{name}")
+    defaults = {f.name: f.default for f in fields(fluid.Settings)}
+    settings = {}
+    for name, value in table.items():
+        if name not in NUMERIC_KEYS:
+            raise SceneError(f"numerics.{name}: unknown key (known: dt, uplift, "
+                             f"fixed_block_forces, {', '.join(NUMERIC_KEYS)})")
+        default = defaults[name]
+        if isinstance(default, bool):
+            settings[name] = _convert(value, "bool", f"numerics.{name}")
+        elif isinstance(default, int):
+            settings[name] = _convert(value, "int", f"numerics.{name}")
+        elif isinstance(default, str):
+            settings[name] = _convert(value, "str", f"numerics.{name}")
+        elif value is not None:
+            settings[name] = _convert(value, "float", f"numerics.{name}")
+    return Numerics(fluid=settings, **own)
+
+
+TABLES = ("scene", "numerics", "fluid", "channel", "water", "inflow", "block", "rigid",
+          "output")
+
+
+def scene_from_dict(data: dict, source: str = "") -> Scene:
+    """Build and validate a Scene from parsed TOML."""
+    for name in data:
+        if name not in TABLES:
+            raise SceneError(f"{name}: unknown table (known: {', '.join(TABLES)})")
+
+    def array(name, cls):
+        items = data.get(name, [])
+        if not isinstance(items, list):
+            raise SceneError(f"{name}: must be an array of tables ([[{name}]])")
+        return tuple(_section(cls, item, f"{name}[{k}]") for k, item in enumerate(items))
+
+    scene = Scene(
+        scene=_section(SceneInfo, data.get("scene", {}), "scene"),
+        numerics=_numerics(data.get("numerics", {})),
+        fluid=_section(FluidProps, data.get("fluid", {}), "fluid"),
+        channel=_section(Channel, data.get("channel", {}), "channel"),
+        water=array("water", Water),
+        inflow=(_section(InflowSpec, data["inflow"], "inflow") if "inflow" in data else None),
+        block=array("block", Block),
+        rigid=_section(RigidSpec, data.get("rigid", {}), "rigid"),
+        output=_section(OutputSpec, data.get("output", {}), "output"),
+        source=source,
+    )
+    validate(scene)
+    return scene
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a scene file (TOML)."""
+    text = pathlib.Path(path).read_text()
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path}: not valid TOML: {err}") from None
+    return scene_from_dict(data, source=text)
+
+
+# --------------------------------------------------------------- validation
+def _positive(value, key):
+    if not value > 0:
+        raise SceneError(f"{key}: must be > 0 (got {value!r})")
+
+
+def _axes(scene):
+    return (0, 2) if scene.dimension == 2 else (0, 1, 2)
+
+
+def block_bounds(block: Block, dimension: int):
+    """(lo, hi) corners of a block (m)."""
+    lo = [c - s / 2 for c, s in zip(block.center, block.size)]
+    hi = [c + s / 2 for c, s in zip(block.center, block.size)]
+    return lo, hi
+
+
+def validate(scene: Scene) -> None:
+    """Raise SceneError naming the first problem of the scene."""
+    if scene.scene.dimension not in (2, 3):
+        raise SceneError(f"scene.dimension: must be 2 or 3 (got {scene.scene.dimension})")
+    _positive(scene.scene.end_time, "scene.end_time")
+    _positive(scene.numerics.dt, "numerics.dt")
+    try:
+        settings = scene.fluid_settings()
+    except ValueError as err:
+        raise SceneError(f"numerics/fluid: {err}") from None
+    ch = scene.channel
+    for name in ("length", "width", "height"):
+        _positive(getattr(ch, name), f"channel.{name}")
+    _friction(ch.static_friction, ch.dynamic_friction, "channel")
+    size = (ch.length, ch.width, ch.height)
+    axes = _axes(scene)
+    eps = 1e-9
+    for k, w in enumerate(scene.water):
+        for a in axes:
+            if w.max[a] <= w.min[a]:
+                raise SceneError(f"water[{k}].max: must exceed water[{k}].min on every axis")
+            if w.min[a] < -eps or w.max[a] > size[a] + eps:
+                raise SceneError(f"water[{k}]: outside the channel [0, {size[a]}] on axis "
+                                 f"{'xyz'[a]}")
+    if scene.inflow is not None:
+        _positive(scene.inflow.depth, "inflow.depth")
+        _positive(scene.inflow.velocity, "inflow.velocity")
+        if scene.inflow.depth > ch.height:
+            raise SceneError("inflow.depth: deeper than the channel walls")
+    names = set()
+    for k, b in enumerate(scene.block):
+        key = f"block[{k}]"
+        if b.name in names:
+            raise SceneError(f"{key}.name: '{b.name}' used twice")
+        names.add(b.name)
+        for a in axes:
+            _positive(b.size[a], f"{key}.size")
+            if b.size[a] < 3 * settings.spacing - eps:
+                raise SceneError(f"{key}.size: {b.size[a]} m is fewer than 3 particles across "
+                                 f"at spacing {settings.spacing} m")
+        _positive(b.density, f"{key}.density")
+        if b.motion not in ("dynamic", "fixed"):
+            raise SceneError(f"{key}.motion: must be 'dynamic' or 'fixed' (got {b.motion!r})")
+        _friction(b.static_friction, b.dynamic_friction, key)
+        lo, hi = block_bounds(b, scene.dimension)
+        for a in axes:
+            if lo[a] < -eps or hi[a] > size[a] + eps:
+                raise SceneError(f"{key}.center: the block leaves the channel on axis "
+                                 f"{'xyz'[a]}")
+        for j, other in enumerate(scene.block[:k]):
+            olo, ohi = block_bounds(other, scene.dimension)
+            if all(min(hi[a], ohi[a]) - max(lo[a], olo[a]) > eps for a in axes):
+                raise SceneError(f"{key}: overlaps block[{j}] ('{other.name}')")
+    if scene.rigid.backend not in ("pybullet", "reference"):
+        raise SceneError(f"rigid.backend: must be 'pybullet' or 'reference' "
+                         f"(got {scene.rigid.backend!r})")
+    if scene.rigid.substeps < 1:
+        raise SceneError(f"rigid.substeps: must be >= 1 (got {scene.rigid.substeps})")
+    _positive(scene.output.every, "output.every")
+
+
+def _friction(mu_s, mu_d, key):
+    if mu_s < 0:
+        raise SceneError(f"{key}.static_friction: must be >= 0 (got {mu_s})")
+    if mu_d < 0:
+        raise SceneError(f"{key}.dynamic_friction: must be >= 0 (got {mu_d})")
+    if mu_d > mu_s:
+        raise SceneError(f"{key}.dynamic_friction: {mu_d} exceeds static_friction {mu_s}")
+
+
+# ---------------------------------------------------------------- overrides
+def override(scene: Scene, assignments: list[str]) -> Scene:
+    """Apply ``table.key=value`` overrides (TOML values; ``block.NAME.key`` for a
+    block, ``water.K.key`` for a water box) and validate the result."""
+    data = to_dict(scene)
+    for item in assignments:
+        if "=" not in item:
+            raise SceneError(f"--set {item!r}: expected key=value")
+        path, text = item.split("=", 1)
+        try:
+            value = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = text
+        parts = path.strip().split(".")
+        target = data
+        if parts[0] in ("block", "water") and len(parts) == 3:
+            items = data.get(parts[0], [])
+            match = [t for k, t in enumerate(items)
+                     if str(k) == parts[1] or t.get("name") == parts[1]]
+            if not match:
+                raise SceneError(f"--set {path}: no {parts[0]} '{parts[1]}'")
+            target, parts = match[0], parts[2:]
+        elif len(parts) == 2:
+            target = data.setdefault(parts[0], {})
+            parts = parts[1:]
+        else:
+            raise SceneError(f"--set {path}: expected table.key")
+        target[parts[0]] = value
+    return scene_from_dict(data, source=scene.source)
+
+
+def to_dict(scene: Scene) -> dict:
+    """The scene as TOML-shaped data (what ``scene_from_dict`` reads)."""
+    out = {}
+    for f in fields(scene):
+        if f.name == "source":
+            continue
+        value = getattr(scene, f.name)
+        if value is None:
+            continue
+        if f.name == "numerics":
+            out[f.name] = {"dt": value.dt, "uplift": value.uplift,
+                           "fixed_block_forces": value.fixed_block_forces, **value.fluid}
+        elif isinstance(value, tuple):
+            out[f.name] = [dataclasses.asdict(v) for v in value]
+        else:
+            out[f.name] = dataclasses.asdict(value)
+    for table in out.values():
+        for item in (table if isinstance(table, list) else [table]):
+            for k, v in list(item.items()):
+                if isinstance(v, tuple):
+                    item[k] = list(v)
+    return out
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} as TOML")
+
+
+def to_toml(scene: Scene) -> str:
+    """The scene, every setting resolved, as TOML text that :func:`load_scene` reads."""
+    lines = []
+    for name, table in to_dict(scene).items():
+        for item in (table if isinstance(table, list) else [table]):
+            lines.append(f"[[{name}]]" if isinstance(table, list) else f"[{name}]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in item.items() if v is not None]
+            lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,190 @@
+"""The coupling loop (SPEC §3): fluid step → block wrenches → rigid step → poses.
+
+Each step of ``numerics.dt``: every dynamic block's particles are placed at its
+pose with its rigid velocity; the fluid advances (Courant substeps inside); the
+time-averaged pressure force and torque of each dynamic block, plus the uplift
+on its faces in contact (default on), go to the rigid backend, which advances
+``dt`` in its own substeps; the new poses are read back. A scene with no dynamic
+block builds no rigid world and imports no pybullet; a dry scene builds no fluid.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+import fluid
+from fluid import Kind
+from rigid.rotation import matrix as rotation_matrix
+
+from .build import block_center, block_size, face_geometry, face_index, fluid_system, rigid_world
+from .plan import Plan, make_plan
+from .scene import Scene
+
+
+@dataclass
+class BlockRecord:
+    """One step of one block: pose, velocity and the fluid wrench (world axes)."""
+
+    position: np.ndarray
+    orientation: np.ndarray
+    velocity: np.ndarray
+    angular_velocity: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+
+
+@dataclass
+class StepReport:
+    """What one coupled step did."""
+
+    time: float
+    substeps: int
+    iterations: int
+    particles: int
+    blocks: dict = field(default_factory=dict)
+
+
+class Simulation:
+    """A scene built and ready to step. ``backend`` overrides ``rigid.backend``."""
+
+    def __init__(self, scene: Scene, backend: str | None = None):
+        if backend is not None:
+            scene = replace(scene, rigid=replace(scene.rigid, backend=backend))
+        self.scene = scene
+        self.plan: Plan = make_plan(scene)
+        self.time = 0.0
+        self.steps = 0
+        self.blocks = list(scene.block)
+        self.dynamic = [k for k, b in enumerate(self.blocks) if b.motion == "dynamic"]
+        self.settings = scene.fluid_settings()
+        self.state = self.solver = None
+        if self.plan.has(f"fluid-{scene.dimension}d"):
+            self.state, self.solver = fluid_system(scene, self.settings)
+        self.rigid = None
+        self.handles = {}
+        if self.plan.has(f"rigid-{scene.rigid.backend}"):
+            self.rigid, self.handles = rigid_world(scene, self.plan.has("kinetic-friction"))
+        n = len(self.blocks)
+        centers = np.array([block_center(scene, b) for b in self.blocks]).reshape(n, 3)
+        forces_on = {"dynamic": self.plan.has("body-forces"),
+                     "fixed": self.plan.has("fixed-block-forces")}
+        needs = np.array([forces_on[b.motion] for b in self.blocks], dtype=bool)
+        self.frames = fluid.BodyFrames.at_rest(centers, needs)
+        self.frames.dry_faces = np.zeros((n, 6), dtype=bool)
+        self.orientation = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        self.coupling_seconds = 0.0
+        self.last_force = np.zeros((n, 3))
+        self.last_torque = np.zeros((n, 3))
+
+    # ------------------------------------------------------------- one step
+    def step(self) -> StepReport:
+        """One coupled step of ``numerics.dt``."""
+        dt = self.scene.numerics.dt
+        substeps = iterations = 0
+        if self.solver is not None:
+            started = time.perf_counter()
+            if self.dynamic:
+                fluid.place_bodies(self.state, self.frames)
+            self.coupling_seconds += time.perf_counter() - started
+            info = self.solver.advance(self.state, dt, self.frames)
+            substeps = info.substeps
+            iterations = sum(s.iterations for s in info.steps)
+            self.last_force, self.last_torque = info.force, info.torque
+            if self.plan.has("uplift"):
+                started = time.perf_counter()
+                self._add_uplift()
+                self.coupling_seconds += time.perf_counter() - started
+        if self.rigid is not None:
+            started = time.perf_counter()
+            for k in self.dynamic:
+                self.rigid.apply_wrench(self.handles[self.blocks[k].name], self.last_force[k],
+                                        self.last_torque[k])
+            self.rigid.step()
+            self._read_poses()
+            self.coupling_seconds += time.perf_counter() - started
+        self.time += dt
+        self.steps += 1
+        return StepReport(self.time, substeps, iterations,
+                          0 if self.state is None else self.state.size, self.records())
+
+    def _read_poses(self) -> None:
+        """Block poses and velocities from the rigid world; dry faces from its contacts."""
+        f = self.frames
+        index = {}
+        for k in self.dynamic:
+            name = self.blocks[k].name
+            index[name] = k
+            pos, quat = self.rigid.pose(self.handles[name])
+            vel, omega = self.rigid.velocity(self.handles[name])
+            if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
+                raise fluid.SimulationError(f"block '{name}' pose is not finite", self.steps + 1,
+                                            self.time, -1, pos)
+            f.center[k], f.rotation[k] = pos, rotation_matrix(quat)
+            self.orientation[k] = quat
+            f.velocity[k], f.angular_velocity[k] = vel, omega
+        f.dry_faces[:] = False
+        for c in self.rigid.contacts():
+            for name, normal in ((c.body_a, -c.normal), (c.body_b, c.normal)):
+                if name in index:
+                    k = index[name]
+                    f.dry_faces[k, face_index(f.rotation[k], normal)] = True
+
+    def _add_uplift(self) -> None:
+        """Dry faces feel the pressure of the water around their edges (SPEC §3)."""
+        f = self.frames
+        s = self.state
+        wet = s.kind == Kind.FLUID
+        gravity = np.asarray(self.scene.fluid.gravity)
+        rho = self.scene.fluid.density
+        l0 = self.settings.spacing
+        for k in self.dynamic:
+            size = block_size(self.scene, self.blocks[k])
+            for face in np.flatnonzero(f.dry_faces[k]):
+                offset, normal, area = face_geometry(size, face)
+                rot = f.rotation[k]
+                centre = f.center[k] + rot @ offset
+                n_world = rot @ normal
+                local = (s.position[wet] - centre) @ rot
+                axis = face // 2
+                near = np.abs(local[:, axis]) < 1.5 * l0
+                for a in range(3):
+                    if a != axis and (a != 1 or self.scene.dimension == 3):
+                        near &= np.abs(local[:, a]) < 0.5 * size[a] + 2.0 * l0
+                if not near.any():
+                    continue
+                rows = np.flatnonzero(wet)[near]
+                p_face = np.mean(s.pressure[rows] + rho * (centre - s.position[rows]) @ gravity)
+                force = -max(p_face, 0.0) * area * n_world
+                self.last_force[k] += force
+                self.last_torque[k] += np.cross(centre - f.center[k], force)
+
+    def records(self) -> dict:
+        """The current :class:`BlockRecord` of every block, by name."""
+        f = self.frames
+        out = {}
+        for k, b in enumerate(self.blocks):
+            out[b.name] = BlockRecord(f.center[k].copy(), self.orientation[k].copy(),
+                                      f.velocity[k].copy(),
+                                      f.angular_velocity[k].copy(), self.last_force[k].copy(),
+                                      self.last_torque[k].copy())
+        return out
+
+    def particles_inside_blocks(self) -> int:
+        """FLUID particles deeper than half a spacing inside any block."""
+        if self.state is None:
+            return 0
+        s = self.state
+        pos = s.position[s.kind == Kind.FLUID]
+        count = 0
+        margin = 0.5 * self.settings.spacing
+        for k, b in enumerate(self.blocks):
+            half = 0.5 * block_size(self.scene, b) - margin
+            local = np.abs((pos - self.frames.center[k]) @ self.frames.rotation[k])
+            inside = np.all(local[:, [0, 2]] < half[[0, 2]], axis=1)
+            if self.scene.dimension == 3:
+                inside &= local[:, 1] < half[1]
+            count += int(inside.sum())
+        return count

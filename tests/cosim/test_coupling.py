@@ -1,0 +1,73 @@
+"""Coupling invariants (SPEC §3): Archimedes, floating, resting loads with and
+without uplift, and the backend swap."""
+
+import numpy as np
+import pytest
+
+import rigid
+from fluid import Kind
+from cosim.simulation import Simulation
+
+from .scenes import tank_with_block
+
+RHO_G = 1000.0 * 9.81
+SIDE = 0.5
+VOLUME = SIDE * SIDE  # per metre of width (2D)
+
+
+def averaged(sim, steps, after, value):
+    out = []
+    for _ in range(steps):
+        sim.step()
+        if sim.time > after:
+            out.append(value(sim))
+    return np.mean(out, axis=0)
+
+
+def test_fixed_submerged_block_feels_archimedes():
+    sim = Simulation(tank_with_block(1.2, 0.5, motion="fixed", fixed_forces=True))
+    assert sim.rigid is None
+    force = averaged(sim, 400, 0.3, lambda s: s.last_force[0])
+    assert force[2] == pytest.approx(RHO_G * VOLUME, rel=0.05)
+
+
+@pytest.mark.parametrize("uplift,expected", [(True, (2300.0 - 1000.0) * 9.81 * VOLUME),
+                                             (False, 2300.0 * 9.81 * VOLUME)])
+def test_resting_block_presses_on_the_floor(uplift, expected):
+    # water exactly as deep as the block: its top face is dry
+    sim = Simulation(tank_with_block(SIDE, SIDE / 2, uplift=uplift))
+    load = averaged(sim, 400, 0.3,
+                    lambda s: rigid.contact_stack(s.rigid.contacts()).load_on("floor"))
+    assert load == pytest.approx(expected, rel=0.05)
+
+
+def water_level(sim):
+    """Free-surface height (m) away from the block: the top particles' upper edge."""
+    st = sim.state
+    wet = st.kind == Kind.FLUID
+    tops = [st.position[wet & (np.abs(st.position[:, 0] - x) < 0.025), 2].max()
+            for x in np.r_[np.arange(0.4, 0.9, 0.05), np.arange(2.1, 2.6, 0.05)]]
+    return float(np.mean(tops)) + 0.025
+
+
+def test_light_box_settles_half_submerged():
+    # 0.6 × 0.3 m at density 500, dropped from a draught of 0.10 m; it settles at
+    # 0.15 m (B > √3 H keeps it upright: a square box this light floats tilted)
+    sim = Simulation(tank_with_block(1.0, 1.05, density=500.0, size=0.6, height=0.3,
+                                     end_time=3.0))
+    draught = averaged(sim, 1500, 1.0,
+                       lambda s: water_level(s) - (s.frames.center[0][2] - 0.15))
+    assert draught == pytest.approx(0.15, rel=0.05)
+    assert abs(sim.orientation[0][1]) < 0.02
+
+
+def test_backends_agree_on_a_resting_block():
+    def settle(backend):
+        sim = Simulation(tank_with_block(SIDE, SIDE / 2), backend=backend)
+        for _ in range(200):
+            sim.step()
+        return sim.frames.center[0].copy(), sim.last_force[0].copy()
+
+    (p_bullet, f_bullet), (p_ref, f_ref) = settle("pybullet"), settle("reference")
+    assert np.allclose(p_bullet, p_ref, atol=1e-3)
+    assert np.allclose(f_bullet, f_ref, rtol=0.05, atol=0.05 * RHO_G * VOLUME)

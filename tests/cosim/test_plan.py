@@ -1,0 +1,46 @@
+"""The effect plan: only what a scene calls for is built, and pybullet stays away."""
+
+import subprocess
+import sys
+
+from cosim.cases import resolve
+from cosim.plan import make_plan
+from cosim.scene import scene_from_dict
+
+
+def on(plan):
+    return {s.name for s in plan.stages if s.on}
+
+
+def test_plan_of_each_case():
+    assert on(make_plan(resolve("case1"))) == {"fluid-3d", "viscosity", "inflow", "fixed-blocks"}
+    for case in ("case2", "case3", "case4"):
+        assert on(make_plan(resolve(case))) == {"fluid-3d", "viscosity", "inflow", "body-forces",
+                                               "uplift", "rigid-pybullet", "kinetic-friction"}
+
+
+def test_plan_of_a_dry_scene_and_of_a_fluid_only_scene():
+    dry = scene_from_dict({"scene": {"dimension": 3, "end_time": 1.0},
+                           "block": [{"name": "b0", "size": [0.5, 1.5, 0.5],
+                                      "center": [10.25, 2.45, 0.25]}]})
+    assert on(make_plan(dry)) == {"rigid-pybullet", "kinetic-friction"}
+    wet = scene_from_dict({"scene": {"dimension": 2, "end_time": 1.0},
+                           "fluid": {"viscosity": 0.0},
+                           "water": [{"min": [0, 0, 0], "max": [1.0, 1.0, 0.5]}]})
+    assert on(make_plan(wet)) == {"fluid-2d"}
+
+
+def test_equal_friction_needs_no_kinetic_correction():
+    scene = resolve("case2", "paper", ["channel.dynamic_friction=0.4",
+                                       "block.b0.dynamic_friction=0.4"])
+    assert "kinetic-friction" not in on(make_plan(scene))
+    assert "rigid-pybullet" in on(make_plan(scene))
+
+
+def test_running_case1_never_imports_pybullet():
+    code = ("import sys, cosim; from cosim.cases import resolve; "
+            "s = resolve('case1', 'quick', ['scene.end_time=0.01']); "
+            "cosim.run(s, progress=False); print('pybullet' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True)
+    assert out.stdout.strip().splitlines()[-1] == "False"
