@@ -15,14 +15,13 @@ Every frame and step is flushed as it is written, so a killed run keeps them.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 
 import h5py
 import numpy as np
 
 from . import __version__
-from .scene import Scene, scene_from_dict, to_toml
+from .scene import Scene, scene_from_dict, to_toml, tomllib
 
 VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
 
@@ -47,12 +46,13 @@ class RunWriter:
         self.bodies = self.file.create_group("bodies")
         for name in body_names:
             g = self.bodies.create_group(name)
-            g.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,))
-            g.create_dataset("orientation", (0, 4), maxshape=(None, 4), chunks=(1024, 4))
+            g.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+            g.create_dataset("orientation", (0, 4), maxshape=(None, 4), chunks=(1024, 4),
+                             dtype="f8")
             for v in VECTORS:
-                g.create_dataset(v, (0, 3), maxshape=(None, 3), chunks=(1024, 3))
+                g.create_dataset(v, (0, 3), maxshape=(None, 3), chunks=(1024, 3), dtype="f8")
         c = self.file.create_group("contacts")
-        c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,))
+        c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
         c.create_dataset("offset", data=np.zeros(1, dtype=np.int64), maxshape=(None,),
                          chunks=(1024,))
         text = h5py.string_dtype()

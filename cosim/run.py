@@ -36,10 +36,12 @@ def _progress(sim: Simulation, end: float, started: float, particles: int) -> No
 
 
 def run(scene: Scene, out: str | None = None, progress: bool = True,
-        backend: str | None = None, end_time: float | None = None) -> RunSummary:
+        backend: str | None = None, end_time: float | None = None,
+        callback=None) -> RunSummary:
     """Run a scene to its end time (or ``end_time``), writing ``out`` (HDF5) if given.
 
-    Ctrl-C stops at the end of the current step and leaves the file valid.
+    ``callback(simulation, report)`` is called after every step. Ctrl-C stops at
+    the end of the current step and leaves the file valid.
     """
     sim = Simulation(scene, backend=backend)
     end = scene.scene.end_time if end_time is None else end_time
@@ -55,6 +57,8 @@ def run(scene: Scene, out: str | None = None, progress: bool = True,
             writer.frame(0.0, sim.state)
         while sim.time < end - 1e-9:
             report = sim.step()
+            if callback is not None:
+                callback(sim, report)
             if writer:
                 writer.step(sim.time, report.blocks,
                             sim.rigid.contacts() if sim.rigid is not None else [])

@@ -11,10 +11,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import pathlib
-import tomllib
 from dataclasses import dataclass, field, fields
 
 import fluid
+
+try:
+    import tomllib
+except ImportError:  # Python 3.10
+    import tomli as tomllib
 
 Vector = tuple[float, float, float]
 
