@@ -19,12 +19,14 @@ def run_quick(case, tmp_path):
     return summary, cosim.open_run(summary.path)
 
 
-def upstream_level(frame, x_lo, x_hi):
-    """Mean free-surface height (m) of the fluid between x_lo and x_hi."""
+def water_level(frame, x_lo, x_hi, y_lo, y_hi):
+    """Mean over x slabs of the highest FLUID particle (m) in a plan-view rectangle."""
     f = frame.kind == Kind.FLUID
-    x = frame.position[:, 0]
-    tops = [frame.position[f & (np.abs(x - c) < 0.1), 2].max()
-            for c in np.arange(x_lo, x_hi, 0.2) if np.any(f & (np.abs(x - c) < 0.1))]
+    p = frame.position
+    inside = f & (p[:, 1] > y_lo) & (p[:, 1] < y_hi)
+    tops = [p[inside & (np.abs(p[:, 0] - x) < 0.07), 2].max()
+            for x in np.arange(x_lo, x_hi, 0.125)
+            if np.any(inside & (np.abs(p[:, 0] - x) < 0.07))]
     return float(np.mean(tops))
 
 
@@ -32,10 +34,11 @@ def upstream_level(frame, x_lo, x_hi):
 def test_case1_backwater_and_side_jets(tmp_path):
     summary, run = run_quick("case1", tmp_path)
     end = run.frame(run.times[-1])
-    # F1: water stands higher just upstream of the fixed block than beside it
-    assert upstream_level(end, 9.0, 9.9) > 1.1 * upstream_level(end, 6.0, 7.0)
+    # F1: water stands higher in front of the fixed block (y 1.7–3.2) than beside it
+    assert water_level(end, 9.3, 9.95, 1.7, 3.2) > 1.1 * water_level(end, 9.3, 9.95, 0.0, 1.5)
+    # …and behind it the flow is slow on the centre line, fast along the side walls
     f = end.kind == Kind.FLUID
-    behind = f & (end.position[:, 0] > 10.6) & (end.position[:, 0] < 11.5)
+    behind = f & (end.position[:, 0] > 10.6) & (end.position[:, 0] < 11.6)
     speed = np.linalg.norm(end.velocity, axis=1)
     centre = behind & (np.abs(end.position[:, 1] - 2.45) < 0.5)
     sides = behind & ((end.position[:, 1] < 1.2) | (end.position[:, 1] > 3.7))
