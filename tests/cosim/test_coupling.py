@@ -6,6 +6,7 @@ import pytest
 
 import rigid
 from fluid import Kind
+from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
 
 from .scenes import tank_with_block
@@ -71,3 +72,23 @@ def test_backends_agree_on_a_resting_block():
     (p_bullet, f_bullet), (p_ref, f_ref) = settle("pybullet"), settle("reference")
     assert np.allclose(p_bullet, p_ref, atol=1e-3)
     assert np.allclose(f_bullet, f_ref, rtol=0.05, atol=0.05 * RHO_G * VOLUME)
+
+
+def test_one_sided_water_load_gives_force_and_torque():
+    """Water 0.4 m deep against one face of a fixed 0.5 × 0.6 m block (2D): the
+    face takes ½ρgh² at h/3 above the floor; the wetted strip of the bottom face
+    next to the water adds a little uplift."""
+    scene = scene_from_dict({
+        "scene": {"name": "dam", "dimension": 2, "end_time": 1.0},
+        "numerics": {"spacing": 0.025, "dt": 0.001, "fixed_block_forces": True},
+        "channel": {"length": 2.0, "width": 1.0, "height": 1.0},
+        "water": [{"min": [0, 0, 0], "max": [1.25, 1.0, 0.4]}],
+        "block": [{"name": "b0", "size": [0.5, 1.0, 0.6], "center": [1.5, 0.0, 0.3],
+                   "motion": "fixed"}]})
+    sim = Simulation(scene)
+    wrench = averaged(sim, 500, 0.2, lambda s: np.r_[s.last_force[0], s.last_torque[0]])
+    fx, fz, ty = wrench[0], wrench[2], wrench[4]
+    assert fx == pytest.approx(0.5 * RHO_G * 0.4 ** 2, rel=0.05)
+    side = -(0.3 - 0.4 / 3) * fx  # the face load's moment about the centre
+    # the bottom strip's uplift acts between the block's centre and its wet edge
+    assert side - 0.01 * abs(side) < ty < side + 0.25 * fz
