@@ -11,11 +11,16 @@ Layout (one file per run):
                       datasets body_a, body_b (names), point, normal,
                       friction_force (M, 3), normal_force, slip_speed (M,)
 Every frame and step is flushed as it is written, so a killed run keeps them.
+An XDMF file beside it (same name, ``.xdmf``), rewritten at every frame, lets
+ParaView open the frames as a time series of point clouds.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+import os
+from xml.sax.saxutils import quoteattr
 
 import h5py
 import numpy as np
@@ -43,6 +48,7 @@ class RunWriter:
         self.file.attrs["scene_source"] = scene.source
         self.file.attrs["complete"] = False
         self.frames = self.file.create_group("frames")
+        self._xdmf: list[tuple[str, float, int]] = []
         self.bodies = self.file.create_group("bodies")
         for name in body_names:
             g = self.bodies.create_group(name)
@@ -64,13 +70,16 @@ class RunWriter:
                              chunks=(1024, *shape))
 
     def frame(self, time: float, state) -> None:
-        """Write the particles at ``time`` (s)."""
-        g = self.frames.create_group(f"{len(self.frames):06d}")
+        """Write the particles at ``time`` (s), and the XDMF index of all frames."""
+        key = f"{len(self.frames):06d}"
+        g = self.frames.create_group(key)
         g.attrs["time"] = time
         for name in ("position", "velocity", "pressure", "kind", "body_id"):
             g.create_dataset(name, data=getattr(state, name), compression="gzip",
                              compression_opts=4)
         self.file.flush()
+        self._xdmf.append((key, time, state.size))
+        write_xdmf(xdmf_path(self.path), os.path.basename(self.path), self._xdmf)
 
     def step(self, time: float, records: dict, contacts: list) -> None:
         """Write one step's block records and contacts."""
@@ -98,6 +107,42 @@ class RunWriter:
             self.file.attrs["complete"] = complete
             self.file.close()
             self.file = None
+
+
+def xdmf_path(h5_path: str) -> str:
+    """The XDMF file beside a run file."""
+    return os.path.splitext(h5_path)[0] + ".xdmf"
+
+
+#: XDMF attribute name → (dataset, centre type, number type, precision, components)
+XDMF_ATTRIBUTES = (("velocity", "Vector", "Float", 8, 3), ("pressure", "Scalar", "Float", 8, 1),
+                   ("kind", "Scalar", "Char", 1, 1), ("body_id", "Scalar", "Int", 4, 1))
+
+
+def write_xdmf(path: str, h5_name: str, frames: list[tuple[str, float, int]]) -> None:
+    """An XDMF 3 temporal collection of Polyvertex grids over the frames in the HDF5."""
+    out = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "<Domain>",
+           '<Grid Name="particles" GridType="Collection" CollectionType="Temporal">']
+    for key, time, n in frames:
+        ref = f"{h5_name}:/frames/{key}"
+        out += [f'<Grid Name={quoteattr(key)} GridType="Uniform">',
+                f'<Time Value="{time!r}"/>',
+                f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>',
+                '<Geometry GeometryType="XYZ">',
+                f'<DataItem Dimensions="{n} 3" NumberType="Float" Precision="8" '
+                f'Format="HDF">{ref}/position</DataItem>', "</Geometry>"]
+        for name, kind, number, precision, comps in XDMF_ATTRIBUTES:
+            dims = f"{n} {comps}" if comps > 1 else f"{n}"
+            out += [f'<Attribute Name="{name}" AttributeType="{kind}" Center="Node">',
+                    f'<DataItem Dimensions="{dims}" NumberType="{number}" '
+                    f'Precision="{precision}" Format="HDF">{ref}/{name}</DataItem>',
+                    "</Attribute>"]
+        out.append("</Grid>")
+    out += ["</Grid>", "</Domain>", "</Xdmf>", ""]
+    tmp = path + ".tmp"
+    with open(tmp, "w") as fh:
+        fh.write("\n".join(out))
+    os.replace(tmp, path)
 
 
 @dataclass

@@ -59,3 +59,24 @@ def test_ctrl_c_stops_cleanly_and_leaves_a_valid_file(tmp_path):
     assert proc.returncode == 130 and "interrupted" in stdout
     run = cosim.open_run(out)
     assert not run.complete and run.body("b0").time.size > 0
+
+
+def test_xdmf_points_at_datasets_of_the_right_shape(tmp_path):
+    import xml.etree.ElementTree as ET
+
+    import h5py
+
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.2), ["output.every=0.1"])
+    summary = cosim.run(scene, out=str(tmp_path / "x.h5"), progress=False)
+    root = ET.parse(tmp_path / "x.xdmf").getroot()
+    grids = root.findall("./Domain/Grid/Grid")
+    assert [float(g.find("Time").get("Value")) for g in grids] == pytest.approx([0, 0.1, 0.2])
+    with h5py.File(summary.path) as h5:
+        for grid in grids:
+            for item in grid.iter("DataItem"):
+                name, path = item.text.split(":")
+                assert name == "x.h5"
+                dims = tuple(int(d) for d in item.get("Dimensions").split())
+                data = h5[path]
+                assert data.shape == dims
+                assert data.dtype.itemsize == int(item.get("Precision"))
