@@ -29,6 +29,12 @@ def build_parser() -> argparse.ArgumentParser:
     contacts = sub.add_parser("contacts", help="the contact stack at a saved time")
     contacts.add_argument("file")
     contacts.add_argument("--time", type=float, required=True)
+    plot = sub.add_parser("plot", help="paper-style plan and side views, or block histories")
+    plot.add_argument("file")
+    what = plot.add_mutually_exclusive_group(required=True)
+    what.add_argument("--time", type=float, help="frame time (s) of the plan and side views")
+    what.add_argument("--bodies", action="store_true", help="block displacement and rotation")
+    plot.add_argument("--out", help="file name prefix (default: the run file's)")
     return parser
 
 
@@ -75,7 +81,24 @@ def _contacts(args) -> int:
     return 0
 
 
-COMMANDS = {"run": _run, "plan": _plan, "contacts": _contacts}
+def _plot(args) -> int:
+    import os
+
+    from . import plots
+    from .output import open_run
+    run = open_run(args.file)
+    prefix = args.out or os.path.splitext(args.file)[0]
+    if args.bodies:
+        written = [plots.body_history(run, f"{prefix}_bodies.png")]
+    else:
+        stem = f"{prefix}_t{args.time:.2f}"
+        written = [plots.plan_view(run, args.time, f"{stem}_plan.png"),
+                   plots.side_view(run, args.time, f"{stem}_side.png")]
+    print("\n".join(written))
+    return 0
+
+
+COMMANDS = {"run": _run, "plan": _plan, "contacts": _contacts, "plot": _plot}
 
 
 if __name__ == "__main__":

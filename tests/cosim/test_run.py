@@ -80,3 +80,17 @@ def test_xdmf_points_at_datasets_of_the_right_shape(tmp_path):
                 data = h5[path]
                 assert data.shape == dims
                 assert data.dtype.itemsize == int(item.get("Precision"))
+
+
+def test_plots_are_written_and_not_blank(tmp_path, capsys):
+    import matplotlib.image
+
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.1), ["output.every=0.05"])
+    summary = cosim.run(scene, out=str(tmp_path / "p.h5"), progress=False)
+    assert main(["plot", summary.path, "--time", "0.05"]) == 0
+    assert main(["plot", summary.path, "--bodies"]) == 0
+    written = capsys.readouterr().out.split()
+    assert len(written) == 3
+    for path in written:
+        pixels = matplotlib.image.imread(path)
+        assert pixels.std() > 0.05
