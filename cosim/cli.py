@@ -15,7 +15,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Fluid–rigid co-simulation of tsunami bores hitting blocks (MPS + PyBullet).")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     run = sub.add_parser("run", help="run a scene file or a Case (case1..case4)")
-    run.add_argument("scene", help="a scene file (TOML) or case1..case4")
+    run.add_argument("scene", nargs="?", help="a scene file (TOML) or case1..case4")
+    run.add_argument("--resume", metavar="FILE",
+                     help="continue the run FILE from its last checkpoint")
     run.add_argument("--preset", default="paper", choices=sorted(PRESETS))
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scene key, e.g. numerics.spacing=0.2 or block.b0.density=500")
@@ -54,9 +56,16 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args) -> int:
     from .run import run
-    scene = resolve(args.scene, args.preset, args.set)
-    out = args.out or scene.output.path or f"{scene.scene.name}.h5"
-    summary = run(scene, out=out, progress=not args.quiet, backend=args.backend)
+    if args.scene is None and args.resume is None:
+        raise ValueError("run needs a scene (or --resume FILE)")
+    scene = resolve(args.scene, args.preset, args.set) if args.scene else None
+    if args.resume:
+        out = args.resume
+    else:
+        out = args.out or scene.output.path or f"{scene.scene.name}.h5"
+    summary = run(scene, out=out, progress=not args.quiet, backend=args.backend,
+                  resume=args.resume is not None)
+    scene = summary.simulation.scene
     share = summary.coupling_seconds / summary.wall_seconds if summary.wall_seconds else 0.0
     print(f"{scene.scene.name}: {summary.steps} steps to t = {summary.time:.3f} s in "
           f"{summary.wall_seconds:.1f} s ({summary.particles} particles; coupling + rigid "

@@ -38,10 +38,18 @@ def _append(group, name, row):
 
 
 class RunWriter:
-    """Writes a run as it goes (frames, per-step bodies and contacts)."""
+    """Writes a run as it goes (frames, per-step bodies and contacts).
 
-    def __init__(self, path, scene: Scene, body_names: list[str]):
+    ``resume_at`` (s) reopens an existing file instead, dropping what was
+    written after that time (the steps after the checkpoint a run resumes from).
+    """
+
+    def __init__(self, path, scene: Scene, body_names: list[str],
+                 resume_at: float | None = None):
         self.path = str(path)
+        if resume_at is not None:
+            self._reopen(resume_at)
+            return
         self.file = h5py.File(self.path, "w")
         self.file.attrs["version"] = __version__
         self.file.attrs["scene"] = to_toml(scene)
@@ -69,9 +77,34 @@ class RunWriter:
             c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype,
                              chunks=(1024, *shape))
 
+    def _reopen(self, t: float) -> None:
+        self.file = h5py.File(self.path, "a")
+        self.file.attrs["complete"] = False
+        self.frames = self.file["frames"]
+        self.bodies = self.file["bodies"]
+        eps = 1e-9
+        for key in list(self.frames):
+            if self.frames[key].attrs["time"] > t + eps:
+                del self.frames[key]
+        for g in self.bodies.values():
+            keep = int(np.count_nonzero(g["time"][()] <= t + eps))
+            for name in g:
+                g[name].resize(keep, axis=0)
+        c = self.file["contacts"]
+        steps = int(np.count_nonzero(c["time"][()] <= t + eps))
+        c["time"].resize(steps, axis=0)
+        c["offset"].resize(steps + 1, axis=0)
+        total = int(c["offset"][-1])
+        for name in ("body_a", "body_b", "point", "normal", "friction_force", "normal_force",
+                     "slip_speed"):
+            c[name].resize(total, axis=0)
+        self._xdmf = [(k, float(self.frames[k].attrs["time"]), self.frames[k]["kind"].shape[0])
+                      for k in sorted(self.frames)]
+        self.file.flush()
+
     def frame(self, time: float, state) -> None:
         """Write the particles at ``time`` (s), and the XDMF index of all frames."""
-        key = f"{len(self.frames):06d}"
+        key = f"{len(self._xdmf):06d}"
         g = self.frames.create_group(key)
         g.attrs["time"] = time
         for name in ("position", "velocity", "pressure", "kind", "body_id"):

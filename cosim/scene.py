@@ -120,10 +120,12 @@ class RigidSpec:
 
 @dataclass(frozen=True)
 class OutputSpec:
-    """[output]: HDF5 path; frame interval ``every`` (s)."""
+    """[output]: HDF5 path; frame interval ``every`` (s); a checkpoint every
+    ``checkpoint_every`` s of simulated time (and on Ctrl-C or SIGTERM)."""
 
     path: str = ""
     every: float = 0.1
+    checkpoint_every: float = 1.0
 
 
 @dataclass(frozen=True)
@@ -349,6 +351,7 @@ def validate(scene: Scene) -> None:
     if scene.rigid.substeps < 1:
         raise SceneError(f"rigid.substeps: must be >= 1 (got {scene.rigid.substeps})")
     _positive(scene.output.every, "output.every")
+    _positive(scene.output.checkpoint_every, "output.checkpoint_every")
 
 
 def _friction(mu_s, mu_d, key):

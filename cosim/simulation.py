@@ -161,6 +161,37 @@ class Simulation:
                 self.last_force[k] += force
                 self.last_torque[k] += np.cross(centre - f.center[k], force)
 
+    # ---------------------------------------------------------- checkpoints
+    def checkpoint(self) -> dict:
+        """Everything the run needs to go on bit-identically (picklable)."""
+        f = self.frames
+        return {
+            "scene": self.scene, "time": self.time, "steps": self.steps,
+            "coupling_seconds": self.coupling_seconds,
+            "fluid": None if self.state is None else self.state.copy(),
+            "frames": (f.center.copy(), f.rotation.copy(), f.velocity.copy(),
+                       f.angular_velocity.copy(), f.dry_faces.copy()),
+            "orientation": self.orientation.copy(),
+            "wrench": (self.last_force.copy(), self.last_torque.copy()),
+            "rigid": None if self.rigid is None else self.rigid.state(),
+        }
+
+    def restore(self, snapshot: dict) -> None:
+        """Continue from :meth:`checkpoint` of a simulation of the same scene."""
+        if snapshot["scene"] != self.scene:
+            raise ValueError("the checkpoint belongs to another scene")
+        self.time, self.steps = snapshot["time"], snapshot["steps"]
+        self.coupling_seconds = snapshot["coupling_seconds"]
+        if snapshot["fluid"] is not None:
+            self.state = snapshot["fluid"].copy()
+        f = self.frames
+        (f.center[:], f.rotation[:], f.velocity[:], f.angular_velocity[:],
+         f.dry_faces[:]) = snapshot["frames"]
+        self.orientation[:] = snapshot["orientation"]
+        self.last_force[:], self.last_torque[:] = snapshot["wrench"]
+        if self.rigid is not None:
+            self.rigid.restore(snapshot["rigid"])
+
     def records(self) -> dict:
         """The current :class:`BlockRecord` of every block, by name."""
         f = self.frames

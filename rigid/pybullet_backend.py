@@ -22,6 +22,8 @@ Each backend owns a private DIRECT client, so two backends never share a world.
 from __future__ import annotations
 
 import math
+import os
+import tempfile
 import numpy as np
 import pybullet
 
@@ -205,13 +207,24 @@ class PyBulletBackend:
 
     # ------------------------------------------------------------- snapshots
     def state(self) -> dict:
-        """A snapshot of this world (Bullet's in-memory state, contact caches included)."""
-        return {"bullet": pybullet.saveState(physicsClientId=self._c),
-                "contacts": list(self._contacts),
+        """A picklable snapshot: Bullet's world as ``saveBullet`` bytes (contact caches
+        included), the last contacts (for the kinetic correction) and held wrenches.
+        Restoring it, in this or a fresh backend built the same way, replays
+        bit-identically (measured)."""
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "world.bullet")
+            pybullet.saveBullet(path, physicsClientId=self._c)
+            with open(path, "rb") as fh:
+                world = fh.read()
+        return {"bullet": world, "contacts": list(self._contacts),
                 "wrench": dict(self._wrench)}
 
     def restore(self, state: dict) -> None:
-        """Return to a snapshot of this same backend."""
-        pybullet.restoreState(stateId=state["bullet"], physicsClientId=self._c)
+        """Return to a snapshot of a backend with the same bodies."""
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "world.bullet")
+            with open(path, "wb") as fh:
+                fh.write(state["bullet"])
+            pybullet.restoreState(fileName=path, physicsClientId=self._c)
         self._contacts = list(state["contacts"])
         self._wrench = dict(state["wrench"])

@@ -94,3 +94,46 @@ def test_plots_are_written_and_not_blank(tmp_path, capsys):
     for path in written:
         pixels = matplotlib.image.imread(path)
         assert pixels.std() > 0.05
+
+
+def test_killed_run_resumes_to_the_same_final_state(tmp_path):
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.6),
+                           ["output.every=0.1", "output.checkpoint_every=0.05"])
+    reference = cosim.run(scene, out=str(tmp_path / "ref.h5"), progress=False)
+    scene_file = tmp_path / "s.toml"
+    scene_file.write_text(to_toml(scene))
+    out = tmp_path / "killed.h5"
+    ckpt = tmp_path / "killed.ckpt"
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(scene_file),
+                             "--out", str(out), "--quiet"])
+    deadline = time.time() + 120
+    while time.time() < deadline and not ckpt.exists():
+        time.sleep(0.05)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=30)
+    killed = cosim.open_run(out)
+    assert not killed.complete and len(killed.times) >= 1  # frames survived the kill
+    written = len(killed.times)
+    killed.close()
+    assert main(["run", "--resume", str(out), "--quiet"]) == 0
+    resumed, ref = cosim.open_run(out), cosim.open_run(reference.path)
+    assert resumed.complete and len(resumed.times) == len(ref.times) >= written
+    assert np.array_equal(resumed.times, ref.times)
+    for t in ref.times:
+        a, b = resumed.frame(t), ref.frame(t)
+        assert np.array_equal(a.position, b.position) and np.array_equal(a.pressure, b.pressure)
+    for field in ("time", "position", "orientation", "force"):
+        assert np.array_equal(getattr(resumed.body("b0"), field), getattr(ref.body("b0"), field))
+
+
+def test_resume_errors_leave_files_alone(tmp_path):
+    out = tmp_path / "r.h5"
+    cosim.run(tank_with_block(0.5, 0.25, end_time=0.01), out=str(out), progress=False)
+    before = out.read_bytes()
+    other = tank_with_block(0.5, 0.25, end_time=0.02)
+    with pytest.raises(ValueError, match="another scene"):
+        cosim.run(other, out=str(out), resume=True)
+    with pytest.raises(ValueError, match="no checkpoint"):
+        cosim.run(None, out=str(tmp_path / "none.h5"), resume=True)
+    assert out.read_bytes() == before
