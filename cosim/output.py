@@ -2,7 +2,7 @@
 
 Layout (one file per run):
     /                 attrs: version, scene (resolved TOML), scene_source (as given),
-                      complete (bool)
+                      fluid_settings (JSON, every fluid.Settings value), complete
     /frames/NNNNNN    attrs: time; datasets position, velocity (N, 3), pressure (N,),
                       kind (N,) int8, body_id (N,) int32 — gzip-compressed
     /bodies/NAME      datasets time (S,), position, velocity, angular_velocity,
@@ -19,6 +19,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import dataclasses
+import json
 import os
 from xml.sax.saxutils import quoteattr
 
@@ -54,6 +56,7 @@ class RunWriter:
         self.file.attrs["version"] = __version__
         self.file.attrs["scene"] = to_toml(scene)
         self.file.attrs["scene_source"] = scene.source
+        self.file.attrs["fluid_settings"] = json.dumps(dataclasses.asdict(scene.fluid_settings()))
         self.file.attrs["complete"] = False
         self.frames = self.file.create_group("frames")
         self._xdmf: list[tuple[str, float, int]] = []

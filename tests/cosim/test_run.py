@@ -137,3 +137,40 @@ def test_resume_errors_leave_files_alone(tmp_path):
     with pytest.raises(ValueError, match="no checkpoint"):
         cosim.run(None, out=str(tmp_path / "none.h5"), resume=True)
     assert out.read_bytes() == before
+
+
+def test_every_field_round_trips(tmp_path):
+    import json
+
+    import h5py
+
+    seen = []
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.1), ["output.every=0.1"])
+    summary = cosim.run(scene, out=str(tmp_path / "rt.h5"), progress=False,
+                        callback=lambda sim, report: seen.append(
+                            (report.time, report.blocks["b0"], sim.rigid.contacts())))
+    run = cosim.open_run(summary.path)
+    state = summary.simulation.state
+    frame = run.frame(0.1)
+    for name in ("position", "velocity", "pressure", "kind", "body_id"):
+        assert np.array_equal(getattr(frame, name), getattr(state, name))
+    body = run.body("b0")
+    assert np.array_equal(body.time, [t for t, _, _ in seen])
+    for name in ("position", "orientation", "velocity", "angular_velocity", "force", "torque"):
+        assert np.array_equal(getattr(body, name), [getattr(r, name) for _, r, _ in seen])
+    t, _, contacts = seen[-1]
+    back = run.contacts(t)
+    assert [(c.body_a, c.body_b) for c in back] == [(c.body_a, c.body_b) for c in contacts]
+    for a, b in zip(back, contacts):
+        assert np.array_equal(a.point, b.point) and a.normal_force == b.normal_force
+        assert np.array_equal(a.friction_force, b.friction_force)
+    with h5py.File(summary.path) as h5:
+        settings = json.loads(h5.attrs["fluid_settings"])
+    assert settings["spacing"] == 0.05 and settings["surface_beta"] == 0.97
+
+
+def test_corrupt_file_is_a_clear_error(tmp_path):
+    bad = tmp_path / "bad.h5"
+    bad.write_bytes(b"not hdf5 at all")
+    with pytest.raises(ValueError, match="not a readable run file"):
+        cosim.open_run(bad)
