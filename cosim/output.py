@@ -4,7 +4,7 @@ Layout (one file per run):
     /                 attrs: version, scene (resolved TOML), scene_source (as given),
                       fluid_settings (JSON, every fluid.Settings value), complete
     /frames/NNNNNN    attrs: time; datasets position, velocity (N, 3), pressure (N,),
-                      kind (N,) int8, body_id (N,) int32 — gzip-compressed
+                      kind (N,) int8, body_id (N,) int32, tag (N,) int64 — gzip
     /bodies/NAME      datasets time (S,), position, velocity, angular_velocity,
                       force, torque (S, 3), orientation (S, 4) — one row per step
     /contacts         datasets time (S,), offset (S + 1,) into the per-contact
@@ -31,6 +31,7 @@ from . import __version__
 from .scene import Scene, scene_from_dict, to_toml, tomllib
 
 VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
+FRAME_FIELDS = ("position", "velocity", "pressure", "kind", "body_id", "tag")
 
 
 def _append(group, name, row):
@@ -110,7 +111,7 @@ class RunWriter:
         key = f"{len(self._xdmf):06d}"
         g = self.frames.create_group(key)
         g.attrs["time"] = time
-        for name in ("position", "velocity", "pressure", "kind", "body_id"):
+        for name in FRAME_FIELDS:
             g.create_dataset(name, data=getattr(state, name), compression="gzip",
                              compression_opts=4)
         self.file.flush()
@@ -191,6 +192,7 @@ class Frame:
     pressure: np.ndarray
     kind: np.ndarray
     body_id: np.ndarray
+    tag: np.ndarray
 
 
 @dataclass
@@ -235,9 +237,7 @@ class Run:
         """The saved frame nearest ``t`` (s)."""
         self._check_time(t, self.times)
         g = self._file["frames"][self._frames[int(np.argmin(np.abs(self.times - t)))]]
-        return Frame(float(g.attrs["time"]), *(g[n][()] for n in
-                                               ("position", "velocity", "pressure", "kind",
-                                                "body_id")))
+        return Frame(float(g.attrs["time"]), *(g[n][()] for n in FRAME_FIELDS))
 
     def body(self, name: str) -> BodyHistory:
         """The per-step history of block ``name``."""

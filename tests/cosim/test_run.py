@@ -152,7 +152,7 @@ def test_every_field_round_trips(tmp_path):
     run = cosim.open_run(summary.path)
     state = summary.simulation.state
     frame = run.frame(0.1)
-    for name in ("position", "velocity", "pressure", "kind", "body_id"):
+    for name in ("position", "velocity", "pressure", "kind", "body_id", "tag"):
         assert np.array_equal(getattr(frame, name), getattr(state, name))
     body = run.body("b0")
     assert np.array_equal(body.time, [t for t, _, _ in seen])
