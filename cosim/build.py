@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import fluid
+import rigid
 from fluid import Kind
 
 from .scene import Scene
@@ -94,8 +95,6 @@ def fluid_system(scene: Scene, settings: fluid.Settings):
 
 def rigid_world(scene: Scene, plan_kinetic: bool):
     """(backend, handle per block name or None for fixed ones) for the dynamic blocks."""
-    import rigid
-
     settings = {"kinetic_friction": plan_kinetic} if scene.rigid.backend == "pybullet" else {}
     backend = rigid.make_backend(scene.rigid.backend, gravity=scene.fluid.gravity,
                                  dt=scene.numerics.dt, substeps=scene.rigid.substeps,

@@ -29,6 +29,7 @@ import numpy as np
 
 from . import __version__
 from .scene import Scene, scene_from_dict, to_toml, tomllib
+from .simulation import BlockRecord
 
 VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
 FRAME_FIELDS = ("position", "velocity", "pressure", "kind", "body_id", "tag")
@@ -196,16 +197,11 @@ class Frame:
 
 
 @dataclass
-class BodyHistory:
-    """Per-step history of one block (world axes)."""
+class BodyHistory(BlockRecord):
+    """Per-step history of one block (world axes): every :class:`BlockRecord` field
+    with a leading step axis, and the step times ``time`` (S,)."""
 
     time: np.ndarray
-    position: np.ndarray
-    orientation: np.ndarray
-    velocity: np.ndarray
-    angular_velocity: np.ndarray
-    force: np.ndarray
-    torque: np.ndarray
 
 
 class Run:
@@ -244,9 +240,7 @@ class Run:
         if name not in self.body_names:
             raise ValueError(f"no block '{name}' in this run ({', '.join(self.body_names)})")
         g = self._file["bodies"][name]
-        return BodyHistory(g["time"][()], g["position"][()], g["orientation"][()],
-                           g["velocity"][()], g["angular_velocity"][()], g["force"][()],
-                           g["torque"][()])
+        return BodyHistory(**{f.name: g[f.name][()] for f in dataclasses.fields(BodyHistory)})
 
     def contacts(self, t: float) -> list:
         """The contacts at the step nearest ``t`` (s)."""

@@ -136,7 +136,8 @@ class Simulation:
         """Dry faces feel the pressure of the water around their edges (SPEC §3)."""
         f = self.frames
         s = self.state
-        wet = s.kind == Kind.FLUID
+        wet = np.flatnonzero(s.kind == Kind.FLUID)
+        wet_position = s.position[wet]
         gravity = np.asarray(self.scene.fluid.gravity)
         rho = self.scene.fluid.density
         l0 = self.settings.spacing
@@ -147,7 +148,7 @@ class Simulation:
                 rot = f.rotation[k]
                 centre = f.center[k] + rot @ offset
                 n_world = rot @ normal
-                local = (s.position[wet] - centre) @ rot
+                local = (wet_position - centre) @ rot
                 axis = face // 2
                 near = np.abs(local[:, axis]) < 1.5 * l0
                 for a in range(3):
@@ -155,7 +156,7 @@ class Simulation:
                         near &= np.abs(local[:, a]) < 0.5 * size[a] + 2.0 * l0
                 if not near.any():
                     continue
-                rows = np.flatnonzero(wet)[near]
+                rows = wet[near]
                 p_face = np.mean(s.pressure[rows] + rho * (centre - s.position[rows]) @ gravity)
                 force = -max(p_face, 0.0) * area * n_world
                 self.last_force[k] += force
