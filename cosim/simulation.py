@@ -133,7 +133,11 @@ class Simulation:
                     f.dry_faces[k, face_index(f.rotation[k], normal)] = True
 
     def _add_uplift(self) -> None:
-        """Dry faces feel the pressure of the water around their edges (SPEC §3)."""
+        """Dry faces feel the water pressure around their edges (SPEC §3), spread
+        linearly across the face: p(u, v) = a + b u + c v fitted to the water
+        within 1.5 l0 of the face plane and 2 l0 of its outline, brought
+        hydrostatically to the plane. The mean gives the force −a A n̂; the
+        slopes give the moment of a pressure that is higher at the upstream edge."""
         f = self.frames
         s = self.state
         wet = np.flatnonzero(s.kind == Kind.FLUID)
@@ -143,24 +147,30 @@ class Simulation:
         l0 = self.settings.spacing
         for k in self.dynamic:
             size = block_size(self.scene, self.blocks[k])
+            rot = f.rotation[k]
             for face in np.flatnonzero(f.dry_faces[k]):
                 offset, normal, area = face_geometry(size, face)
-                rot = f.rotation[k]
                 centre = f.center[k] + rot @ offset
-                n_world = rot @ normal
-                local = (wet_position - centre) @ rot
                 axis = face // 2
+                local = (wet_position - centre) @ rot
+                tangents = [a for a in range(3)
+                            if a != axis and (a != 1 or self.scene.dimension == 3)]
                 near = np.abs(local[:, axis]) < 1.5 * l0
-                for a in range(3):
-                    if a != axis and (a != 1 or self.scene.dimension == 3):
-                        near &= np.abs(local[:, a]) < 0.5 * size[a] + 2.0 * l0
+                for a in tangents:
+                    near &= np.abs(local[:, a]) < 0.5 * size[a] + 2.0 * l0
                 if not near.any():
                     continue
                 rows = wet[near]
-                p_face = np.mean(s.pressure[rows] + rho * (centre - s.position[rows]) @ gravity)
-                force = -max(p_face, 0.0) * area * n_world
+                p = s.pressure[rows] + rho * (centre - s.position[rows]) @ gravity
+                mean, slopes = _linear_fit(local[near][:, tangents], p)
+                force = -max(mean, 0.0) * area * (rot @ normal)
+                torque = np.cross(centre - f.center[k], force)
+                for a, slope in zip(tangents, slopes):
+                    other = [b for b in range(3) if b not in (a, axis)][0]
+                    second = size[a] ** 3 * size[other] / 12.0  # ∫ u² dA over the face
+                    torque -= slope * second * np.cross(rot[:, a], rot @ normal)
                 self.last_force[k] += force
-                self.last_torque[k] += np.cross(centre - f.center[k], force)
+                self.last_torque[k] += torque
 
     # ---------------------------------------------------------- checkpoints
     def checkpoint(self) -> dict:
@@ -220,3 +230,16 @@ class Simulation:
                 inside &= local[:, 1] < half[1]
             count += int(inside.sum())
         return count
+
+
+def _linear_fit(uv: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+    """Least-squares p ≈ a + Σ slope_i uv_i; slopes are 0 where the points do not
+    span an axis (fewer than four points, or all on one side)."""
+    m = uv.shape[1]
+    if p.size < 4 or m == 0:
+        return float(np.mean(p)), np.zeros(m)
+    design = np.column_stack([np.ones(p.size), uv])
+    coef, _, rank, _ = np.linalg.lstsq(design, p, rcond=None)
+    if rank < m + 1:
+        return float(np.mean(p)), np.zeros(m)
+    return float(coef[0]), coef[1:]
