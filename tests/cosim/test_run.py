@@ -174,3 +174,15 @@ def test_corrupt_file_is_a_clear_error(tmp_path):
     bad.write_bytes(b"not hdf5 at all")
     with pytest.raises(ValueError, match="not a readable run file"):
         cosim.open_run(bad)
+
+
+def test_dry_scene_runs_without_a_fluid_solver(tmp_path):
+    from cosim.scene import scene_from_dict
+
+    scene = scene_from_dict({"scene": {"dimension": 3, "end_time": 0.5},
+                             "block": [{"name": "b0", "size": [0.5, 1.5, 0.5],
+                                        "center": [10.25, 2.45, 0.75]}]})
+    summary = cosim.run(scene, out=str(tmp_path / "dry.h5"), progress=False)
+    assert summary.simulation.solver is None and summary.particles == 0
+    assert summary.simulation.records()["b0"].position[2] == pytest.approx(0.25, abs=1e-3)
+    assert cosim.open_run(summary.path).body("b0").time.size == 100
