@@ -6,20 +6,10 @@ to τ = 2. At a/l0 = 40 the front runs further ahead (18 %): the issue's 5 %
 against Koshizuka & Oka is not met yet.
 """
 
-import importlib.util
-import pathlib
-
 import numpy as np
 import pytest
 
-EXAMPLE = pathlib.Path(__file__).resolve().parents[2] / "examples" / "dam_break.py"
-
-
-def load_example():
-    spec = importlib.util.spec_from_file_location("dam_break", EXAMPLE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+from fluid.validation import run_dam_break
 
 
 def early_height_error(out):
@@ -27,7 +17,7 @@ def early_height_error(out):
 
 
 def test_dam_break_quick_resolution():
-    out = load_example().run(resolution=20)
+    out = run_dam_break(resolution=20)
     assert out["mm_error"].max() < 0.15
     assert out["ko_error"].max() < 0.16
     assert early_height_error(out).max() < 0.10
@@ -37,7 +27,7 @@ def test_dam_break_quick_resolution():
 
 @pytest.mark.slow
 def test_dam_break_fine_resolution():
-    out = load_example().run(resolution=40)
+    out = run_dam_break(resolution=40)
     assert out["mm_error"].max() < 0.20
     assert out["ko_error"].max() < 0.20
     assert early_height_error(out).max() < 0.10

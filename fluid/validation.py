@@ -1,0 +1,225 @@
+"""Standard validation problems of the MPS solver, with their reference data.
+
+Each ``run_*`` function builds its scene, runs it and returns the measured
+quantities, their relative errors against the reference and the cost (wall
+seconds, particles, steps), so that the tests, the examples and the
+accuracy–cost study (``cosim study``) share one definition of each problem:
+
+- :func:`run_dam_break`: the 2D dam break against Martin & Moyce (1952) and
+  Koshizuka & Oka (1996) (SPEC §5);
+- :func:`run_still_water`: hydrostatic bottom pressure ρgh and its noise;
+- :func:`run_submerged_box`: the pressure force on a fixed submerged box, ρgV.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .bodies import BodyFrames
+from .geometry import fill_box, solid_box, tank
+from .kinds import Kind
+from .settings import Settings
+from .solver import Solver
+from .state import concatenate
+
+G = 9.81
+#: Martin & Moyce 1952: surge front Z = x/a at T = t√(2g/a)
+MM_FRONT = np.array([[0.41, 1.11], [0.84, 1.22], [1.19, 1.44], [1.43, 1.67], [1.63, 1.89],
+                     [1.83, 2.11], [1.98, 2.33], [2.20, 2.56], [2.32, 2.78], [2.51, 3.00],
+                     [2.65, 3.22], [2.83, 3.44], [2.98, 3.67], [3.11, 3.89], [3.33, 4.11]])
+#: Martin & Moyce 1952: residual column height H = h/(2a) at τ = t√(g/a)
+MM_HEIGHT = np.array([[0.56, 0.94], [0.77, 0.89], [0.93, 0.83], [1.08, 0.78], [1.28, 0.72],
+                      [1.46, 0.67], [1.66, 0.61], [1.84, 0.56], [2.00, 0.50], [2.21, 0.44],
+                      [2.45, 0.39], [2.70, 0.33], [3.06, 0.28], [3.44, 0.22], [4.20, 0.17],
+                      [5.25, 0.11], [7.40, 0.06]])
+#: Koshizuka & Oka 1996 (MPS): x/L at t√(2g/L)
+KO_FRONT = np.array([[0.381, 1.111], [0.769, 1.252], [1.153, 1.505], [1.537, 1.892],
+                     [1.935, 2.241], [2.323, 2.615], [2.719, 3.003], [3.096, 3.624]])
+
+
+# ------------------------------------------------------------------ scenes
+def still_tank(dimension, spacing, depth, width, **settings):
+    """A tank of still water, ``width`` square (3D) or long (2D), ``depth`` deep (m).
+
+    Returns (state, solver)."""
+    s = Settings(spacing=spacing, dimension=dimension, **settings)
+    hi = (width, width if dimension == 3 else 0.0, 0.0)
+    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, spacing, dimension, s.wall_layers,
+                         s.max_radius)
+    water = fill_box((0, 0, 0), (width, width, depth), spacing, dimension)
+    return concatenate([water, walls]), Solver(s, domain)
+
+
+def submerged_box(dimension, spacing, depth, width, center, size, **settings):
+    """A tank with a fixed box (body 0) fully under water.
+
+    Returns (state, solver, frames)."""
+    s = Settings(spacing=spacing, dimension=dimension, **settings)
+    hi = (width, width if dimension == 3 else 0.0, 0.0)
+    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, spacing, dimension, s.wall_layers,
+                         s.max_radius)
+    water = fill_box((0, 0, 0), (width, width, depth), spacing, dimension)
+    lo = np.asarray(center) - 0.5 * np.asarray(size)
+    axes = [0, 1, 2] if dimension == 3 else [0, 2]
+    inside = ((water.position[:, axes] >= lo[axes])
+              & (water.position[:, axes] <= (lo + size)[axes])).all(axis=1)
+    water.take(np.flatnonzero(~inside))
+    box = solid_box(center, size, spacing, dimension, s.wall_layers, body_id=0)
+    frames = BodyFrames.at_rest([center])
+    return concatenate([water, walls, box]), Solver(s, domain), frames
+
+
+def dam_break_setup(resolution: int = 40, width: float = 0.25, **settings):
+    """The dam-break scene, a column ``width`` × 2 ``width`` (m) in a tank 5
+    ``width`` long, ``resolution`` particles across: (state, solver)."""
+    spacing = width / resolution
+    s = Settings(spacing=spacing, dimension=2, **settings)
+    walls, domain = tank((0, 0, 0), (5 * width, 0, 0), 2.5 * width, spacing, 2,
+                         s.wall_layers, s.max_radius)
+    water = fill_box((0, 0, 0), (width, 0, 2 * width), spacing, 2)
+    return concatenate([water, walls]), Solver(s, domain)
+
+
+def fluid_speeds(state) -> np.ndarray:
+    """Speeds (m/s) of the FLUID particles, shape (n_fluid,)."""
+    f = state.kind == Kind.FLUID
+    return np.linalg.norm(state.velocity[f], axis=1)
+
+
+# ---------------------------------------------------------------- problems
+def dam_break_measure(state, solver):
+    """(front x, column height) of the current dam-break state, in metres.
+
+    The front is the furthest FLUID particle with at least half the full number
+    density in reach (spray ahead of the surge does not count); the column height
+    is the highest FLUID particle within one spacing of the back wall.
+    """
+    f = state.kind == Kind.FLUID
+    connected = f & (state.number_density >= 0.5 * solver.n0)
+    front = state.position[connected, 0].max()
+    back = f & (state.position[:, 0] < solver.settings.spacing)
+    height = state.position[back, 2].max() if back.any() else 0.0
+    return front, height
+
+
+def run_dam_break(resolution: int = 40, width: float = 0.25, end_T: float = 3.4,
+                  step_courant: float = 0.2, **settings) -> dict:
+    """Run the dam break; return its histories and errors against the references.
+
+    Args:
+        resolution: particles across the column width a.
+        width: a (m).
+        end_T: end of the run in T = t√(2g/a) (at least τ = 4.6 for the column).
+        step_courant: the step is ``step_courant`` l0 over the free-fall speed
+            √(4ga); ``settings['courant']`` may still split it.
+        settings: overrides of :class:`fluid.Settings`.
+
+    Returns:
+        dict with ``T``, ``Z`` (front), ``tau``, ``H`` (column), the relative
+        errors against Koshizuka & Oka (``ko_error``) and Martin & Moyce
+        (``mm_error``, T ≥ 1) of the front and of the height (``height_error``),
+        ``particles``, ``fluid``, ``steps``, ``seconds`` (wall) and
+        ``simulated`` (s).
+    """
+    state, solver = dam_break_setup(resolution, width, **settings)
+    scale_T = np.sqrt(2 * G / width)
+    end_time = max(end_T / scale_T, 7.4 / np.sqrt(G / width) * 0.62)
+    dt = step_courant * solver.settings.spacing / np.sqrt(2 * G * 2 * width)
+    times, fronts, heights = [0.0], [width], [2 * width]
+    steps = 0
+    clock = time.perf_counter()
+    while state.time < end_time - 1e-12:
+        steps += solver.advance(state, dt).substeps
+        front, height = dam_break_measure(state, solver)
+        times.append(state.time)
+        fronts.append(front)
+        heights.append(height)
+    seconds = time.perf_counter() - clock
+    t = np.array(times)
+    T, Z = t * scale_T, np.array(fronts) / width
+    tau, H = t * np.sqrt(G / width), np.array(heights) / (2 * width)
+    ko = KO_FRONT[KO_FRONT[:, 0] <= T[-1]]
+    mm = MM_FRONT[(MM_FRONT[:, 0] >= 1.0) & (MM_FRONT[:, 0] <= T[-1])]
+    mh = MM_HEIGHT[MM_HEIGHT[:, 0] <= tau[-1]]
+    return {
+        "T": T, "Z": Z, "tau": tau, "H": H,
+        "ko_error": np.abs(np.interp(ko[:, 0], T, Z) / ko[:, 1] - 1),
+        "mm_error": np.abs(np.interp(mm[:, 0], T, Z) / mm[:, 1] - 1),
+        "height_error": np.abs(np.interp(mh[:, 0], tau, H) / mh[:, 1] - 1),
+        "height_points": mh,
+        "particles": state.size, "fluid": state.count(Kind.FLUID), "steps": steps,
+        "seconds": seconds, "simulated": state.time,
+    }
+
+
+def run_still_water(dimension: int = 2, spacing: float = 0.05, depth: float = 0.5,
+                    width: float = 1.0, dt: float = 0.002, duration: float = 1.5,
+                    settle: float | None = None, **settings) -> dict:
+    """Still water in a closed tank: the bottom pressure against ρg(h − l0/2).
+
+    The bottom row's mean pressure is sampled every step after ``settle`` s
+    (default a third of the run). Returns ``pressure`` (its time mean, Pa),
+    ``expected`` (Pa), ``error`` (relative), ``noise`` (standard deviation of the
+    sampled row mean over ρgh), ``peak_speed`` (m/s, all steps), ``speeds`` (the
+    maximum speed of each step, (steps,)), ``lost`` (FLUID particles gone),
+    ``particles``, ``steps``, ``seconds``, ``simulated``.
+    """
+    state, solver = still_tank(dimension, spacing, depth, width, **settings)
+    rho_g = solver.settings.density * -solver.settings.gravity[2]
+    settle = duration / 3 if settle is None else settle
+    count = state.count(Kind.FLUID)
+    speeds, bottom = [], []
+    steps = 0
+    clock = time.perf_counter()
+    while state.time < duration - 1e-9:
+        steps += solver.advance(state, dt).substeps
+        speeds.append(fluid_speeds(state).max())
+        if state.time > settle:
+            f = state.kind == Kind.FLUID
+            bottom.append(state.pressure[f & (state.position[:, 2] < spacing)].mean())
+    seconds = time.perf_counter() - clock
+    expected = rho_g * (depth - spacing / 2)
+    mean = float(np.mean(bottom))
+    return {
+        "pressure": mean, "expected": expected, "error": abs(mean / expected - 1),
+        "noise": float(np.std(bottom)) / (rho_g * depth), "bottom": np.array(bottom),
+        "peak_speed": float(max(speeds)), "speeds": np.array(speeds),
+        "lost": count - state.count(Kind.FLUID), "particles": state.size, "steps": steps,
+        "seconds": seconds, "simulated": state.time,
+    }
+
+
+def run_submerged_box(dimension: int = 2, spacing: float = 0.05, depth: float = 1.2,
+                      width: float = 2.0, size=(0.4, 0.4, 0.4), dt: float = 0.002,
+                      duration: float = 1.0, settle: float = 0.3, **settings) -> dict:
+    """A fixed box centred 0.5 m above the floor of still water: the time-mean
+    pressure force (after ``settle`` s) against ρgV.
+
+    Returns ``force`` ((3,), N; per metre of width in 2D), ``buoyancy`` (ρgV),
+    ``error`` (relative, vertical), ``sideways`` (|F_x|/ρgV), ``particles``,
+    ``steps``, ``seconds``, ``simulated``.
+    """
+    size = np.asarray(size, dtype=float)
+    state, solver, frames = submerged_box(dimension, spacing, depth, width,
+                                          (0.5 * width, 0.5 * width if dimension == 3 else 0.0,
+                                           0.5), size, **settings)
+    rho_g = solver.settings.density * -solver.settings.gravity[2]
+    forces = []
+    steps = 0
+    clock = time.perf_counter()
+    while state.time < duration - 1e-9:
+        info = solver.advance(state, dt, frames)
+        steps += info.substeps
+        if state.time > settle:
+            forces.append(info.force[0])
+    seconds = time.perf_counter() - clock
+    mean = np.mean(forces, axis=0)
+    volume = size[0] * size[2] * (size[1] if dimension == 3 else 1.0)
+    buoyancy = rho_g * volume
+    return {
+        "force": mean, "buoyancy": buoyancy, "error": abs(mean[2] / buoyancy - 1),
+        "sideways": abs(mean[0]) / buoyancy, "particles": state.size, "steps": steps,
+        "seconds": seconds, "simulated": state.time,
+    }
