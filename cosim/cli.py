@@ -37,6 +37,21 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--time", type=float, help="frame time (s) of the plan and side views")
     what.add_argument("--bodies", action="store_true", help="block displacement and rotation")
     plot.add_argument("--out", help="file name prefix (default: the run file's)")
+    study = sub.add_parser("study", help="sweep the numerics: error against wall time "
+                           "(dask.distributed)")
+    study.add_argument("--out", default="docs/accuracy_cost.md",
+                       help="Markdown report; the PNG and JSON go beside it")
+    study.add_argument("--quick", action="store_true",
+                       help="a smoke-test sweep (coarse, two levels per axis, ≈ 1 min)")
+    study.add_argument("--only", nargs="+", metavar="PROBLEM",
+                       help="dam_break, still_water, submerged_box and/or case2")
+    study.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a running dask scheduler (default: a LocalCluster)")
+    study.add_argument("--workers", type=int, default=1,
+                       help="LocalCluster worker processes (default 1)")
+    study.add_argument("--threads", type=int, default=1,
+                       help="Numba threads per run (default 1: a worker that also runs "
+                       "dask's own threads slows down many-fold with more)")
     return parser
 
 
@@ -107,7 +122,23 @@ def _plot(args) -> int:
     return 0
 
 
-COMMANDS = {"run": _run, "plan": _plan, "contacts": _contacts, "plot": _plot}
+def _study(args) -> int:
+    from . import study
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1 (got {args.workers})")
+    if args.threads is not None and args.threads < 1:
+        raise ValueError(f"--threads must be >= 1 (got {args.threads})")
+    jobs = study.make_jobs(study.QUICK_SWEEPS if args.quick else study.SWEEPS, args.only)
+    where = args.scheduler or study.machine_line(args.threads, args.workers)
+    print(f"{len(jobs)} runs on {where}", flush=True)
+    rows = study.run_study(jobs, scheduler=args.scheduler, workers=args.workers,
+                           threads=args.threads, log=lambda line: print(line, flush=True))
+    header = f"Measured on {where}, {len(rows)} runs."
+    print("\n".join(study.write_report(rows, args.out, header)))
+    return 1 if any(r.status != "ok" for r in rows) else 0
+
+
+COMMANDS = {"run": _run, "plan": _plan, "contacts": _contacts, "plot": _plot, "study": _study}
 
 
 if __name__ == "__main__":

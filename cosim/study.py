@@ -1,0 +1,405 @@
+"""What accuracy costs in time: validation problems swept over the numerics.
+
+Each :class:`Job` is one validation problem (:data:`PROBLEMS`) at one set of
+numerical settings. The sweep varies one axis at a time away from a base —
+particle spacing, pressure-solver tolerance, pressure source, rigid substeps,
+time step — and every job runs as a task on dask.distributed (a LocalCluster
+by default, or a scheduler the user already runs). A job that fails is
+reported with its error; the others still complete. :func:`write_report`
+turns the gathered rows into ``docs/accuracy_cost.md`` (tables and the
+cheapest settings for 5 % and 1 %), a log–log PNG of error against cost and
+the raw rows as JSON.
+
+Cost is wall seconds per simulated second on the worker, with ``threads``
+Numba threads per task (1 by default: with 2 OpenMP threads on 2 cores, a dask
+worker's own threads slowed a small run 14× in our measurement); error is relative, against the problem's reference:
+
+- ``dam_break``: the 2D surge front against Martin & Moyce (max over T ≥ 1);
+- ``still_water``: the time-mean bottom pressure against ρg(h − l0/2); the
+  noise (standard deviation over ρgh) is reported beside it;
+- ``submerged_box``: the time-mean vertical force on a fixed box against ρgV;
+- ``case2``: the block displacement of Case 2 (quick preset) at a fixed time
+  against the run at the finest spacing (self-convergence).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import time
+import traceback
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+#: relative errors the report's recommendation asks for
+TARGETS = (0.05, 0.01)
+#: Case 2 (quick) is compared at this time (s): the bore reaches the block at
+#: ≈ 1.1 s, so the block has been sliding for ≈ 0.9 s.
+CASE2_TIME = 2.0
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of the sweep: ``problem`` at base settings with ``params`` changed.
+
+    ``axes`` are the (axis, position along it) pairs this run belongs to (the
+    base run belongs to every axis of its problem)."""
+
+    problem: str
+    params: tuple
+    changed: tuple = ()
+    axes: tuple = ()
+
+    @property
+    def settings(self) -> dict:
+        return dict(self.params)
+
+    def label(self) -> str:
+        """What differs from the base ("base" for the base run)."""
+        return ", ".join(f"{k}={v}" for k, v in self.changed) or "base"
+
+
+@dataclass
+class Row:
+    """The outcome of one job: cost, size, error, or the failure."""
+
+    job: Job
+    status: str
+    error: float = math.nan
+    particles: int = 0
+    cost: float = math.nan  # wall s per simulated s
+    seconds: float = math.nan
+    extra: dict = field(default_factory=dict)
+    message: str = ""
+
+
+# ------------------------------------------------------------------- problems
+def _dam_break(resolution=20, courant=0.2, **settings) -> dict:
+    from fluid.validation import run_dam_break
+    out = run_dam_break(resolution, courant=courant, step_courant=courant, **settings)
+    return {"error": float(out["mm_error"].max()), "particles": out["particles"],
+            "seconds": out["seconds"], "simulated": out["simulated"],
+            "extra": {"vs K&O": float(out["ko_error"].max())}}
+
+
+def _still_water(spacing=0.05, dt=0.002, **settings) -> dict:
+    from fluid.validation import run_still_water
+    out = run_still_water(2, spacing, 0.5, 1.0, dt, 1.5, **settings)
+    if out["lost"]:
+        raise RuntimeError(f"{out['lost']} particles lost from a closed tank")
+    return {"error": out["error"], "particles": out["particles"], "seconds": out["seconds"],
+            "simulated": out["simulated"],
+            "extra": {"noise": out["noise"], "peak speed/√(gh)":
+                      out["peak_speed"] / math.sqrt(9.81 * 0.5)}}
+
+
+def _submerged_box(spacing=0.05, dt=0.002, **settings) -> dict:
+    from fluid.validation import run_submerged_box
+    out = run_submerged_box(2, spacing, dt=dt, **settings)
+    return {"error": out["error"], "particles": out["particles"], "seconds": out["seconds"],
+            "simulated": out["simulated"], "extra": {"|F_x|/ρgV": out["sideways"]}}
+
+
+def _case2(spacing=0.16, substeps=1, dt=0.005, end_time=CASE2_TIME, **settings) -> dict:
+    from .cases import resolve
+    from .simulation import Simulation
+    changes = [f"numerics.spacing={spacing}", f"numerics.dt={dt}",
+               f"rigid.substeps={substeps}", f"scene.end_time={end_time}"]
+    changes += [f"numerics.{k}={json.dumps(v)}" for k, v in settings.items()]
+    sim = Simulation(resolve("case2", "quick", changes))
+    start = sim.frames.center[0].copy()
+    clock = time.perf_counter()
+    while sim.time < end_time - 1e-9:
+        sim.step()
+    seconds = time.perf_counter() - clock
+    inside = sim.particles_inside_blocks()
+    if inside:
+        raise RuntimeError(f"{inside} fluid particles inside the block at t = {sim.time:.2f} s")
+    moved = sim.frames.center[0] - start
+    return {"error": math.nan, "particles": sim.state.size, "seconds": seconds,
+            "simulated": sim.time, "extra": {"displacement (m)": float(moved[0])}}
+
+
+PROBLEMS = {"dam_break": _dam_break, "still_water": _still_water,
+            "submerged_box": _submerged_box, "case2": _case2}
+
+#: base settings and the axes swept away from them, per problem
+TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-6, 1e-8)
+SWEEPS = {
+    "dam_break": ({"resolution": 20, "solver_tolerance": 1e-6, "pressure_source": "mixed",
+                   "courant": 0.2}, {
+        "spacing": ("resolution", (10, 20, 40)),
+        "tolerance": ("solver_tolerance", TOLERANCES),
+        "source": ("pressure_source", ("mixed", "standard")),
+        "time step": ("courant", (0.1, 0.2, 0.4))}),
+    "still_water": ({"spacing": 0.05, "solver_tolerance": 1e-6, "pressure_source": "mixed",
+                     "dt": 0.002}, {
+        "spacing": ("spacing", (0.1, 0.05, 0.025)),
+        "tolerance": ("solver_tolerance", TOLERANCES),
+        "source": ("pressure_source", ("mixed", "standard")),
+        "time step": ("dt", (0.001, 0.002, 0.004))}),
+    "submerged_box": ({"spacing": 0.05, "solver_tolerance": 1e-6, "pressure_source": "mixed",
+                       "dt": 0.002}, {
+        "spacing": ("spacing", (0.1, 0.05, 0.025)),
+        "tolerance": ("solver_tolerance", TOLERANCES),
+        "source": ("pressure_source", ("mixed", "standard")),
+        "time step": ("dt", (0.001, 0.002, 0.004))}),
+    "case2": ({"spacing": 0.16, "substeps": 1, "dt": 0.005, "solver_tolerance": 1e-6}, {
+        "spacing": ("spacing", (0.16, 0.14, 0.125)),
+        "substeps": ("substeps", (1, 2, 4)),
+        "time step": ("dt", (0.005, 0.01)),
+        "tolerance": ("solver_tolerance", (1e-3, 1e-6))}),
+}
+#: a smoke-test sweep (a minute): coarse, short, two levels per axis
+QUICK_SWEEPS = {
+    "dam_break": ({"resolution": 8, "solver_tolerance": 1e-6, "pressure_source": "mixed",
+                   "courant": 0.2}, {
+        "spacing": ("resolution", (8, 12)),
+        "tolerance": ("solver_tolerance", (1e-3, 1e-6)),
+        "source": ("pressure_source", ("mixed", "standard")),
+        "time step": ("courant", (0.2, 0.4))}),
+    "still_water": ({"spacing": 0.1, "solver_tolerance": 1e-6, "pressure_source": "mixed",
+                     "dt": 0.002}, {
+        "spacing": ("spacing", (0.1, 0.0625)),
+        "tolerance": ("solver_tolerance", (1e-3, 1e-6)),
+        "source": ("pressure_source", ("mixed", "standard")),
+        "time step": ("dt", (0.002, 0.004))}),
+}
+
+def make_jobs(sweeps: dict | None = None, only=None) -> list[Job]:
+    """The jobs of a sweep table (default :data:`SWEEPS`), one per distinct run.
+
+    Args:
+        sweeps: {problem: (base params, {axis: (param, values)})}.
+        only: problem names to keep (None: all).
+    """
+    sweeps = SWEEPS if sweeps is None else sweeps
+    unknown = sorted(set(only or ()) - set(sweeps))
+    if unknown:
+        raise ValueError(f"unknown study problem(s) {unknown}; choose from {sorted(sweeps)}")
+    jobs: dict[tuple, tuple] = {}
+    for problem, (base, axes) in sweeps.items():
+        if only and problem not in only:
+            continue
+        for axis, (param, values) in axes.items():
+            for position, value in enumerate(values):
+                params = {**base, param: value}
+                changed = tuple((k, v) for k, v in params.items() if base.get(k) != v)
+                key = (problem, tuple(sorted(params.items())))
+                jobs.setdefault(key, (changed, set()))[1].add((axis, position))
+    return [Job(problem, params, changed, tuple(sorted(axes)))
+            for (problem, params), (changed, axes) in jobs.items()]
+
+
+def _threads(threads: int | None) -> None:
+    import numba
+    if threads:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+
+
+def execute(job: Job, threads: int | None = None) -> dict:
+    """Run one job (on a worker); ``threads`` Numba threads (None: all)."""
+    _threads(threads)
+    return PROBLEMS[job.problem](**job.settings)
+
+
+def warm_up() -> None:
+    """Load (or compile) the Numba kernels on a worker in a 2D and a 3D step, so
+    that no job's cost includes them."""
+    from fluid.validation import run_still_water
+    for dimension in (2, 3):
+        run_still_water(dimension, 0.1, 0.3, 0.5, 0.002, 0.004)
+
+
+# ----------------------------------------------------------------- the sweep
+def _client(scheduler: str | None, workers: int):
+    from dask.distributed import Client, LocalCluster
+    if scheduler:
+        return Client(scheduler), None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           dashboard_address=None)
+    return Client(cluster), cluster
+
+
+def run_study(jobs: list[Job], client=None, scheduler: str | None = None, workers: int = 1,
+              threads: int | None = 1, log=print) -> list[Row]:
+    """Run every job as a dask task and gather one :class:`Row` each.
+
+    Args:
+        jobs: from :func:`make_jobs`.
+        client: a ``dask.distributed.Client`` to use as it is; otherwise one is
+            made for ``scheduler`` (an address) or a LocalCluster of ``workers``
+            processes, and closed at the end.
+        threads: Numba threads per task (None: all of the worker's cores).
+            Every worker first runs :func:`warm_up`.
+        log: called with one line per finished job.
+    """
+    from dask.distributed import as_completed
+    own = client is None
+    cluster = None
+    if own:
+        client, cluster = _client(scheduler, workers)
+    try:
+        client.run(warm_up)
+        futures = {client.submit(execute, job, threads, pure=False, retries=0): job
+                   for job in jobs}
+        rows = []
+        for done, future in enumerate(as_completed(futures), 1):
+            job = futures[future]
+            try:
+                out = future.result()
+                row = Row(job, "ok", out["error"], int(out["particles"]),
+                          out["seconds"] / out["simulated"], out["seconds"], out["extra"])
+            except Exception as err:  # a failed run is a row, not the end of the sweep
+                text = "".join(traceback.format_exception_only(type(err), err)).strip()
+                row = Row(job, "failed", message=text)
+            rows.append(row)
+            log(f"[{done}/{len(jobs)}] {job.problem} {job.label()}: "
+                + (f"{row.seconds:.1f} s, error {row.error:.3g}" if row.status == "ok"
+                   else f"FAILED: {row.message}"))
+    finally:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    score_self_convergence(rows)
+    order = {id(j): k for k, j in enumerate(jobs)}
+    return sorted(rows, key=lambda r: order[id(r.job)])
+
+
+def score_self_convergence(rows: list[Row]) -> None:
+    """Case 2's error: the displacement against the finest-spacing run's (marked
+    ``reference``), in place."""
+    case2 = [r for r in rows if r.job.problem == "case2" and r.status == "ok"]
+    if not case2:
+        return
+    finest = min(case2, key=lambda r: (r.job.settings["spacing"], len(r.job.changed)))
+    reference = finest.extra["displacement (m)"]
+    for r in case2:
+        if r is finest:
+            r.error = math.nan
+            r.extra["reference"] = True
+        elif reference != 0:
+            r.error = abs(r.extra["displacement (m)"] / reference - 1)
+
+
+def cheapest(rows: list[Row], target: float) -> Row | None:
+    """The cheapest successful row (per simulated second) with error ≤ ``target``."""
+    good = [r for r in rows if r.status == "ok" and math.isfinite(r.error) and r.error <= target]
+    return min(good, key=lambda r: r.cost) if good else None
+
+
+# ------------------------------------------------------------------ reports
+def _fmt(value) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else ""
+    if isinstance(value, float):
+        return "–" if not math.isfinite(value) else f"{value:.3g}"
+    return str(value)
+
+
+AXIS_ORDER = ("spacing", "tolerance", "source", "time step", "substeps")
+
+
+def _axis_rank(item) -> tuple:
+    axis, position = item
+    return (AXIS_ORDER.index(axis) if axis in AXIS_ORDER else len(AXIS_ORDER), axis, position)
+
+
+def _table(rows: list[Row], problem: str) -> list[str]:
+    mine = [r for r in rows if r.job.problem == problem]
+    extras = sorted({k for r in mine for k in r.extra if k != "reference"})
+    head = ["axis", "changed from base", "particles", "wall s / sim s", "error"] + extras
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    axes = list(dict.fromkeys(a for r in mine for a, _ in sorted(r.job.axes, key=_axis_rank)))
+    for axis in sorted(axes, key=lambda a: _axis_rank((a, 0))):
+        along = sorted((dict(r.job.axes)[axis], k) for k, r in enumerate(mine)
+                       if axis in dict(r.job.axes))
+        for r in (mine[k] for _, k in along):
+            error = "reference" if r.extra.get("reference") else (
+                _fmt(r.error) if r.status == "ok" else "FAILED")
+            cells = [axis, r.job.label(), _fmt(r.particles) if r.status == "ok" else "",
+                     _fmt(r.cost), error] + [_fmt(r.extra.get(k, "")) for k in extras]
+            lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def _recommendation(rows: list[Row], problem: str) -> list[str]:
+    mine = [r for r in rows if r.job.problem == problem]
+    lines = []
+    for target in TARGETS:
+        best = cheapest(mine, target)
+        lines.append(f"- **{problem}**, error ≤ {target:.0%}: " + (
+            f"{best.job.label()} — {best.cost:.3g} wall s per simulated s, "
+            f"{best.particles} particles, error {best.error:.2%}" if best else
+            "no setting of the sweep reaches it"))
+    return lines
+
+
+def machine_line(threads: int | None, workers: int) -> str:
+    """Where the figures were measured."""
+    return (f"{platform.node() or 'host'}: {os.cpu_count()} cores, {platform.machine()}, "
+            f"Python {platform.python_version()}; {workers} worker process(es), "
+            f"{threads or 'all'} Numba thread(s) per run")
+
+
+def write_report(rows: list[Row], path: str, header: str = "") -> list[str]:
+    """Write the Markdown tables at ``path``, the plot (``.png``) and the rows
+    (``.json``) beside it; returns the paths written."""
+    stem = os.path.splitext(path)[0]
+    problems = list(dict.fromkeys(r.job.problem for r in rows))
+    lines = ["# What accuracy costs in time", "",
+             "Written by `cosim study` (`cosim/study.py`); one axis at a time is changed "
+             "from each problem's base. Cost is wall seconds per simulated second; error "
+             "is relative (see the module docstring for each reference).", ""]
+    if header:
+        lines += [header, ""]
+    lines += [f"![error against cost]({os.path.basename(stem)}.png)", ""]
+    for problem in problems:
+        lines += [f"## {problem}", ""] + _table(rows, problem) + [""]
+    lines += ["## Cheapest settings of the sweep", ""]
+    for problem in problems:
+        lines += _recommendation(rows, problem)
+    failed = [r for r in rows if r.status != "ok"]
+    if failed:
+        lines += ["", "## Failed runs", ""]
+        lines += [f"- {r.job.problem} {r.job.label()}: `{r.message}`" for r in failed]
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write("\n".join(lines) + "\n")
+    with open(stem + ".json", "w", encoding="utf-8") as fh:
+        json.dump([{**asdict(r), "job": asdict(r.job)} for r in rows], fh, indent=1,
+                  default=str)
+    return [path, plot_error_cost(rows, stem + ".png"), stem + ".json"]
+
+
+def plot_error_cost(rows: list[Row], path: str) -> str:
+    """Error against wall time per simulated second, log–log, one colour per
+    problem and one marker per axis; errors below 1e-4 are drawn at 1e-4."""
+    from .plots import _pyplot
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(7, 5))
+    markers = dict(zip(AXIS_ORDER, "osD^v"))
+    problems = list(dict.fromkeys(r.job.problem for r in rows))
+    for colour, problem in zip(plt.rcParams["axes.prop_cycle"].by_key()["color"], problems):
+        for r in rows:
+            if r.job.problem != problem or r.status != "ok" or not math.isfinite(r.error):
+                continue
+            axis = min(r.job.axes, key=_axis_rank)[0] if len(r.job.axes) == 1 else "base"
+            ax.loglog(r.cost, max(r.error, 1e-4), markers.get(axis, "*"),
+                      color=colour, mfc="none")
+        ax.plot([], [], "o", color=colour, mfc="none", label=problem)
+    for axis, m in {**markers, "base": "*"}.items():
+        ax.plot([], [], m, color="grey", mfc="none", label=f"axis: {axis}")
+    for target in TARGETS:
+        ax.axhline(target, color="k", lw=0.6, ls=":")
+    ax.set_xlabel("wall seconds per simulated second")
+    ax.set_ylabel("relative error")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(True, which="both", lw=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
