@@ -122,6 +122,10 @@ class Simulation:
             if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
                 raise fluid.SimulationError(f"block '{name}' pose is not finite", self.steps + 1,
                                             self.time, -1, pos)
+            if not self._in_channel(k, pos):
+                raise fluid.SimulationError(
+                    f"block '{name}' left the channel (a coupling blow-up: try a shorter "
+                    f"numerics.dt)", self.steps + 1, self.time, -1, pos)
             f.center[k], f.rotation[k] = pos, rotation_matrix(quat)
             self.orientation[k] = quat
             f.velocity[k], f.angular_velocity[k] = vel, omega
@@ -131,6 +135,18 @@ class Simulation:
                 if name in index:
                     k = index[name]
                     f.dry_faces[k, face_index(f.rotation[k], normal)] = True
+
+    def _in_channel(self, k: int, center: np.ndarray) -> bool:
+        """Whether block k's centre lies within its largest edge of the channel's
+        walls and floor and below twice the wall height: no real bore throws a
+        concrete block further, so beyond is a numerical blow-up."""
+        ch = self.scene.channel
+        reach = float(block_size(self.scene, self.blocks[k]).max())
+        lo = np.array([-reach, -reach, -reach])
+        hi = np.array([ch.length + reach, ch.width + reach, 2.0 * ch.height + reach])
+        if self.scene.dimension == 2:
+            lo[1], hi[1] = -np.inf, np.inf
+        return bool(np.all((center >= lo) & (center <= hi)))
 
     def _add_uplift(self) -> None:
         """Dry faces feel the water pressure around their edges (SPEC §3), spread

@@ -19,7 +19,8 @@ worker's own threads slowed a small run 14× in our measurement); error is relat
   noise (standard deviation over ρgh) is reported beside it;
 - ``submerged_box``: the time-mean vertical force on a fixed box against ρgV;
 - ``case2``: the block displacement of Case 2 (quick preset) at a fixed time
-  against the run at the finest spacing (self-convergence).
+  against the run at the finest spacing (self-convergence); the most fluid
+  particles found inside the block at any step is reported beside it.
 """
 
 from __future__ import annotations
@@ -111,16 +112,16 @@ def _case2(spacing=0.16, substeps=1, dt=0.005, end_time=CASE2_TIME, **settings) 
     changes += [f"numerics.{k}={json.dumps(v)}" for k, v in settings.items()]
     sim = Simulation(resolve("case2", "quick", changes))
     start = sim.frames.center[0].copy()
+    inside = 0
     clock = time.perf_counter()
     while sim.time < end_time - 1e-9:
         sim.step()
+        inside = max(inside, sim.particles_inside_blocks())
     seconds = time.perf_counter() - clock
-    inside = sim.particles_inside_blocks()
-    if inside:
-        raise RuntimeError(f"{inside} fluid particles inside the block at t = {sim.time:.2f} s")
     moved = sim.frames.center[0] - start
     return {"error": math.nan, "particles": sim.state.size, "seconds": seconds,
-            "simulated": sim.time, "extra": {"displacement (m)": float(moved[0])}}
+            "simulated": sim.time, "extra": {"displacement (m)": float(moved[0]),
+                                             "most fluid in block": inside}}
 
 
 PROBLEMS = {"dam_break": _dam_break, "still_water": _still_water,

@@ -252,6 +252,11 @@ class Solver:
             info.force, info.torque = body_wrenches(state, nl, bodies, s.spacing, self.re_n,
                                                     s.dimension)
         kernels.correct(state.position, state.velocity, grad_p, dt, s.density, fluid)
+        if s.dimension == 2:
+            # nothing restores y in 2D: round-off from the bodies' poses would grow
+            # exponentially (pressure pushes apart along y) and tear the plane up
+            state.position[fluid, 1] = 0.0
+            state.velocity[fluid, 1] = 0.0
         lap("correction")
 
         info.added, converted = self._feed_inflow(state, dt)
