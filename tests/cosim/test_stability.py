@@ -1,0 +1,136 @@
+"""Hard coupled cases stay numerically stable (issue: impacts, stacks, thin
+films, light bodies, long runs). Each asserts numbers, not only that it ran."""
+
+import numpy as np
+import pytest
+
+from cosim.simulation import Simulation
+from fluid import Kind
+
+from .scenes import bore_on_block, column_on_block, drop_light_box, gaps_3d, mechanical_energy
+
+RHO, G = 1000.0, 9.81
+BORE_DEPTH, BORE_SPEED = 1.0, 2.5
+#: the bore's 1 m front collapsing onto the 0.1 m film runs at about U + 2√(gh)
+FRONT_SPEED = BORE_SPEED + 2 * np.sqrt(G * BORE_DEPTH)
+
+
+def fluid_speed(sim):
+    s = sim.state
+    return np.linalg.norm(s.velocity[s.kind == Kind.FLUID], axis=1)
+
+
+def run_checked(sim, end_time, every_step=None):
+    """Step to ``end_time``; return the worst fluid speed, block pressure and the
+    most fluid found inside a block at any step."""
+    worst = {"speed": 0.0, "pressure": 0.0, "min_pressure": 0.0, "inside": 0, "force_x": []}
+    while sim.time < end_time - 1e-9:
+        report = sim.step()
+        s = sim.state
+        body = s.kind == Kind.BODY
+        worst["speed"] = max(worst["speed"], fluid_speed(sim).max())
+        worst["pressure"] = max(worst["pressure"], s.pressure[body].max())
+        worst["min_pressure"] = min(worst["min_pressure"], s.pressure.min())
+        worst["inside"] = max(worst["inside"], sim.particles_inside_blocks())
+        worst["force_x"].append(sim.last_force[0][0])
+        if every_step is not None:
+            every_step(sim, report)
+    worst["force_x"] = np.array(worst["force_x"])
+    return worst
+
+
+@pytest.mark.parametrize("spacing,dt", [
+    (0.1, 0.004),
+    pytest.param(0.05, 0.002, marks=pytest.mark.slow),
+])
+def test_bore_into_a_fixed_block(spacing, dt):
+    sim = Simulation(bore_on_block(spacing, dt, end_time=2.5))
+    worst = run_checked(sim, 2.5)
+    assert worst["inside"] == 0
+    assert worst["min_pressure"] >= 0.0
+    # measured 8.8 / 8.5 m/s at l0 = 0.1 / 0.05 m: no particle far beyond the front speed
+    assert worst["speed"] < 1.25 * FRONT_SPEED
+    # measured peak 55 / 121 kPa: below twice the front's stagnation pressure ρu²
+    # plus hydrostatic over the whole wall height
+    assert worst["pressure"] < 2 * RHO * FRONT_SPEED ** 2 + RHO * G * 2.5
+    # the block is pushed downstream; measured peak 15 / 21 kN/m against a bore
+    # momentum flux ρU²h + ½ρgh² = 11.2 kN/m
+    flux = RHO * BORE_SPEED ** 2 * BORE_DEPTH + 0.5 * RHO * G * BORE_DEPTH ** 2
+    late = worst["force_x"][int(0.3 * worst["force_x"].size):]
+    assert late.mean() > 0.1 * flux
+    assert worst["force_x"].max() < 3 * flux
+
+
+def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
+    """dt = 0.02 s at l0 = 0.1 m is Courant ≈ 1.8 at the front: every step is
+    split, and the flow matches a run with five times smaller steps."""
+    def run(dt):
+        sim = Simulation(bore_on_block(0.1, dt, end_time=1.0))
+        substeps = []
+        worst = run_checked(sim, 1.0, lambda s, r: substeps.append(r.substeps))
+        s = sim.state
+        wet = (s.kind == Kind.FLUID) & (s.number_density > 0.5 * sim.solver.n0)
+        front = s.position[wet & (s.position[:, 2] > 0.15), 0].max()
+        return np.array(substeps), worst, front
+
+    long_steps, worst, front = run(0.02)
+    short_steps, _, reference_front = run(0.004)
+    assert long_steps.min() >= 2 and long_steps.max() >= 8
+    assert worst["inside"] == 0 and worst["speed"] < 1.25 * FRONT_SPEED
+    assert abs(front - reference_front) < 0.3
+
+
+def test_gaps_of_one_particle_between_blocks_and_walls():
+    """Two 0.5 m blocks 0.1 m (= l0) from each other and from the side walls,
+    sliding in a 0.6 m bore: no fluid gets into a block, nothing leaks through
+    a wall, the blocks do not wander sideways, and water passes the gaps."""
+    sim = Simulation(gaps_3d(end_time=1.0))
+    worst = run_checked(sim, 1.0)
+    assert worst["inside"] == 0
+    assert worst["speed"] < 1.25 * (2.5 + 2 * np.sqrt(G * 0.6))
+    assert np.allclose(sim.frames.center[:, 1], [0.35, 0.95], atol=0.01)
+    assert np.all(sim.frames.center[:, 0] > 3.25 + 0.1)  # they slid downstream
+    s = sim.state
+    wet = s.kind == Kind.FLUID
+    behind = wet & (s.position[:, 0] > sim.frames.center[:, 0].max() + 0.25)
+    y = s.position[:, 1]
+    for lo, hi in ((0.0, 0.1), (0.6, 0.7), (1.2, 1.3)):
+        assert np.count_nonzero(behind & (y > lo) & (y < hi)) > 0
+
+
+def test_light_box_is_stable_at_the_documented_step():
+    """Density 300 dropped 0.2 m into water at numerics.dt = 0.002 s, one rigid
+    substep (docs/stability.md: stable for dt ≤ 0.008 s with one substep)."""
+    out = drop_light_box(300.0, dt=0.002, substeps=1)
+    assert out["status"] == "stable"
+    assert out["draught"] == pytest.approx(out["expected"], rel=0.1)  # measured 3.5 % short
+    assert out["heave"] < 0.04  # measured 0.026 m, 2–3 s after the drop
+    assert out["peak_speed"] < 1.05 * out["impact_speed"]  # never faster than it fell
+
+
+def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
+    """The same box at dt = 0.008 s with four rigid substeps is unstable
+    (measured: thrown out at t = 0.8 s); the run stops with an error naming it."""
+    out = drop_light_box(300.0, dt=0.008, substeps=4)
+    assert "left the channel" in out["status"] and "numerics.dt" in out["status"]
+    assert out["time"] < 2.0
+
+
+@pytest.mark.parametrize("spacing,dt", [
+    (0.05, 0.002),
+    pytest.param(0.025, 0.001, marks=pytest.mark.slow),
+])
+def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt):
+    sim = Simulation(column_on_block(spacing, dt, end_time=5.0))
+    energy = [mechanical_energy(sim)["total"]]
+    while sim.time < 5.0 - 1e-9:
+        sim.step()
+        energy.append(mechanical_energy(sim)["total"])
+    energy = np.array(energy)
+    # never above the start, and never more than 1 % of it above any earlier
+    # minimum (measured at l0 = 0.05 m: max E/E0 = 1.000, largest rise 0.70 %)
+    rise = energy - np.minimum.accumulate(energy)
+    assert energy.max() <= 1.01 * energy[0]
+    assert rise.max() <= 0.01 * energy[0]
+    assert sim.frames.center[0][0] > 1.3 + 0.1  # the block was really hit
+    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40)

@@ -1,0 +1,34 @@
+"""Hard fluid cases stay numerically stable: a long hydrostatic run."""
+
+import numpy as np
+import pytest
+
+from fluid.validation import run_still_water
+
+DEPTH = 0.5
+
+
+def test_hydrostatic_tank_for_ten_seconds_does_not_drift():
+    out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5)
+    assert out["lost"] == 0
+    windows = np.array_split(out["bottom"] / out["expected"], 10)
+    means = np.array([w.mean() for w in windows])
+    # measured: every 1 s window within 2.5 % of ρg(h − l0/2), no trend
+    assert np.all(np.abs(means - 1) < 0.04)
+    assert abs(means[-3:].mean() - means[1:4].mean()) < 0.015
+    # bounded pressure noise: the bottom row's mean, once settled (measured 0.04–0.07)
+    settled = np.concatenate(windows[5:]) * out["expected"] / (1000 * 9.81 * DEPTH)
+    assert settled.std() < 0.1
+    # the wall-driven circulation (docs/fluid.md) saturates instead of growing:
+    # measured peak 0.23 √(gH); mean of the per-step maxima 0.30 m/s at 4–6 s, 0.33 at 8–10 s
+    speeds = np.array_split(out["speeds"], 5)
+    assert out["peak_speed"] < 0.3 * np.sqrt(9.81 * DEPTH)
+    assert speeds[4].mean() < 1.3 * speeds[2].mean()
+
+
+@pytest.mark.slow
+def test_hydrostatic_tank_3d_for_five_seconds():
+    out = run_still_water(3, 0.1, 0.6, 1.0, 0.004, 5.0, settle=0.5)
+    assert out["lost"] == 0
+    assert out["error"] < 0.05
+    assert out["peak_speed"] < 0.5 * np.sqrt(9.81 * 0.6)
