@@ -5,7 +5,8 @@ With r_ij = r_j − r_i and sums over neighbours j ≠ i closer than r_e:
 - weight            w(r) = r_e/r − 1 for 0 < r < r_e, else 0
 - number density    n_i = Σ w_ij
 - gradient          ⟨∇φ⟩_i = (d/n0) Σ (φ_j − φ̂_i) r_ij w_ij / |r_ij|²,
-                    φ̂_i = min of φ over i and its neighbours
+                    φ̂_i = min of φ over i and its neighbours; optionally
+                    multiplied by the inverse moment matrix (corrected gradient)
 - Laplacian         ⟨∇²φ⟩_i = (2d/(λ n0)) Σ (φ_j − φ_i) w_ij
 - divergence        ⟨∇·u⟩_i = (d/n0) Σ (u_j − u_i)·r_ij w_ij / |r_ij|²
 
@@ -98,31 +99,69 @@ def local_minimum(position, start, index, kind, use_kind, phi, re, out):
 
 @njit(cache=True, parallel=True)
 def gradient(position, start, index, kind, use_kind, phi, phi_min, re, n0, dim, rows,
-             out):
+             out, correction=0.0):
     """MPS gradient of a scalar φ (N,) at the particles ``rows`` (R,) into out (N, 3).
 
     φ̂ = ``phi_min`` (N,) is the local minimum (:func:`local_minimum`), which
     keeps pressure forces repulsive; pass φ itself for the plain gradient.
+
+    ``correction`` > 0 multiplies the gradient by the inverse of the moment
+    matrix C_i = (d/n0) Σ w_ij r̂_ij ⊗ r̂_ij (Khayyer & Gotoh 2011), which makes
+    it exact for linear fields on any neighbourhood — but only where det C_i
+    exceeds ``correction`` (C = I on a full lattice), so that the sparse,
+    one-sided neighbourhoods of the free surface keep the plain form.
     """
+    scale = dim / n0
     for q in prange(rows.shape[0]):
         i = rows[q]
-        gx = 0.0
-        gy = 0.0
-        gz = 0.0
+        gx = gy = gz = 0.0
+        cxx = cxy = cxz = cyy = cyz = czz = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
             if not use_kind[kind[j]]:
                 continue
             dx, dy, dz, r2 = offset(position, i, j)
             if 0.0 < r2 < re * re:
-                c = (phi[j] - phi_min[i]) * weight(math.sqrt(r2), re) / r2
+                w = weight(math.sqrt(r2), re) / r2
+                c = (phi[j] - phi_min[i]) * w
                 gx += c * dx
                 gy += c * dy
                 gz += c * dz
-        scale = dim / n0
-        out[i, 0] = scale * gx
-        out[i, 1] = scale * gy
-        out[i, 2] = scale * gz
+                cxx += w * dx * dx
+                cxy += w * dx * dy
+                cxz += w * dx * dz
+                cyy += w * dy * dy
+                cyz += w * dy * dz
+                czz += w * dz * dz
+        gx *= scale
+        gy *= scale
+        gz *= scale
+        if correction > 0.0:
+            cxx *= scale
+            cxz *= scale
+            czz *= scale
+            if dim == 2:
+                det = cxx * czz - cxz * cxz
+                if det > correction:
+                    gx, gz = (czz * gx - cxz * gz) / det, (cxx * gz - cxz * gx) / det
+            else:
+                cxy *= scale
+                cyy *= scale
+                cyz *= scale
+                m00 = cyy * czz - cyz * cyz
+                m01 = cxz * cyz - cxy * czz
+                m02 = cxy * cyz - cxz * cyy
+                det = cxx * m00 + cxy * m01 + cxz * m02
+                if det > correction:
+                    m11 = cxx * czz - cxz * cxz
+                    m12 = cxy * cxz - cxx * cyz
+                    m22 = cxx * cyy - cxy * cxy
+                    gx, gy, gz = ((m00 * gx + m01 * gy + m02 * gz) / det,
+                                  (m01 * gx + m11 * gy + m12 * gz) / det,
+                                  (m02 * gx + m12 * gy + m22 * gz) / det)
+        out[i, 0] = gx
+        out[i, 1] = gy
+        out[i, 2] = gz
 
 
 @njit(cache=True, parallel=True)

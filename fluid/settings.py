@@ -32,6 +32,12 @@ class Settings:
             fraction of the full-lattice count; ``None`` turns it off.
         pressure_source: ``"standard"`` (number-density deviation) or
             ``"mixed"`` (velocity divergence plus a weak density term).
+        gradient_correction: the pressure gradient is multiplied by the
+            inverse moment matrix (exact for linear fields; Khayyer & Gotoh
+            2011) at particles whose matrix determinant exceeds this value
+            (1 on a full lattice; the free surface stays plain); 0 turns the
+            correction off. It stops the wall-driven circulation of plain MPS in
+            still water (docs/fluid.md).
         relaxation_standard: γ of the standard source (MPS-Basic: 0.2).
         relaxation_mixed: γ of the mixed source (Tanaka & Masunaga: 0.01–0.05).
         compressibility: κ on the PPE diagonal (1/Pa); water: 0.45e-9.
@@ -59,6 +65,7 @@ class Settings:
     surface_beta: float = 0.97
     surface_neighbor_ratio: float | None = None
     pressure_source: str = "mixed"
+    gradient_correction: float = 0.98
     relaxation_standard: float = 0.2
     relaxation_mixed: float = 0.01
     compressibility: float = 0.45e-9
@@ -133,6 +140,9 @@ def _validate(s: Settings) -> None:
     if s.surface_neighbor_ratio is not None:
         _require(0.0 < s.surface_neighbor_ratio < 1.0, "surface_neighbor_ratio",
                  "must lie in (0, 1) or be None", s.surface_neighbor_ratio)
+    _require(isinstance(s.gradient_correction, (int, float))
+             and 0.0 <= s.gradient_correction < 1.0, "gradient_correction",
+             "must lie in [0, 1) (0: off)", s.gradient_correction)
     _require(s.pressure_source in PRESSURE_SOURCES, "pressure_source",
              f"must be one of {PRESSURE_SOURCES}", s.pressure_source)
     _require(0.0 <= s.relaxation_standard <= 1.0, "relaxation_standard",

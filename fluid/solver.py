@@ -247,7 +247,8 @@ class Solver:
         local_minimum(state.position, nl.start, nl.index, state.kind, _NON_DUMMY,
                       state.pressure, self.re_n, p_min)
         gradient(state.position, nl.start, nl.index, state.kind, _NON_DUMMY, state.pressure,
-                 p_min, self.re_n, self.n0, s.dimension, fluid, grad_p)
+                 p_min, self.re_n, self.n0, s.dimension, fluid, grad_p,
+                 float(s.gradient_correction))
         if bodies is not None:
             info.force, info.torque = body_wrenches(state, nl, bodies, s.spacing, self.re_n,
                                                     s.dimension)

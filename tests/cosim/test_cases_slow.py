@@ -7,15 +7,36 @@ import numpy as np
 import pytest
 
 import cosim
+import rigid
 from cosim.cases import resolve
 from fluid import Kind
 
 
+#: the quick presets' 1 m bore front runs at about U + 2√(gh) = 8.8 m/s
+FRONT_SPEED = 2.5 + 2 * np.sqrt(9.81 * 1.0)
+
+
 def run_quick(case, tmp_path):
+    """Run a Case's quick preset, checking every step: no fluid inside a block,
+    no fluid far faster than the bore front, non-negative pressure, blocks never
+    sunk into the floor."""
+    worst = {"inside": 0, "speed": 0.0, "min_pressure": 0.0, "lowest": np.inf}
+
+    def check(sim, report):
+        s = sim.state
+        worst["inside"] = max(worst["inside"], sim.particles_inside_blocks())
+        speed = np.linalg.norm(s.velocity[s.kind == Kind.FLUID], axis=1).max()
+        worst["speed"] = max(worst["speed"], speed)
+        worst["min_pressure"] = min(worst["min_pressure"], s.pressure.min())
+        worst["lowest"] = min(worst["lowest"], sim.frames.center[:, 2].min())
+
     summary = cosim.run(resolve(case, "quick"), out=str(tmp_path / f"{case}.h5"),
-                        progress=False)
+                        progress=False, callback=check)
     assert not summary.interrupted
-    assert summary.inside_blocks == 0
+    assert worst["inside"] == 0
+    assert worst["speed"] < 1.25 * FRONT_SPEED
+    assert worst["min_pressure"] >= 0.0
+    assert worst["lowest"] > 0.25 - 0.01  # 0.5 m blocks: centre 0.25 m above the floor
     return summary, cosim.open_run(summary.path)
 
 
@@ -66,3 +87,8 @@ def test_case4_stacks_move_and_stay_numerically_sound(tmp_path):
     for name in run.body_names:
         b = run.body(name)
         assert np.all(np.isfinite(b.position)) and b.position[-1, 0] > 10.25 + 0.3
+    # at the end the floor carries the six blocks: more than a third of their dry
+    # weight (the water lifts them by ρ/ρs = 43 % when submerged), never more than it
+    weight = 6 * 2300.0 * 9.81 * 0.5 * 1.5 * 0.5
+    floor = rigid.contact_stack(run.contacts(run.times[-1])).load_on("floor")
+    assert 0.3 * weight < floor < 1.05 * weight

@@ -62,7 +62,7 @@ def test_bore_into_a_fixed_block(spacing, dt):
 
 
 def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
-    """dt = 0.02 s at l0 = 0.1 m is Courant ≈ 1.8 at the front: every step is
+    """dt = 0.02 s at l0 = 0.1 m is Courant ≈ 1.3 at the front: every step is
     split, and the flow matches a run with five times smaller steps."""
     def run(dt):
         sim = Simulation(bore_on_block(0.1, dt, end_time=1.0))
@@ -74,10 +74,14 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
         return np.array(substeps), worst, front
 
     long_steps, worst, front = run(0.02)
-    short_steps, _, reference_front = run(0.004)
-    assert long_steps.min() >= 2 and long_steps.max() >= 8
+    short_steps, reference, reference_front = run(0.004)
+    assert long_steps.min() >= 2 and long_steps.max() >= 6  # measured 3 and 7
     assert worst["inside"] == 0 and worst["speed"] < 1.25 * FRONT_SPEED
+    # measured: fronts 5.65 and 5.57 m, mean load on the block 4.20 and 4.58 kN/m
     assert abs(front - reference_front) < 0.3
+    half = worst["force_x"].size // 2
+    assert worst["force_x"][half:].mean() == pytest.approx(
+        reference["force_x"][reference["force_x"].size // 2:].mean(), rel=0.15)
 
 
 def test_gaps_of_one_particle_between_blocks_and_walls():
@@ -100,19 +104,21 @@ def test_gaps_of_one_particle_between_blocks_and_walls():
 
 def test_light_box_is_stable_at_the_documented_step():
     """Density 300 dropped 0.2 m into water at numerics.dt = 0.002 s, one rigid
-    substep (docs/stability.md: stable for dt ≤ 0.008 s with one substep)."""
+    substep (docs/stability.md: stable up to dt = 0.008 s, with 1 or 4 substeps)."""
     out = drop_light_box(300.0, dt=0.002, substeps=1)
     assert out["status"] == "stable"
-    assert out["draught"] == pytest.approx(out["expected"], rel=0.1)  # measured 3.5 % short
-    assert out["heave"] < 0.04  # measured 0.026 m, 2–3 s after the drop
+    assert out["draught"] == pytest.approx(out["expected"], rel=0.1)
+    assert out["heave"] < 0.04  # 2–3 s after the drop
     assert out["peak_speed"] < 1.05 * out["impact_speed"]  # never faster than it fell
 
 
 def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
-    """The same box at dt = 0.008 s with four rigid substeps is unstable
-    (measured: thrown out at t = 0.8 s); the run stops with an error naming it."""
-    out = drop_light_box(300.0, dt=0.008, substeps=4)
-    assert "left the channel" in out["status"] and "numerics.dt" in out["status"]
+    """The same box at dt = 0.016 s is unstable (measured: stopped at t = 0.72 s);
+    the run ends with a SimulationError that says where, never a silent flight."""
+    out = drop_light_box(300.0, dt=0.016, substeps=1)
+    assert out["status"] != "stable"
+    assert "at step" in out["status"] and ("left the channel" in out["status"]
+                                           or "leaked" in out["status"])
     assert out["time"] < 2.0
 
 

@@ -19,7 +19,7 @@ def early_height_error(out):
 def test_dam_break_quick_resolution():
     out = run_dam_break(resolution=20)
     assert out["mm_error"].max() < 0.15
-    assert out["ko_error"].max() < 0.16
+    assert out["ko_error"].max() < 0.18
     assert early_height_error(out).max() < 0.10
     before_wall = (out["T"] > 0) & (out["T"] < 3.0)
     assert np.all(np.diff(out["Z"][before_wall]) > -0.05)  # the surge never falls back

@@ -27,14 +27,14 @@ def run_still(dimension, spacing, depth, width, dt, duration):
 
 
 @pytest.mark.parametrize("dimension,spacing,depth,dt,peak_bound", [
-    (2, 0.05, 0.5, 0.002, 0.15),  # measured 0.10
-    (3, 0.1, 0.6, 0.004, 0.4),    # measured 0.33 at six particles deep
+    (2, 0.05, 0.5, 0.002, 0.15),  # measured 0.11
+    (3, 0.1, 0.6, 0.004, 0.4),    # measured 0.34 at six particles deep
 ])
 def test_still_water(dimension, spacing, depth, dt, peak_bound):
     peak, p_bottom, state, count = run_still(dimension, spacing, depth, 1.0, dt, 1.5)
     assert state.count(Kind.FLUID) == count and state.removed == 0
     assert p_bottom == pytest.approx(RHO_G * (depth - spacing / 2), rel=0.05)
-    # spurious velocities of plain MPS in still water: the known gap (docs/fluid.md)
+    # spurious velocities in still water: the known gap in 3D (docs/fluid.md)
     assert peak < peak_bound * np.sqrt(9.81 * depth)
 
 

@@ -11,6 +11,7 @@ INVALID = [
     ("gravity", (0.0, 0.0)),
     ("radius_density", 0.9), ("radius_laplacian", 1.0),
     ("surface_beta", 0.0), ("surface_beta", 1.0), ("surface_beta", 1.2),
+    ("gradient_correction", -0.1), ("gradient_correction", 1.0),
     ("surface_neighbor_ratio", 1.5),
     ("pressure_source", "weird"),
     ("relaxation_standard", -0.1), ("relaxation_mixed", 1.5),
