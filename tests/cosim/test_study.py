@@ -1,0 +1,86 @@
+"""The accuracy–cost study: jobs, the dask sweep, failures, the report."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from cosim import study
+
+TINY = {"still_water": ({"spacing": 0.1, "solver_tolerance": 1e-6, "pressure_source": "mixed",
+                         "dt": 0.004},
+                        {"spacing": ("spacing", (0.1, -1.0)),
+                         "tolerance": ("solver_tolerance", (1e-3, 1e-6))})}
+
+
+def test_jobs_share_the_base_run_and_name_unknown_problems():
+    jobs = study.make_jobs()
+    keys = [(j.problem, j.params) for j in jobs]
+    assert len(keys) == len(set(keys))
+    bases = [j for j in jobs if j.label() == "base"]
+    assert sorted(j.problem for j in bases) == sorted(study.SWEEPS)
+    for base in bases:
+        assert {a for a, _ in base.axes} == set(study.SWEEPS[base.problem][1])
+    spacing_levels = [j for j in jobs if j.problem == "dam_break"
+                      and "spacing" in dict(j.axes)]
+    assert len(spacing_levels) >= 3
+    tolerances = [j for j in jobs if j.problem == "dam_break" and "tolerance" in dict(j.axes)]
+    assert len(tolerances) >= 4
+    substeps = {j.settings["substeps"] for j in jobs if j.problem == "case2"}
+    assert substeps == {1, 2, 4}
+    with pytest.raises(ValueError, match="nope"):
+        study.make_jobs(only=["nope"])
+
+
+@pytest.fixture(scope="module")
+def tiny_rows():
+    from dask.distributed import Client, LocalCluster
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address=None) as cluster, Client(cluster) as client:
+        return study.run_study(study.make_jobs(TINY), client=client, log=lambda line: None)
+
+
+def test_a_failed_run_is_reported_and_the_rest_complete(tiny_rows):
+    by_label = {r.job.label(): r for r in tiny_rows}
+    assert set(by_label) == {"base", "spacing=-1.0", "solver_tolerance=0.001"}
+    failed = by_label["spacing=-1.0"]
+    assert failed.status == "failed" and "spacing" in failed.message
+    for label in ("base", "solver_tolerance=0.001"):
+        row = by_label[label]
+        assert row.status == "ok"
+        assert 0 < row.cost < 100 and row.particles > 0
+        assert 0 <= row.error < 0.2 and "noise" in row.extra
+
+
+def test_report_has_tables_recommendation_failures_plot_and_rows(tiny_rows, tmp_path):
+    md, png, rows_json = study.write_report(tiny_rows, str(tmp_path / "ac.md"), "header")
+    text = open(md, encoding="utf-8").read()
+    assert "| tolerance | solver_tolerance=0.001 |" in text
+    assert "## Cheapest settings of the sweep" in text and "error ≤ 5%" in text
+    assert "## Failed runs" in text and "spacing=-1.0" in text
+    import matplotlib.image
+    pixels = matplotlib.image.imread(png)
+    assert pixels.std() > 0.05
+    rows = json.load(open(rows_json))
+    assert [r["status"] for r in rows].count("failed") == 1
+
+
+def test_cheapest_picks_the_lowest_cost_within_the_target():
+    job = study.Job("p", ())
+    rows = [study.Row(job, "ok", error=0.04, cost=3.0), study.Row(job, "ok", error=0.02, cost=5.0),
+            study.Row(job, "ok", error=0.005, cost=20.0), study.Row(job, "failed"),
+            study.Row(job, "ok", error=0.2, cost=0.1)]
+    assert study.cheapest(rows, 0.05).cost == 3.0
+    assert study.cheapest(rows, 0.01).cost == 20.0
+    assert study.cheapest(rows, 0.001) is None
+
+
+def test_case2_error_is_against_the_finest_run():
+    def row(spacing, displacement, changed=()):
+        job = study.Job("case2", (("spacing", spacing),), changed)
+        return study.Row(job, "ok", extra={"displacement (m)": displacement})
+    rows = [row(0.16, 1.2), row(0.125, 1.0, (("spacing", 0.125),)), row(0.16, 0.9)]
+    study.score_self_convergence(rows)
+    assert rows[1].extra["reference"] and math.isnan(rows[1].error)
+    assert np.allclose([rows[0].error, rows[2].error], [0.2, 0.1])
