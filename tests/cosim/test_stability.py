@@ -129,14 +129,16 @@ def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
 def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt):
     sim = Simulation(column_on_block(spacing, dt, end_time=5.0))
     energy = [mechanical_energy(sim)["total"]]
+    furthest = 0.0
     while sim.time < 5.0 - 1e-9:
         sim.step()
         energy.append(mechanical_energy(sim)["total"])
+        furthest = max(furthest, sim.frames.center[0][0])
     energy = np.array(energy)
     # never above the start, and never more than 1 % of it above any earlier
     # minimum (measured at l0 = 0.05 m: max E/E0 = 1.000, largest rise 0.70 %)
     rise = energy - np.minimum.accumulate(energy)
     assert energy.max() <= 1.01 * energy[0]
     assert rise.max() <= 0.01 * energy[0]
-    assert sim.frames.center[0][0] > 1.3 + 0.1  # the block was really hit
+    assert furthest > 1.3 + 0.3  # the block was really hit (measured: to the end wall)
     assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40)
