@@ -41,6 +41,10 @@ def build_parser() -> argparse.ArgumentParser:
                            "(dask.distributed)")
     study.add_argument("--out", default="docs/accuracy_cost.md",
                        help="Markdown report; the PNG and JSON go beside it")
+    study.add_argument("--notes", metavar="FILE",
+                       help="Markdown to append under 'Reading the results'")
+    study.add_argument("--from-rows", metavar="JSON",
+                       help="rewrite the report from a study's rows instead of running")
     study.add_argument("--quick", action="store_true",
                        help="a smoke-test sweep (coarse, two levels per axis, ≈ 1 min)")
     study.add_argument("--only", nargs="+", metavar="PROBLEM",
@@ -123,18 +127,32 @@ def _plot(args) -> int:
 
 
 def _study(args) -> int:
+    import os
+
     from . import study
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1 (got {args.workers})")
     if args.threads is not None and args.threads < 1:
         raise ValueError(f"--threads must be >= 1 (got {args.threads})")
+    notes = ""
+    if args.notes:
+        if not os.path.exists(args.notes):
+            raise ValueError(f"--notes {args.notes}: no such file")
+        with open(args.notes, encoding="utf-8") as fh:
+            notes = fh.read()
+    if args.from_rows:
+        if not os.path.exists(args.from_rows):
+            raise ValueError(f"--from-rows {args.from_rows}: no such file")
+        header, rows = study.load_rows(args.from_rows)
+        print("\n".join(study.write_report(rows, args.out, header, notes)))
+        return 0
     jobs = study.make_jobs(study.QUICK_SWEEPS if args.quick else study.SWEEPS, args.only)
     where = args.scheduler or study.machine_line(args.threads, args.workers)
     print(f"{len(jobs)} runs on {where}", flush=True)
     rows = study.run_study(jobs, scheduler=args.scheduler, workers=args.workers,
                            threads=args.threads, log=lambda line: print(line, flush=True))
     header = f"Measured on {where}, {len(rows)} runs."
-    print("\n".join(study.write_report(rows, args.out, header)))
+    print("\n".join(study.write_report(rows, args.out, header, notes)))
     return 1 if any(r.status != "ok" for r in rows) else 0
 
 

@@ -347,9 +347,10 @@ def machine_line(threads: int | None, workers: int) -> str:
             f"{threads or 'all'} Numba thread(s) per run")
 
 
-def write_report(rows: list[Row], path: str, header: str = "") -> list[str]:
+def write_report(rows: list[Row], path: str, header: str = "", notes: str = "") -> list[str]:
     """Write the Markdown tables at ``path``, the plot (``.png``) and the rows
-    (``.json``) beside it; returns the paths written."""
+    (``.json``) beside it; ``notes`` (Markdown) go at the end, under "Reading
+    the results". Returns the paths written."""
     stem = os.path.splitext(path)[0]
     problems = list(dict.fromkeys(r.job.problem for r in rows))
     lines = ["# What accuracy costs in time", "",
@@ -368,12 +369,28 @@ def write_report(rows: list[Row], path: str, header: str = "") -> list[str]:
     if failed:
         lines += ["", "## Failed runs", ""]
         lines += [f"- {r.job.problem} {r.job.label()}: `{r.message}`" for r in failed]
+    if notes:
+        lines += ["", "## Reading the results", "", notes.strip()]
     with open(path, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")
     with open(stem + ".json", "w", encoding="utf-8") as fh:
-        json.dump([{**asdict(r), "job": asdict(r.job)} for r in rows], fh, indent=1,
-                  default=str)
+        json.dump({"header": header,
+                   "rows": [{**asdict(r), "job": asdict(r.job)} for r in rows]},
+                  fh, indent=1, default=str)
     return [path, plot_error_cost(rows, stem + ".png"), stem + ".json"]
+
+
+def load_rows(path: str) -> tuple[str, list[Row]]:
+    """(header, rows) of a study's JSON (written by :func:`write_report`)."""
+    with open(path, encoding="utf-8") as fh:
+        data = json.load(fh)
+    rows = []
+    for item in data["rows"]:
+        job = item.pop("job")
+        job = Job(job["problem"], tuple(map(tuple, job["params"])),
+                  tuple(map(tuple, job["changed"])), tuple(map(tuple, job["axes"])))
+        rows.append(Row(job=job, **item))
+    return data["header"], rows
 
 
 def plot_error_cost(rows: list[Row], path: str) -> str:

@@ -62,8 +62,12 @@ def test_report_has_tables_recommendation_failures_plot_and_rows(tiny_rows, tmp_
     import matplotlib.image
     pixels = matplotlib.image.imread(png)
     assert pixels.std() > 0.05
-    rows = json.load(open(rows_json))
+    rows = json.load(open(rows_json))["rows"]
     assert [r["status"] for r in rows].count("failed") == 1
+    header, again = study.load_rows(rows_json)
+    assert header == "header"
+    assert [(r.job, r.status) for r in again] == [(r.job, r.status) for r in tiny_rows]
+    assert np.allclose([r.error for r in again], [r.error for r in tiny_rows], equal_nan=True)
 
 
 def test_cheapest_picks_the_lowest_cost_within_the_target():

@@ -1,10 +1,9 @@
 """The 2D dam break against Martin & Moyce (1952) and Koshizuka & Oka (1996).
 
-Measured (docs/fluid.md): at a/l0 = 20 the front is within 13.5 % of Martin &
-Moyce for T ≥ 1 and 15.2 % of Koshizuka & Oka; the column height within 9 % up
-to τ = 2. At a/l0 = 40 the front runs further ahead (18 %): the issue's 5 %
-against Koshizuka & Oka is not met yet.
-"""
+Measured (docs/fluid.md): at a/l0 = 20 the front is within 13.8 % of Martin &
+Moyce for T ≥ 1 and 16.9 % of Koshizuka & Oka; the column height within 3.3 %
+up to τ = 2. At a/l0 = 40 the front runs further ahead (18.5 % / 19.8 %): the
+issue's 5 % against Koshizuka & Oka is not met yet."""
 
 import numpy as np
 import pytest
