@@ -3,8 +3,8 @@
 A 0.6 × 0.3 m box (2D, l0 = 0.05 m) is released 0.2 m above still water 1 m
 deep (:func:`cosim.validation.drop_light_box`) for each density, coupling step
 ``numerics.dt`` and rigid substep count; each run is reported as stable (with
-its draught error and heave) or as the step and time at which the block left
-the channel. Prints a table and writes ``benchmarks/results/light_body_stability.json``.
+its draught error and heave), unsettled (still heaving more than 5 cm at the
+end) or as the time at which the run stopped with a SimulationError. Prints a table and writes ``benchmarks/results/light_body_stability.json``.
 
     python benchmarks/light_body_stability.py [--densities 300 150 100 50]
 """
@@ -19,6 +19,15 @@ import time
 from cosim.validation import drop_light_box
 
 RESULTS = os.path.join(os.path.dirname(__file__), "results")
+#: a run that ends still heaving more than this (m, std over its last third) has not settled
+SETTLED_HEAVE = 0.05
+
+
+def outcome(run: dict) -> str:
+    """"stable", "unsettled" (heave above :data:`SETTLED_HEAVE`) or where it blew up."""
+    if run["status"] != "stable":
+        return f"blew up at t = {run['time']:.2f} s"
+    return "stable" if run["heave"] < SETTLED_HEAVE else "unsettled"
 
 
 def main() -> None:
@@ -36,10 +45,9 @@ def main() -> None:
                 start = time.perf_counter()
                 out = drop_light_box(density, dt, substeps, end_time=args.end)
                 wall = time.perf_counter() - start
-                stable = out["status"] == "stable"
-                outcome = "stable" if stable else f"blew up at t = {out['time']:.2f} s"
-                error = out["draught"] / out["expected"] - 1 if stable else float("nan")
-                print(f"{density:7.0f}  {dt:6.4f}  {substeps:8d}  {outcome:28s}  "
+                result = outcome(out)
+                error = out["draught"] / out["expected"] - 1
+                print(f"{density:7.0f}  {dt:6.4f}  {substeps:8d}  {result:28s}  "
                       f"{error:+10.1%}  {out['heave']:8.4f}  {wall:7.1f}", flush=True)
                 rows.append({"density": density, "dt": dt, "substeps": substeps,
                              "wall_s": wall, **out})
