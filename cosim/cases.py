@@ -15,6 +15,13 @@ from .scene import Scene, load_scene, override
 EXAMPLES = pathlib.Path(__file__).resolve().parent.parent / "examples"
 CASES = ("case1", "case2", "case3", "case4")
 
+#: Block–block friction 0.16 / 0.12 with block–floor and block–wall kept at
+#: 0.4 / 0.3: what PyBullet's product law gives for blocks at 0.4 on a floor at
+#: 1.0 (SPEC §4), and a reading of the paper's Table 1, which gives friction
+#: "between wall and block" only. Under it Case 4's upper blocks fall (F4).
+LOW_INTERFACE_FRICTION = ["channel.static_friction=1.0", "channel.dynamic_friction=0.75",
+                          "block.*.static_friction=0.16", "block.*.dynamic_friction=0.12"]
+
 PRESETS = {
     "paper": [],
     "quick": ["numerics.spacing=0.125", "channel.length=16.0", "water.0.max=[16.0, 5.0, 0.1]",

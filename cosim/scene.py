@@ -366,7 +366,8 @@ def _friction(mu_s, mu_d, key):
 # ---------------------------------------------------------------- overrides
 def override(scene: Scene, assignments: list[str]) -> Scene:
     """Apply ``table.key=value`` overrides (TOML values; ``block.NAME.key`` for a
-    block, ``water.K.key`` for a water box) and validate the result."""
+    block, ``water.K.key`` for a water box, ``*`` for all of them) and validate
+    the result."""
     data = to_dict(scene)
     for item in assignments:
         if "=" not in item:
@@ -381,9 +382,11 @@ def override(scene: Scene, assignments: list[str]) -> Scene:
         if parts[0] in ("block", "water") and len(parts) == 3:
             items = data.get(parts[0], [])
             match = [t for k, t in enumerate(items)
-                     if str(k) == parts[1] or t.get("name") == parts[1]]
+                     if parts[1] in ("*", str(k), t.get("name"))]
             if not match:
                 raise SceneError(f"--set {path}: no {parts[0]} '{parts[1]}'")
+            for item in match[1:]:
+                item[parts[2]] = value
             target, parts = match[0], parts[2:]
         elif len(parts) == 2:
             target = data.setdefault(parts[0], {})

@@ -33,7 +33,12 @@ import time
 import traceback
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
+import numba
+
+from fluid.validation import run_dam_break, run_still_water, run_submerged_box
+
+from .cases import resolve
+from .simulation import Simulation
 
 #: relative errors the report's recommendation asks for
 TARGETS = (0.05, 0.01)
@@ -79,7 +84,6 @@ class Row:
 
 # ------------------------------------------------------------------- problems
 def _dam_break(resolution=20, courant=0.2, **settings) -> dict:
-    from fluid.validation import run_dam_break
     out = run_dam_break(resolution, courant=courant, step_courant=courant, **settings)
     return {"error": float(out["mm_error"].max()), "particles": out["particles"],
             "seconds": out["seconds"], "simulated": out["simulated"],
@@ -87,7 +91,6 @@ def _dam_break(resolution=20, courant=0.2, **settings) -> dict:
 
 
 def _still_water(spacing=0.05, dt=0.002, **settings) -> dict:
-    from fluid.validation import run_still_water
     out = run_still_water(2, spacing, 0.5, 1.0, dt, 1.5, **settings)
     if out["lost"]:
         raise RuntimeError(f"{out['lost']} particles lost from a closed tank")
@@ -98,15 +101,12 @@ def _still_water(spacing=0.05, dt=0.002, **settings) -> dict:
 
 
 def _submerged_box(spacing=0.05, dt=0.002, **settings) -> dict:
-    from fluid.validation import run_submerged_box
     out = run_submerged_box(2, spacing, dt=dt, **settings)
     return {"error": out["error"], "particles": out["particles"], "seconds": out["seconds"],
             "simulated": out["simulated"], "extra": {"|F_x|/ρgV": out["sideways"]}}
 
 
 def _case2(spacing=0.16, substeps=1, dt=0.005, end_time=CASE2_TIME, **settings) -> dict:
-    from .cases import resolve
-    from .simulation import Simulation
     changes = [f"numerics.spacing={spacing}", f"numerics.dt={dt}",
                f"rigid.substeps={substeps}", f"scene.end_time={end_time}"]
     changes += [f"numerics.{k}={json.dumps(v)}" for k, v in settings.items()]
@@ -196,7 +196,6 @@ def make_jobs(sweeps: dict | None = None, only=None) -> list[Job]:
 
 
 def _threads(threads: int | None) -> None:
-    import numba
     if threads:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
 
@@ -210,7 +209,6 @@ def execute(job: Job, threads: int | None = None) -> dict:
 def warm_up() -> None:
     """Load (or compile) the Numba kernels on a worker in a 2D and a 3D step, so
     that no job's cost includes them."""
-    from fluid.validation import run_still_water
     for dimension in (2, 3):
         run_still_water(dimension, 0.1, 0.3, 0.5, 0.002, 0.004)
 

@@ -10,12 +10,15 @@ benchmark and the examples (2D unless named 3D; l0 = 0.05 m unless given).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from fluid import Kind
+from fluid import Kind, SimulationError
 
 from .build import block_size
 from .scene import scene_from_dict
+from .simulation import Simulation
 
 
 def tank_with_block(depth, block_z, density=2300.0, motion="dynamic", uplift=True,
@@ -133,11 +136,6 @@ def drop_light_box(density: float = 300.0, dt: float = 0.002, substeps: int = 1,
     height over the last third, m), ``peak_speed`` (the box's, m/s) and
     ``impact_speed`` (√(2g·drop), m/s).
     """
-    from dataclasses import replace
-
-    from fluid import SimulationError
-
-    from .simulation import Simulation
     height = 0.3
     scene = tank_with_block(1.0, 1.0 + drop + height / 2, density=density, size=0.6,
                             height=height, end_time=end_time)

@@ -8,7 +8,7 @@ import pytest
 
 import cosim
 import rigid
-from cosim.cases import resolve
+from cosim.cases import LOW_INTERFACE_FRICTION, resolve
 from fluid import Kind
 
 
@@ -16,7 +16,7 @@ from fluid import Kind
 FRONT_SPEED = 2.5 + 2 * np.sqrt(9.81 * 1.0)
 
 
-def run_quick(case, tmp_path):
+def run_quick(case, tmp_path, changes=()):
     """Run a Case's quick preset, checking every step: no fluid inside a block,
     no fluid far faster than the bore front, non-negative pressure, blocks never
     sunk into the floor."""
@@ -30,7 +30,7 @@ def run_quick(case, tmp_path):
         worst["min_pressure"] = min(worst["min_pressure"], s.pressure.min())
         worst["lowest"] = min(worst["lowest"], sim.frames.center[:, 2].min())
 
-    summary = cosim.run(resolve(case, "quick"), out=str(tmp_path / f"{case}.h5"),
+    summary = cosim.run(resolve(case, "quick", changes), out=str(tmp_path / f"{case}.h5"),
                         progress=False, callback=check)
     assert not summary.interrupted
     assert worst["inside"] == 0
@@ -92,3 +92,23 @@ def test_case4_stacks_move_and_stay_numerically_sound(tmp_path):
     weight = 6 * 2300.0 * 9.81 * 0.5 * 1.5 * 0.5
     floor = rigid.contact_stack(run.contacts(run.times[-1])).load_on("floor")
     assert 0.3 * weight < floor < 1.05 * weight
+
+
+@pytest.mark.slow
+def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path):
+    """F4 under LOW_INTERFACE_FRICTION (block–block 0.16 / 0.12; the floor pair
+    stays 0.4 / 0.3), run to 3.6 s. Measured: the upper blocks pass their
+    bases' front edges at 2.58–2.78 s, fall at 2.89–3.11 s (1.8–2.0 s after
+    the bore reaches the stacks at ≈ 1.1 s), tumble 155–169° and land
+    0.75–0.79 m in front of their bases. With the SPEC's 0.4 / 0.3 on every
+    pair they stay on their bases (docs/scenes.md)."""
+    summary, run = run_quick("case4", tmp_path,
+                             LOW_INTERFACE_FRICTION + ["scene.end_time=3.6"])
+    for upper, base in (("b3", "b0"), ("b4", "b1"), ("b5", "b2")):
+        u, b = run.body(upper), run.body(base)
+        ahead = u.position[:, 0] - b.position[:, 0]
+        fell = np.flatnonzero(u.position[:, 2] < 0.6)
+        assert fell.size and 2.0 < u.time[fell[0]] < 3.5  # it fell, and when
+        assert u.position[-1, 2] < 0.5  # …down to the floor
+        assert ahead[-1] > 0.5  # …in front of its base
+        assert b.position[-1, 2] == pytest.approx(0.25, abs=0.02)  # the base stays upright

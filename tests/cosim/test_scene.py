@@ -63,6 +63,11 @@ def test_override_and_toml_round_trip(tmp_path):
     assert load_scene(path) == changed
     with pytest.raises(SceneError, match="block.b9"):
         override(scene, ["block.b9.density=1"])
+    every = override(scene, ["block.*.static_friction=0.16", "block.*.dynamic_friction=0.12"])
+    assert len(every.block) > 1
+    assert all((b.static_friction, b.dynamic_friction) == (0.16, 0.12) for b in every.block)
+    with pytest.raises(SceneError, match="dynamic_friction"):  # 0.5 exceeds μs = 0.4
+        override(scene, ["block.*.dynamic_friction=0.5"])
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -4,6 +4,8 @@ films, light bodies, long runs). Each asserts numbers, not only that it ran."""
 import numpy as np
 import pytest
 
+import fluid
+from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
 from fluid import Kind
 
@@ -143,3 +145,18 @@ def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt):
     assert rise.max() <= 0.01 * energy[0]
     assert furthest > 1.3 + 0.3  # the block was really hit (measured: to the end wall)
     assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.39 / 0.40)
+
+
+def test_a_block_thrown_out_of_the_channel_stops_the_run():
+    """A rigid blow-up (here: a block given 60 m/s upwards in a dry scene) is a
+    SimulationError naming the block, the step and the remedy."""
+    sim = Simulation(scene_from_dict({
+        "scene": {"dimension": 3, "end_time": 1.0},
+        "block": [{"name": "b0", "size": [0.5, 1.5, 0.5], "center": [10.25, 2.45, 0.25]}]}))
+    sim.rigid.set_velocity(sim.handles["b0"], (0.0, 0.0, 60.0), (0.0, 0.0, 0.0))
+    with pytest.raises(fluid.SimulationError, match="block 'b0' left the channel") as err:
+        for _ in range(100):
+            sim.step()
+    assert "numerics.dt" in str(err.value)
+    # 2 × 2 m walls + 0.5 m at 60 m/s (less gravity): about 0.08 s, step 16
+    assert 10 <= err.value.step <= 25
