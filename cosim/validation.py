@@ -1,11 +1,12 @@
-"""Small coupled validation scenes, shared by the tests, the stability
-benchmark and the examples (2D unless named 3D; l0 = 0.05 m unless given).
+"""Small coupled validation scenes, shared by the tests and the stability
+benchmark (2D unless named 3D; l0 = 0.05 m unless given).
 
 - :func:`tank_with_block`: a block in still water (Archimedes, floating, resting);
 - :func:`bore_on_block`: the paper's 1 m bore at 2.5 m/s hitting a block, in 2D;
 - :func:`column_on_block`: a closed tank where a column collapses onto a free block;
 - :func:`gaps_3d`: two blocks 0.1 m from each other and from the side walls;
-- :func:`mechanical_energy`: fluid kinetic + potential plus the blocks' energy.
+- :func:`drop_light_box`: a light box dropped into water, run and measured;
+- :func:`mechanical_energy`, :func:`water_level`: what the checks measure.
 """
 
 from __future__ import annotations
