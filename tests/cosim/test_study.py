@@ -88,3 +88,19 @@ def test_case2_error_is_against_the_finest_run():
     study.score_self_convergence(rows)
     assert rows[1].extra["reference"] and math.isnan(rows[1].error)
     assert np.allclose([rows[0].error, rows[2].error], [0.2, 0.1])
+
+
+def test_command_line_rewrites_a_report_from_its_rows(tiny_rows, tmp_path, capsys):
+    from cosim.cli import main
+    _, _, rows_json = study.write_report(tiny_rows, str(tmp_path / "first.md"), "Measured here.")
+    notes = tmp_path / "notes.md"
+    notes.write_text("The base is cheapest.")
+    out = tmp_path / "again.md"
+    assert main(["study", "--from-rows", rows_json, "--notes", str(notes),
+                 "--out", str(out)]) == 0
+    text = out.read_text(encoding="utf-8")
+    assert "Measured here." in text and "## Reading the results" in text
+    assert "The base is cheapest." in text
+    assert main(["study", "--notes", str(tmp_path / "missing.md")]) == 2
+    assert "missing.md: no such file" in capsys.readouterr().err
+    assert main(["study", "--workers", "0"]) == 2
