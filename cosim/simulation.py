@@ -69,6 +69,9 @@ class Simulation:
             self.rigid, self.handles = rigid_world(scene, self.plan.has("kinetic-friction"))
         n = len(self.blocks)
         centers = np.array([block_center(scene, b) for b in self.blocks]).reshape(n, 3)
+        #: (B, 3) edge lengths (m); 1 m across in 2D
+        self.sizes = np.array([block_size(scene, b) for b in self.blocks]).reshape(n, 3)
+        self._channel_box = _channel_box(scene, self.sizes)
         forces_on = {"dynamic": self.plan.has("body-forces"),
                      "fixed": self.plan.has("fixed-block-forces")}
         needs = np.array([forces_on[b.motion] for b in self.blocks], dtype=bool)
@@ -122,7 +125,8 @@ class Simulation:
             if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(quat))):
                 raise fluid.SimulationError(f"block '{name}' pose is not finite", self.steps + 1,
                                             self.time, -1, pos)
-            if not self._in_channel(k, pos):
+            lo, hi = self._channel_box
+            if not np.all((pos >= lo[k]) & (pos <= hi[k])):
                 raise fluid.SimulationError(
                     f"block '{name}' left the channel (a coupling blow-up: try a shorter "
                     f"numerics.dt)", self.steps + 1, self.time, -1, pos)
@@ -135,18 +139,6 @@ class Simulation:
                 if name in index:
                     k = index[name]
                     f.dry_faces[k, face_index(f.rotation[k], normal)] = True
-
-    def _in_channel(self, k: int, center: np.ndarray) -> bool:
-        """Whether block k's centre lies within its largest edge of the channel's
-        walls and floor and below twice the wall height: no real bore throws a
-        concrete block further, so beyond is a numerical blow-up."""
-        ch = self.scene.channel
-        reach = float(block_size(self.scene, self.blocks[k]).max())
-        lo = np.array([-reach, -reach, -reach])
-        hi = np.array([ch.length + reach, ch.width + reach, 2.0 * ch.height + reach])
-        if self.scene.dimension == 2:
-            lo[1], hi[1] = -np.inf, np.inf
-        return bool(np.all((center >= lo) & (center <= hi)))
 
     def _add_uplift(self) -> None:
         """Dry faces feel the water pressure around their edges (SPEC §3), spread
@@ -162,7 +154,7 @@ class Simulation:
         rho = self.scene.fluid.density
         l0 = self.settings.spacing
         for k in self.dynamic:
-            size = block_size(self.scene, self.blocks[k])
+            size = self.sizes[k]
             rot = f.rotation[k]
             for face in np.flatnonzero(f.dry_faces[k]):
                 offset, normal, area = face_geometry(size, face)
@@ -238,14 +230,28 @@ class Simulation:
         pos = s.position[s.kind == Kind.FLUID]
         count = 0
         margin = 0.5 * self.settings.spacing
-        for k, b in enumerate(self.blocks):
-            half = 0.5 * block_size(self.scene, b) - margin
+        for k in range(len(self.blocks)):
+            half = 0.5 * self.sizes[k] - margin
             local = np.abs((pos - self.frames.center[k]) @ self.frames.rotation[k])
             inside = np.all(local[:, [0, 2]] < half[[0, 2]], axis=1)
             if self.scene.dimension == 3:
                 inside &= local[:, 1] < half[1]
             count += int(inside.sum())
         return count
+
+
+def _channel_box(scene: Scene, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi), each (B, 3): where each block's centre may go — within its
+    largest edge of the channel's walls and floor, below twice the wall height.
+    No real bore throws a concrete block further, so beyond is a numerical
+    blow-up."""
+    ch = scene.channel
+    reach = sizes.max(axis=1, initial=0.0)[:, None]
+    lo = np.zeros_like(sizes) - reach
+    hi = np.array([ch.length, ch.width, 2.0 * ch.height]) + reach
+    if scene.dimension == 2:
+        lo[:, 1], hi[:, 1] = -np.inf, np.inf
+    return lo, hi
 
 
 def _linear_fit(uv: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:

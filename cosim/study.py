@@ -195,14 +195,10 @@ def make_jobs(sweeps: dict | None = None, only=None) -> list[Job]:
             for (problem, params), (changed, axes) in jobs.items()]
 
 
-def _threads(threads: int | None) -> None:
-    if threads:
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-
-
 def execute(job: Job, threads: int | None = None) -> dict:
     """Run one job (on a worker); ``threads`` Numba threads (None: all)."""
-    _threads(threads)
+    if threads:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     return PROBLEMS[job.problem](**job.settings)
 
 
@@ -243,11 +239,11 @@ def run_study(jobs: list[Job], client=None, scheduler: str | None = None, worker
         client, cluster = _client(scheduler, workers)
     try:
         client.run(warm_up)
-        futures = {client.submit(execute, job, threads, pure=False, retries=0): job
-                   for job in jobs}
-        rows = []
+        futures = {client.submit(execute, job, threads, pure=False, retries=0): k
+                   for k, job in enumerate(jobs)}
+        rows: list[Row] = [None] * len(jobs)
         for done, future in enumerate(as_completed(futures), 1):
-            job = futures[future]
+            job = jobs[futures[future]]
             try:
                 out = future.result()
                 row = Row(job, "ok", out["error"], int(out["particles"]),
@@ -255,7 +251,7 @@ def run_study(jobs: list[Job], client=None, scheduler: str | None = None, worker
             except Exception as err:  # a failed run is a row, not the end of the sweep
                 text = "".join(traceback.format_exception_only(type(err), err)).strip()
                 row = Row(job, "failed", message=text)
-            rows.append(row)
+            rows[futures[future]] = row
             log(f"[{done}/{len(jobs)}] {job.problem} {job.label()}: "
                 + (f"{row.seconds:.1f} s, error {row.error:.3g}" if row.status == "ok"
                    else f"FAILED: {row.message}"))
@@ -265,8 +261,7 @@ def run_study(jobs: list[Job], client=None, scheduler: str | None = None, worker
             if cluster is not None:
                 cluster.close()
     score_self_convergence(rows)
-    order = {id(j): k for k, j in enumerate(jobs)}
-    return sorted(rows, key=lambda r: order[id(r.job)])
+    return rows
 
 
 def score_self_convergence(rows: list[Row]) -> None:
@@ -303,9 +298,8 @@ def _fmt(value) -> str:
 AXIS_ORDER = ("spacing", "tolerance", "source", "time step", "substeps")
 
 
-def _axis_rank(item) -> tuple:
-    axis, position = item
-    return (AXIS_ORDER.index(axis) if axis in AXIS_ORDER else len(AXIS_ORDER), axis, position)
+def _axis_rank(axis: str) -> tuple:
+    return (AXIS_ORDER.index(axis) if axis in AXIS_ORDER else len(AXIS_ORDER), axis)
 
 
 def _table(rows: list[Row], problem: str) -> list[str]:
@@ -313,11 +307,9 @@ def _table(rows: list[Row], problem: str) -> list[str]:
     extras = sorted({k for r in mine for k in r.extra if k != "reference"})
     head = ["axis", "changed from base", "particles", "wall s / sim s", "error"] + extras
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    axes = list(dict.fromkeys(a for r in mine for a, _ in sorted(r.job.axes, key=_axis_rank)))
-    for axis in sorted(axes, key=lambda a: _axis_rank((a, 0))):
-        along = sorted((dict(r.job.axes)[axis], k) for k, r in enumerate(mine)
-                       if axis in dict(r.job.axes))
-        for r in (mine[k] for _, k in along):
+    for axis in sorted({a for r in mine for a, _ in r.job.axes}, key=_axis_rank):
+        along = [r for r in mine if axis in dict(r.job.axes)]
+        for r in sorted(along, key=lambda r: dict(r.job.axes)[axis]):
             error = "reference" if r.extra.get("reference") else (
                 _fmt(r.error) if r.status == "ok" else "FAILED")
             cells = [axis, r.job.label(), _fmt(r.particles) if r.status == "ok" else "",
@@ -403,7 +395,7 @@ def plot_error_cost(rows: list[Row], path: str) -> str:
         for r in rows:
             if r.job.problem != problem or r.status != "ok" or not math.isfinite(r.error):
                 continue
-            axis = min(r.job.axes, key=_axis_rank)[0] if len(r.job.axes) == 1 else "base"
+            axis = r.job.axes[0][0] if len(r.job.axes) == 1 else "base"
             ax.loglog(r.cost, max(r.error, 1e-4), markers.get(axis, "*"),
                       color=colour, mfc="none")
         ax.plot([], [], "o", color=colour, mfc="none", label=problem)

@@ -17,7 +17,6 @@ import numpy as np
 
 from fluid import Kind, SimulationError
 
-from .build import block_size
 from .scene import scene_from_dict
 from .simulation import Simulation
 
@@ -103,7 +102,7 @@ def mechanical_energy(sim) -> dict:
         out["fluid_kinetic"] = 0.5 * m * float((state.velocity[f] ** 2).sum())
         out["fluid_potential"] = m * g * float(state.position[f, 2].sum())
     for k in sim.dynamic:
-        size = block_size(scene, sim.blocks[k])
+        size = sim.sizes[k]
         mass = sim.blocks[k].density * float(np.prod(size))
         inertia = mass / 12.0 * np.array([size[1] ** 2 + size[2] ** 2,
                                           size[0] ** 2 + size[2] ** 2,

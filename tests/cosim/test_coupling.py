@@ -5,11 +5,9 @@ import numpy as np
 import pytest
 
 import rigid
-from fluid import Kind
 from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
-
-from .scenes import tank_with_block
+from cosim.validation import tank_with_block, water_level
 
 RHO_G = 1000.0 * 9.81
 SIDE = 0.5
@@ -42,22 +40,14 @@ def test_resting_block_presses_on_the_floor(uplift, expected):
     assert load == pytest.approx(expected, rel=0.05)
 
 
-def water_level(sim):
-    """Free-surface height (m) away from the block: the top particles' upper edge."""
-    st = sim.state
-    wet = st.kind == Kind.FLUID
-    tops = [st.position[wet & (np.abs(st.position[:, 0] - x) < 0.025), 2].max()
-            for x in np.r_[np.arange(0.4, 0.9, 0.05), np.arange(2.1, 2.6, 0.05)]]
-    return float(np.mean(tops)) + 0.025
-
-
 def test_light_box_settles_half_submerged():
     # 0.6 × 0.3 m at density 500, dropped from a draught of 0.10 m; it settles at
     # 0.15 m (B > √3 H keeps it upright: a square box this light floats tilted)
     sim = Simulation(tank_with_block(1.0, 1.05, density=500.0, size=0.6, height=0.3,
                                      end_time=3.0))
     draught = averaged(sim, 1500, 1.0,
-                       lambda s: water_level(s) - (s.frames.center[0][2] - 0.15))
+                       lambda s: water_level(s.state, 0.05, [(0.4, 0.9), (2.1, 2.6)])
+                       - (s.frames.center[0][2] - 0.15))
     assert draught == pytest.approx(0.15, rel=0.05)
     assert abs(sim.orientation[0][1]) < 0.02
 

@@ -11,8 +11,7 @@ import pytest
 import cosim
 from cosim.cli import main
 from cosim.scene import to_toml
-
-from .scenes import tank_with_block
+from cosim.validation import tank_with_block
 
 
 def test_run_writes_a_file_users_can_read(tmp_path):

@@ -8,8 +8,8 @@ import fluid
 from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
 from fluid import Kind
-
-from .scenes import bore_on_block, column_on_block, drop_light_box, gaps_3d, mechanical_energy
+from cosim.validation import (bore_on_block, column_on_block, drop_light_box, gaps_3d,
+                              mechanical_energy)
 
 RHO, G = 1000.0, 9.81
 BORE_DEPTH, BORE_SPEED = 1.0, 2.5

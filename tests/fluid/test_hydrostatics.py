@@ -5,8 +5,7 @@ import pytest
 
 import fluid
 from fluid import Kind
-
-from .scenes import fluid_speeds, still_tank, submerged_box
+from fluid.validation import fluid_speeds, still_tank, submerged_box
 
 RHO_G = 1000.0 * 9.81
 
