@@ -33,6 +33,11 @@ from .simulation import BlockRecord
 
 VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
 FRAME_FIELDS = ("position", "velocity", "pressure", "kind", "body_id", "tag")
+#: per-contact datasets: (name, shape of one row, dtype); the rigid.Contact fields
+CONTACT_FIELDS = (("body_a", (), h5py.string_dtype()), ("body_b", (), h5py.string_dtype()),
+                  ("point", (3,), "f8"), ("normal", (3,), "f8"),
+                  ("friction_force", (3,), "f8"), ("normal_force", (), "f8"),
+                  ("slip_speed", (), "f8"))
 
 
 def _append(group, name, row):
@@ -74,11 +79,7 @@ class RunWriter:
         c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
         c.create_dataset("offset", data=np.zeros(1, dtype=np.int64), maxshape=(None,),
                          chunks=(1024,))
-        text = h5py.string_dtype()
-        for name, shape, dtype in (("body_a", (), text), ("body_b", (), text),
-                                   ("point", (3,), "f8"), ("normal", (3,), "f8"),
-                                   ("friction_force", (3,), "f8"), ("normal_force", (), "f8"),
-                                   ("slip_speed", (), "f8")):
+        for name, shape, dtype in CONTACT_FIELDS:
             c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype,
                              chunks=(1024, *shape))
 
@@ -100,8 +101,7 @@ class RunWriter:
         c["time"].resize(steps, axis=0)
         c["offset"].resize(steps + 1, axis=0)
         total = int(c["offset"][-1])
-        for name in ("body_a", "body_b", "point", "normal", "friction_force", "normal_force",
-                     "slip_speed"):
+        for name, _, _ in CONTACT_FIELDS:
             c[name].resize(total, axis=0)
         self._xdmf = [(k, float(self.frames[k].attrs["time"]), self.frames[k]["kind"].shape[0])
                       for k in sorted(self.frames)]
@@ -133,8 +133,7 @@ class RunWriter:
         _append(c, "offset", start + len(contacts))
         if contacts:
             n = start + len(contacts)
-            for name in ("body_a", "body_b", "point", "normal", "friction_force",
-                         "normal_force", "slip_speed"):
+            for name, _, _ in CONTACT_FIELDS:
                 c[name].resize(n, axis=0)
                 c[name][start:n] = [getattr(k, name) for k in contacts]
         self.file.flush()
