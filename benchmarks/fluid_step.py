@@ -6,7 +6,15 @@ correction), CG iterations, particle-steps per second, peak memory per particle,
 and the growth exponent of the cost from the smallest to the largest size.
 Each size runs in its own process so that its peak memory is its own.
 
-    python benchmarks/fluid_step.py [--sizes 25000 50000 100000 200000] [--steps 20]
+The size grows in one of two ways (``--grow``):
+- ``refine``: the same dam break at a finer spacing. The column gets more
+  particles deep, so Jacobi-CG needs more iterations (∝ 1/l0) and the fluid's
+  share of the particles rises (walls are surfaces): more than linear.
+- ``widen``: the spacing fixed (l0 = 0.05 m, 20 particles deep) and the tank
+  and column wider — a longer or wider channel at the user's resolution, the
+  way Case scenes grow.
+
+    python benchmarks/fluid_step.py [--grow refine widen] [--sizes 25000 ...] [--steps 20]
 """
 
 from __future__ import annotations
@@ -28,29 +36,42 @@ from fluid.solver import STAGES
 OUT = os.path.join(os.path.dirname(__file__), "results", "fluid_step.json")
 
 
-def dam_break_3d(spacing: float, **settings):
-    """A column 0.5 × 0.5 × 1.0 m in a tank 2.0 × 0.5 m, walls 1.2 m high."""
+WIDEN_SPACING = 0.05
+
+
+def dam_break_3d(spacing: float, width: float = 0.5, **settings):
+    """A column 0.5 × ``width`` × 1.0 m in a tank 2.0 × ``width`` m, walls 1.2 m high."""
     s = fluid.Settings(spacing=spacing, dimension=3, **settings)
-    walls, domain = fluid.tank((0, 0, 0), (2.0, 0.5, 0), 1.2, spacing, 3, s.wall_layers,
+    walls, domain = fluid.tank((0, 0, 0), (2.0, width, 0), 1.2, spacing, 3, s.wall_layers,
                                s.max_radius)
-    water = fluid.fill_box((0, 0, 0), (0.5, 0.5, 1.0), spacing, 3)
+    water = fluid.fill_box((0, 0, 0), (0.5, width, 1.0), spacing, 3)
     return fluid.concatenate([water, walls]), fluid.Solver(s, domain)
 
 
-def spacing_for(target: int) -> float:
-    """The spacing whose dam break has about ``target`` particles."""
-    lo, hi = 0.005, 0.1
+def _bisect(size_of, target: int, lo: float, hi: float) -> float:
+    """The x in [lo, hi] where the increasing ``size_of(x)`` is about ``target``."""
     for _ in range(30):
         mid = math.sqrt(lo * hi)
-        state, _ = dam_break_3d(mid)
-        lo, hi = (mid, hi) if state.size > target else (lo, mid)
+        lo, hi = (mid, hi) if size_of(mid) < target else (lo, mid)
     return math.sqrt(lo * hi)
 
 
-def measure(spacing: float, steps: int) -> dict:
-    """Time ``steps`` steps (after the flow has started) of the dam break at ``spacing``."""
+def spacing_for(target: int) -> float:
+    """The spacing whose dam break (0.5 m wide) has about ``target`` particles."""
+    return 1.0 / _bisect(lambda inv: dam_break_3d(1.0 / inv)[0].size, target, 10.0, 200.0)
+
+
+def width_for(target: int) -> float:
+    """The width (m) whose dam break at ``WIDEN_SPACING`` has about ``target`` particles,
+    rounded to whole particles."""
+    width = _bisect(lambda w: dam_break_3d(WIDEN_SPACING, w)[0].size, target, 0.05, 20.0)
+    return WIDEN_SPACING * max(1, round(width / WIDEN_SPACING))
+
+
+def measure(spacing: float, width: float, steps: int) -> dict:
+    """Time ``steps`` steps (after the flow has started) of the dam break."""
     tracemalloc.start()
-    state, solver = dam_break_3d(spacing)
+    state, solver = dam_break_3d(spacing, width)
     dt = 0.2 * spacing / math.sqrt(2 * 9.81 * 1.0)
     for _ in range(5):
         info = solver.step(state, dt)
@@ -68,6 +89,7 @@ def measure(spacing: float, steps: int) -> dict:
     total = (time.perf_counter() - clock) / steps
     return {
         "particles": state.size, "fluid": state.count(fluid.Kind.FLUID), "spacing": spacing,
+        "width": width,
         "seconds_per_step": total, "stages": seconds,
         "cg_iterations": float(np.median(iterations)), "unknowns": info.unknowns,
         "particle_steps_per_second": state.size / total,
@@ -75,41 +97,54 @@ def measure(spacing: float, steps: int) -> dict:
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--sizes", type=int, nargs="+", default=[25000, 50000, 100000, 200000])
-    parser.add_argument("--steps", type=int, default=20)
-    parser.add_argument("--one", type=float, help=argparse.SUPPRESS)
-    args = parser.parse_args()
-    if args.one:
-        print(json.dumps(measure(args.one, args.steps)))
-        return
-    # a first process compiles every kernel into the cache, so that the measured
-    # processes load them and their peak memory is the simulation's
-    subprocess.run([sys.executable, __file__, "--one", "0.1", "--steps", "1"],
-                   capture_output=True, check=True)
+def run_sizes(grow: str, sizes: list[int], steps: int) -> dict:
+    """Measure every size, each in its own process; print the table; return the rows
+    and the growth exponent."""
     rows = []
-    for size in args.sizes:
-        one = ["--one", repr(spacing_for(size)), "--steps", str(args.steps)]
+    for size in sizes:
+        spacing, width = ((spacing_for(size), 0.5) if grow == "refine"
+                          else (WIDEN_SPACING, width_for(size)))
+        one = ["--one", repr(spacing), repr(width), "--steps", str(steps)]
         out = subprocess.run([sys.executable, __file__, *one], capture_output=True, text=True,
                              check=True)
         rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
-    header = (f"{'particles':>9} {'fluid':>7} {'s/step':>7} "
+    print(f"grow: {grow}")
+    header = (f"{'particles':>9} {'fluid':>7} {'l0 m':>6} {'width':>5} {'s/step':>7} "
               + " ".join(f"{k[:9]:>9}" for k in STAGES)
               + f" {'CG it':>6} {'p-steps/s':>10} {'B/part':>7}")
     print(header)
     for r in rows:
-        print(f"{r['particles']:9d} {r['fluid']:7d} {r['seconds_per_step']:7.3f} "
+        print(f"{r['particles']:9d} {r['fluid']:7d} {r['spacing']:6.4f} {r['width']:5.2f}"
+              f" {r['seconds_per_step']:7.3f} "
               + " ".join(f"{r['stages'][k]:9.4f}" for k in STAGES)
               + f" {r['cg_iterations']:6.0f} {r['particle_steps_per_second']:10.0f}"
               f" {r['peak_bytes_per_particle']:7.0f}")
     first, last = rows[0], rows[-1]
     exponent = (math.log(last["seconds_per_step"] / first["seconds_per_step"])
                 / math.log(last["particles"] / first["particles"]))
-    print(f"cost grows as N^{exponent:.2f} from {first['particles']} to {last['particles']}")
+    print(f"cost grows as N^{exponent:.2f} from {first['particles']} to {last['particles']}\n")
+    return {"rows": rows, "exponent": exponent}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--grow", nargs="+", choices=("refine", "widen"),
+                        default=["refine", "widen"])
+    parser.add_argument("--sizes", type=int, nargs="+", default=[25000, 50000, 100000, 200000])
+    parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--one", type=float, nargs=2, help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.one:
+        print(json.dumps(measure(*args.one, args.steps)))
+        return
+    # a first process compiles every kernel into the cache, so that the measured
+    # processes load them and their peak memory is the simulation's
+    subprocess.run([sys.executable, __file__, "--one", "0.1", "0.5", "--steps", "1"],
+                   capture_output=True, check=True)
+    results = {grow: run_sizes(grow, args.sizes, args.steps) for grow in args.grow}
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
     with open(OUT, "w") as fh:
-        json.dump({"rows": rows, "exponent": exponent, "threads": os.cpu_count()}, fh, indent=1)
+        json.dump({**results, "threads": os.cpu_count()}, fh, indent=1)
     print(f"wrote {OUT}")
 
 

@@ -77,15 +77,57 @@ def collide(position, velocity, start, index, kind, distance, restitution, dt, r
             velocity[i, a] = new_v[q, a]
 
 
+@njit(cache=True)
+def _asymmetry(position, start, index, i, re_n):
+    """|Σ_j w_ij r_ij/|r_ij|| over every neighbour of i within re_n (unnormalised)."""
+    sx = 0.0
+    sy = 0.0
+    sz = 0.0
+    for m in range(start[i], start[i + 1]):
+        j = index[m]
+        dx, dy, dz, r2 = offset(position, i, j)
+        if 0.0 < r2 < re_n * re_n:
+            r = math.sqrt(r2)
+            c = (re_n / r - 1.0) / r
+            sx += c * dx
+            sy += c * dy
+            sz += c * dz
+    return math.sqrt(sx * sx + sy * sy + sz * sz)
+
+
+@njit(cache=True)
+def _neighbor_count(position, start, index, i, re_n):
+    count = 0
+    for m in range(start[i], start[i + 1]):
+        dx, dy, dz, r2 = offset(position, i, index[m])
+        if r2 < re_n * re_n:
+            count += 1
+    return count
+
+
+@njit(cache=True)
+def _feels_fluid(position, start, index, kind, i, re_lap):
+    for m in range(start[i], start[i + 1]):
+        j = index[m]
+        if kind[j] != FLUID and kind[j] != INFLOW:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if r2 < re_lap * re_lap:
+            return True
+    return False
+
+
 @njit(cache=True, parallel=True)
 def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_count,
-             unknown, surface):
+             asymmetry_n0, unknown, surface):
     """Which particles are pressure unknowns, and which FLUID lies on the surface.
 
-    FLUID: on the free surface where n* < β n0, or (when min_count > 0) where
-    fewer than min_count neighbours lie within re_n. WALL/BODY: an unknown where
-    n* ≥ β n0 and some FLUID or INFLOW particle lies within re_lap (a boundary
-    particle no fluid can feel is left at p = 0). Everything else is known.
+    FLUID: on the free surface where n* < β n0, unless (asymmetry_n0 > 0) its
+    neighbours surround it, |Σ w_ij r_ij/|r_ij|| < asymmetry_n0; also (min_count
+    > 0) where fewer than min_count neighbours lie within re_n. WALL/BODY: an
+    unknown where n* ≥ β n0 and some FLUID or INFLOW particle lies within re_lap
+    (a boundary particle no fluid can feel is left out). Everything else is
+    known.
     """
     for i in prange(position.shape[0]):
         k = kind[i]
@@ -95,25 +137,14 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_co
             continue
         dense = n_star[i] >= beta_n0
         if k == FLUID:
+            if not dense and asymmetry_n0 > 0.0:
+                dense = _asymmetry(position, start, index, i, re_n) < asymmetry_n0
             if dense and min_count > 0:
-                count = 0
-                for m in range(start[i], start[i + 1]):
-                    j = index[m]
-                    dx, dy, dz, r2 = offset(position, i, j)
-                    if r2 < re_n * re_n:
-                        count += 1
-                dense = count >= min_count
+                dense = _neighbor_count(position, start, index, i, re_n) >= min_count
             surface[i] = not dense
             unknown[i] = dense
         elif dense:
-            for m in range(start[i], start[i + 1]):
-                j = index[m]
-                if kind[j] != FLUID and kind[j] != INFLOW:
-                    continue
-                dx, dy, dz, r2 = offset(position, i, j)
-                if r2 < re_lap * re_lap:
-                    unknown[i] = True
-                    break
+            unknown[i] = _feels_fluid(position, start, index, kind, i, re_lap)
 
 
 @njit(cache=True, parallel=True)

@@ -5,9 +5,12 @@ diagonal (MPS-Basic):
 
     (2d/(λ n0)) Σ_j (p_j − p_i) w_ij − (ρ κ/Δt²) p_i = RHS_i
 
-over the unknown particles (non-surface FLUID, WALL, BODY). Neighbours with a
-known pressure (free surface: 0; INFLOW: hydrostatic) move to the right-hand
-side; DUMMY particles do not take part. Multiplying by −1 gives A p = b with A
+over the unknown particles (non-surface FLUID, WALL, BODY). Neighbours whose
+pressure is imposed (free-surface FLUID and boundary particles: 0; INFLOW:
+hydrostatic) move to the right-hand side. DUMMY particles, and WALL/BODY
+particles too far from any fluid to be unknowns, do not take part: as p = 0
+they would drain the pressure out through the wall (in 3D at r_e = 2.1 l0 the
+first step kept only a fifth of the hydrostatic pressure, docs/fluid.md). Multiplying by −1 gives A p = b with A
 symmetric, diagonally dominant and, thanks to the Dirichlet rows and κ > 0,
 positive definite, so CG applies.
 """
@@ -19,7 +22,6 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import DUMMY
 from .operators import offset, weight
 
 
@@ -56,8 +58,8 @@ def _row_lengths(position, start, index, row, particle, re, length):
 
 
 @njit(cache=True, parallel=True)
-def _fill_rows(position, start, index, kind, row, particle, known_pressure, re, coef, shift,
-               source, indptr, cols, vals, rhs, diag):
+def _fill_rows(position, start, index, row, particle, imposed, known_pressure, re, coef,
+               shift, source, indptr, cols, vals, rhs, diag):
     for q in prange(particle.shape[0]):
         i = particle[q]
         m = indptr[q] + 1
@@ -65,7 +67,7 @@ def _fill_rows(position, start, index, kind, row, particle, known_pressure, re, 
         b = source[q]
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            if kind[j] == DUMMY:
+            if row[j] < 0 and not imposed[j]:
                 continue
             dx, dy, dz, r2 = offset(position, i, j)
             if not 0.0 < r2 < re * re:
@@ -84,15 +86,16 @@ def _fill_rows(position, start, index, kind, row, particle, known_pressure, re, 
         rhs[q] = b
 
 
-def assemble(position, start, index, kind, unknown, known_pressure, re, coef, shift, source):
+def assemble(position, start, index, unknown, imposed, known_pressure, re, coef, shift, source):
     """Assemble A p = b in CSR.
 
     Args:
         position: (N, 3) positions (m) at which the PPE is posed.
         start, index: the neighbour list (CSR).
-        kind: (N,) int8 kinds.
         unknown: (N,) bool, which particles are unknowns.
-        known_pressure: (N,) the pressure of the non-unknown particles (Pa).
+        imposed: (N,) bool, which other particles impose ``known_pressure`` on
+            their unknown neighbours (the rest are left out).
+        known_pressure: (N,) the pressure of the imposed particles (Pa).
         re: Laplacian radius (m).
         coef: 2d/(λ n0) (1/m²).
         shift: ρκ/Δt² (1/m²) added to the diagonal.
@@ -111,7 +114,7 @@ def assemble(position, start, index, kind, unknown, known_pressure, re, coef, sh
     vals = np.empty(indptr[-1], dtype=np.float64)
     b = np.empty(particle.shape[0])
     diag = np.empty(particle.shape[0])
-    _fill_rows(position, start, index, kind, row, particle, known_pressure, re, coef, shift,
+    _fill_rows(position, start, index, row, particle, imposed, known_pressure, re, coef, shift,
                source, indptr, cols, vals, b, diag)
     return indptr, cols, vals, b, diag, particle
 

@@ -27,6 +27,12 @@ class Settings:
         radius_laplacian: r_e of the Laplacian (viscosity and PPE), in l0;
             ``None`` means 3.1 in 2D and 2.1 in 3D.
         surface_beta: free surface where n* < β n0.
+        surface_asymmetry: a particle below β n0 is still inside the fluid
+            when its neighbours surround it: |Σ_j w_ij r_ij/|r_ij|| / n0 below
+            this value (0 on a full lattice, 0.25–0.32 on a flat free surface;
+            the rarefied interior particles that plain β marks stay ≤ 0.05 in
+            still water, docs/fluid.md). A false surface particle drops the
+            pressure around it to 0 for a step. ``None`` turns the test off.
         surface_neighbor_ratio: optional second criterion: also free surface
             where the neighbour count within ``radius_density`` is below this
             fraction of the full-lattice count; ``None`` turns it off.
@@ -63,6 +69,7 @@ class Settings:
     radius_density: float = 2.1
     radius_laplacian: float | None = None
     surface_beta: float = 0.97
+    surface_asymmetry: float | None = 0.08
     surface_neighbor_ratio: float | None = None
     pressure_source: str = "mixed"
     gradient_correction: float = 0.98
@@ -137,6 +144,8 @@ def _validate(s: Settings) -> None:
     _require(s.laplacian_radius > 1.0, "radius_laplacian", "must exceed 1 (in units of l0)",
              s.laplacian_radius)
     _require(0.0 < s.surface_beta < 1.0, "surface_beta", "must lie in (0, 1)", s.surface_beta)
+    if s.surface_asymmetry is not None:
+        _finite_positive(s, "surface_asymmetry")
     if s.surface_neighbor_ratio is not None:
         _require(0.0 < s.surface_neighbor_ratio < 1.0, "surface_neighbor_ratio",
                  "must lie in (0, 1) or be None", s.surface_neighbor_ratio)

@@ -133,6 +133,7 @@ class Solver:
         full = lattice_neighbor_count(s.radius_density, s.dimension)
         ratio = s.surface_neighbor_ratio
         self.min_count = 0 if ratio is None else int(math.ceil(ratio * full))
+        self.asymmetry_n0 = (s.surface_asymmetry or 0.0) * self.n0
         self._lo = np.asarray(domain.lo, dtype=np.float64)
         self._hi = np.asarray(domain.hi, dtype=np.float64)
         if outflow_x is not None:
@@ -309,6 +310,7 @@ class Solver:
         unknown = np.zeros(state.size, dtype=np.bool_)
         kernels.classify(state.position, nl.start, nl.index, state.kind, n_star,
                          s.surface_beta * self.n0, self.re_n, self.re_lap, self.min_count,
+                         self.asymmetry_n0,
                          unknown, state.free_surface)
         gamma = s.relaxation
         if s.pressure_source == "standard":
@@ -323,7 +325,10 @@ class Solver:
         coef = 2.0 * s.dimension / (self.lam_lap * self.n0_lap)
         shift = s.density * s.compressibility / dt ** 2
         known = self._known_pressure(state)
-        system = assemble(state.position, nl.start, nl.index, state.kind, unknown, known,
+        boundary = (state.kind == Kind.WALL) | (state.kind == Kind.BODY)
+        imposed = (state.free_surface | (state.kind == Kind.INFLOW)
+                   | (boundary & (n_star < s.surface_beta * self.n0)))
+        system = assemble(state.position, nl.start, nl.index, unknown, imposed, known,
                           self.re_lap, coef, shift, source[unknown])
         return system + (known,)
 

@@ -13,6 +13,8 @@ INVALID = [
     ("surface_beta", 0.0), ("surface_beta", 1.0), ("surface_beta", 1.2),
     ("gradient_correction", -0.1), ("gradient_correction", 1.0),
     ("surface_neighbor_ratio", 1.5),
+    ("surface_asymmetry", -0.1),
+    ("surface_asymmetry", float("nan")),
     ("pressure_source", "weird"),
     ("relaxation_standard", -0.1), ("relaxation_mixed", 1.5),
     ("compressibility", 0.0), ("solver_tolerance", 0.0), ("max_iterations", 0),
