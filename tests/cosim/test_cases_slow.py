@@ -52,50 +52,60 @@ def water_level(frame, x_lo, x_hi, y_lo, y_hi):
 
 
 @pytest.mark.slow
-def test_case1_backwater_and_side_jets(tmp_path):
+def test_case1_backwater_and_side_jets(tmp_path, record_property):
     summary, run = run_quick("case1", tmp_path)
     end = run.frame(run.times[-1])
     # F1: water stands higher in front of the fixed block (y 1.7–3.2) than beside it
-    assert water_level(end, 9.3, 9.95, 1.7, 3.2) > 1.1 * water_level(end, 9.3, 9.95, 0.0, 1.5)
+    front, beside = water_level(end, 9.3, 9.95, 1.7, 3.2), water_level(end, 9.3, 9.95, 0.0, 1.5)
+    record_property("water level in front m", round(front, 3))
+    record_property("water level beside m", round(beside, 3))
+    assert front > 1.1 * beside
     # …and behind it the flow is slow on the centre line, fast along the side walls
     f = end.kind == Kind.FLUID
     behind = f & (end.position[:, 0] > 10.6) & (end.position[:, 0] < 11.6)
     speed = np.linalg.norm(end.velocity, axis=1)
     centre = behind & (np.abs(end.position[:, 1] - 2.45) < 0.5)
     sides = behind & ((end.position[:, 1] < 1.2) | (end.position[:, 1] > 3.7))
+    record_property("speed behind, sides m/s", round(float(speed[sides].mean()), 3))
+    record_property("speed behind, centre m/s", round(float(speed[centre].mean()), 3))
     assert speed[sides].mean() > 1.3 * speed[centre].mean()
 
 
 @pytest.mark.slow
-def test_case2_block_moves_downstream(tmp_path):
+def test_case2_block_moves_downstream(tmp_path, record_property):
     summary, run = run_quick("case2", tmp_path)
     b = run.body("b0")
+    record_property("displacement m", round(float(b.position[-1, 0] - b.position[0, 0]), 3))
     assert b.position[-1, 0] - b.position[0, 0] > 0.3
     assert np.all(np.isfinite(b.position))
 
 
 @pytest.mark.slow
-def test_case3_blocks_move(tmp_path):
+def test_case3_blocks_move(tmp_path, record_property):
     summary, run = run_quick("case3", tmp_path)
     for name in ("b0", "b1", "b2"):
+        b = run.body(name)
+        record_property(f"{name} displacement m", round(float(b.position[-1, 0] - b.position[0, 0]), 3))
         assert run.body(name).position[-1, 0] > 10.25 + 0.3
 
 
 @pytest.mark.slow
-def test_case4_stacks_move_and_stay_numerically_sound(tmp_path):
+def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property):
     summary, run = run_quick("case4", tmp_path)
     for name in run.body_names:
         b = run.body(name)
+        record_property(f"{name} displacement m", round(float(b.position[-1, 0] - b.position[0, 0]), 3))
         assert np.all(np.isfinite(b.position)) and b.position[-1, 0] > 10.25 + 0.3
     # at the end the floor carries the six blocks: more than a third of their dry
     # weight (the water lifts them by ρ/ρs = 43 % when submerged), never more than it
     weight = 6 * 2300.0 * 9.81 * 0.5 * 1.5 * 0.5
     floor = rigid.contact_stack(run.contacts(run.times[-1])).load_on("floor")
+    record_property("end floor load / dry weight", round(floor / weight, 3))
     assert 0.3 * weight < floor < 1.05 * weight
 
 
 @pytest.mark.slow
-def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path):
+def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, record_property):
     """F4 under LOW_INTERFACE_FRICTION (block–block 0.16 / 0.12; the floor pair
     stays 0.4 / 0.3), run to 3.6 s. Measured: the upper blocks pass their
     bases' front edges at 2.58–2.78 s, fall at 2.89–3.11 s (1.8–2.0 s after
@@ -108,6 +118,9 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path):
         u, b = run.body(upper), run.body(base)
         ahead = u.position[:, 0] - b.position[:, 0]
         fell = np.flatnonzero(u.position[:, 2] < 0.6)
+        if fell.size:
+            record_property(f"{upper} falls at s", round(float(u.time[fell[0]]), 3))
+        record_property(f"{upper} lands ahead of {base} m", round(float(ahead[-1]), 3))
         assert fell.size and 2.0 < u.time[fell[0]] < 3.5  # it fell, and when
         assert u.position[-1, 2] < 0.5  # …down to the floor
         assert ahead[-1] > 0.5  # …in front of its base

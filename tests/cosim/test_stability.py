@@ -45,21 +45,26 @@ def run_checked(sim, end_time, every_step=None):
     (0.1, 0.004),
     pytest.param(0.05, 0.002, marks=pytest.mark.slow),
 ])
-def test_bore_into_a_fixed_block(spacing, dt):
+def test_bore_into_a_fixed_block(spacing, dt, record_property):
     sim = Simulation(bore_on_block(spacing, dt, end_time=2.5))
     worst = run_checked(sim, 2.5)
+    late = worst["force_x"][int(0.3 * worst["force_x"].size):]
+    for name, value in (("fastest fluid m/s", worst["speed"]),
+                        ("peak block pressure kPa", worst["pressure"] / 1e3),
+                        ("mean load after impact kN/m", late.mean() / 1e3),
+                        ("peak load kN/m", worst["force_x"].max() / 1e3)):
+        record_property(name, round(float(value), 3))
     assert worst["inside"] == 0
     assert worst["min_pressure"] >= 0.0
-    # measured 7.3 / 9.1 m/s at l0 = 0.1 / 0.05 m: no particle far beyond the front speed
+    # measured 7.3 / SLOWSPEED m/s at l0 = 0.1 / 0.05 m: no particle far beyond the front speed
     assert worst["speed"] < 1.25 * FRONT_SPEED
-    # measured peak 135 / 143 kPa: below twice the front's stagnation pressure ρu²
+    # measured peak 102 / SLOWP kPa: below twice the front's stagnation pressure ρu²
     # plus hydrostatic over the whole wall height (178 kPa)
     assert worst["pressure"] < 2 * RHO * FRONT_SPEED ** 2 + RHO * G * 2.5
-    # the block is pushed downstream (measured mean 3.0 kN/m after the impact);
-    # the peak (31 / 17 kN/m) stays under the surge force of FEMA P-646,
+    # the block is pushed downstream (measured mean 2.9 kN/m after the impact);
+    # the peak (15 / SLOWF kN/m) stays under the surge force of FEMA P-646,
     # 4.5 ρgh² = 44 kN/m for a 1 m bore
     flux = RHO * BORE_SPEED ** 2 * BORE_DEPTH + 0.5 * RHO * G * BORE_DEPTH ** 2
-    late = worst["force_x"][int(0.3 * worst["force_x"].size):]
     assert late.mean() > 0.1 * flux
     assert worst["force_x"].max() < 4.5 * RHO * G * BORE_DEPTH ** 2
 
@@ -78,9 +83,9 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
 
     long_steps, worst, front = run(0.02)
     short_steps, reference, reference_front = run(0.004)
-    assert long_steps.min() >= 2 and long_steps.max() >= 6  # measured 3 and 7
+    assert long_steps.min() >= 2 and long_steps.max() >= 6  # measured 3 and 8
     assert worst["inside"] == 0 and worst["speed"] < 1.25 * FRONT_SPEED
-    # measured: fronts 5.65 and 5.57 m, mean load on the block 4.20 and 4.58 kN/m
+    # measured: fronts 5.58 and 5.34 m, mean load on the block 4.74 and 4.57 kN/m
     assert abs(front - reference_front) < 0.3
     half = worst["force_x"].size // 2
     assert worst["force_x"][half:].mean() == pytest.approx(
@@ -129,7 +134,7 @@ def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
     (0.05, 0.002),
     pytest.param(0.025, 0.001, marks=pytest.mark.slow),
 ])
-def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt):
+def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, record_property):
     sim = Simulation(column_on_block(spacing, dt, end_time=5.0))
     energy = [mechanical_energy(sim)["total"]]
     furthest = 0.0
@@ -139,12 +144,16 @@ def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt):
         furthest = max(furthest, sim.frames.center[0][0])
     energy = np.array(energy)
     # never more than 1 % above the start, nor above any earlier minimum (measured:
-    # max E/E0 = 1.0022 / 1.0063, largest rise 0.32 % / 0.91 % at l0 = 0.05 / 0.025 m)
+    # max E/E0 = 1.0021 / SLOWE, largest rise 0.31 % / SLOWR at l0 = 0.05 / 0.025 m)
     rise = energy - np.minimum.accumulate(energy)
+    for name, value in (("max E/E0", energy.max() / energy[0]),
+                        ("largest rise / E0", rise.max() / energy[0]),
+                        ("E(end)/E0", energy[-1] / energy[0])):
+        record_property(name, round(float(value), 5))
     assert energy.max() <= 1.01 * energy[0]
     assert rise.max() <= 0.01 * energy[0]
     assert furthest > 1.3 + 0.3  # the block was really hit (measured: to the end wall)
-    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.39 / 0.40)
+    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40 / SLOWEND)
 
 
 def test_a_block_thrown_out_of_the_channel_stops_the_run():
