@@ -27,8 +27,11 @@ def test_dam_break_quick_resolution():
 
 
 @pytest.mark.slow
-def test_dam_break_fine_resolution():
+def test_dam_break_fine_resolution(record_property):
     out = run_dam_break(resolution=40)
+    for name in ("mm_error", "ko_error"):
+        record_property(f"max {name}", round(float(out[name].max()), 4))
+    record_property("max height error, tau <= 2", round(float(early_height_error(out).max()), 4))
     assert out["mm_error"].max() < 0.20
     assert out["ko_error"].max() < 0.20
     assert early_height_error(out).max() < 0.10

@@ -28,8 +28,10 @@ def test_hydrostatic_tank_for_ten_seconds_does_not_drift():
 
 
 @pytest.mark.slow
-def test_hydrostatic_tank_3d_for_five_seconds():
+def test_hydrostatic_tank_3d_for_five_seconds(record_property):
     out = run_still_water(3, 0.1, 0.6, 1.0, 0.004, 5.0, settle=0.5)
+    record_property("bottom pressure error", round(out["error"], 4))
+    record_property("peak speed / sqrt(gH)", round(out["peak_speed"] / np.sqrt(9.81 * 0.6), 4))
     assert out["lost"] == 0
     assert out["error"] < 0.05
     assert out["peak_speed"] < 0.5 * np.sqrt(9.81 * 0.6)
