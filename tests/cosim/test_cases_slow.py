@@ -107,13 +107,16 @@ def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property)
 @pytest.mark.slow
 def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, record_property):
     """F4 under LOW_INTERFACE_FRICTION (block–block 0.16 / 0.12; the floor pair
-    stays 0.4 / 0.3), run to 3.6 s. Measured: the upper blocks pass their
-    bases' front edges at 2.58–2.78 s, fall at 2.89–3.11 s (1.8–2.0 s after
-    the bore reaches the stacks at ≈ 1.1 s), tumble 155–169° and land
-    0.75–0.79 m in front of their bases. With the SPEC's 0.4 / 0.3 on every
-    pair they stay on their bases (docs/scenes.md)."""
+    stays 0.4 / 0.3), in a 22 m channel run to 4.4 s: in the quick preset's
+    16 m channel the bore reflected by the end wall is back at the stacks
+    from ≈ 3 s, and two upper blocks stalled 0.22–0.24 m ahead of their bases.
+    Measured: the upper blocks pass their bases' front edges at 2.66–3.66 s,
+    fall at 3.09–4.12 s (2.0–3.0 s after the bore reaches the stacks at
+    ≈ 1.1 s) and land 0.77–1.10 m in front of their upright bases. With the
+    SPEC's 0.4 / 0.3 on every pair they stay on their bases (docs/scenes.md)."""
     summary, run = run_quick("case4", tmp_path,
-                             LOW_INTERFACE_FRICTION + ["scene.end_time=3.6"])
+                             LOW_INTERFACE_FRICTION + ["scene.end_time=4.4", "channel.length=22.0",
+                                                       "water.0.max=[22.0, 5.0, 0.1]"])
     for upper, base in (("b3", "b0"), ("b4", "b1"), ("b5", "b2")):
         u, b = run.body(upper), run.body(base)
         ahead = u.position[:, 0] - b.position[:, 0]
@@ -121,7 +124,7 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
         if fell.size:
             record_property(f"{upper} falls at s", round(float(u.time[fell[0]]), 3))
         record_property(f"{upper} lands ahead of {base} m", round(float(ahead[-1]), 3))
-        assert fell.size and 2.0 < u.time[fell[0]] < 3.5  # it fell, and when
+        assert fell.size and 2.0 < u.time[fell[0]] < 4.4  # it fell, and when
         assert u.position[-1, 2] < 0.5  # …down to the floor
         assert ahead[-1] > 0.5  # …in front of its base
         assert b.position[-1, 2] == pytest.approx(0.25, abs=0.02)  # the base stays upright

@@ -56,13 +56,13 @@ def test_bore_into_a_fixed_block(spacing, dt, record_property):
         record_property(name, round(float(value), 3))
     assert worst["inside"] == 0
     assert worst["min_pressure"] >= 0.0
-    # measured 7.3 / SLOWSPEED m/s at l0 = 0.1 / 0.05 m: no particle far beyond the front speed
+    # measured 7.3 / 9.4 m/s at l0 = 0.1 / 0.05 m: no particle far beyond the front speed
     assert worst["speed"] < 1.25 * FRONT_SPEED
-    # measured peak 102 / SLOWP kPa: below twice the front's stagnation pressure ρu²
+    # measured peak 102 / 118 kPa: below twice the front's stagnation pressure ρu²
     # plus hydrostatic over the whole wall height (178 kPa)
     assert worst["pressure"] < 2 * RHO * FRONT_SPEED ** 2 + RHO * G * 2.5
     # the block is pushed downstream (measured mean 2.9 kN/m after the impact);
-    # the peak (15 / SLOWF kN/m) stays under the surge force of FEMA P-646,
+    # the peak (15 / 16 kN/m) stays under the surge force of FEMA P-646,
     # 4.5 ρgh² = 44 kN/m for a 1 m bore
     flux = RHO * BORE_SPEED ** 2 * BORE_DEPTH + 0.5 * RHO * G * BORE_DEPTH ** 2
     assert late.mean() > 0.1 * flux
@@ -144,7 +144,7 @@ def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, rec
         furthest = max(furthest, sim.frames.center[0][0])
     energy = np.array(energy)
     # never more than 1 % above the start, nor above any earlier minimum (measured:
-    # max E/E0 = 1.0021 / SLOWE, largest rise 0.31 % / SLOWR at l0 = 0.05 / 0.025 m)
+    # max E/E0 = 1.0021 / 1.0060, largest rise 0.31 % / 0.63 % at l0 = 0.05 / 0.025 m)
     rise = energy - np.minimum.accumulate(energy)
     for name, value in (("max E/E0", energy.max() / energy[0]),
                         ("largest rise / E0", rise.max() / energy[0]),
@@ -153,7 +153,7 @@ def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, rec
     assert energy.max() <= 1.01 * energy[0]
     assert rise.max() <= 0.01 * energy[0]
     assert furthest > 1.3 + 0.3  # the block was really hit (measured: to the end wall)
-    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40 / SLOWEND)
+    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40 / 1.0060ND)
 
 
 def test_a_block_thrown_out_of_the_channel_stops_the_run():
