@@ -97,6 +97,7 @@ def _asymmetry(position, start, index, i, re_n):
 
 @njit(cache=True)
 def _neighbor_count(position, start, index, i, re_n):
+    """How many neighbours of i lie within re_n."""
     count = 0
     for m in range(start[i], start[i + 1]):
         dx, dy, dz, r2 = offset(position, i, index[m])
@@ -107,6 +108,7 @@ def _neighbor_count(position, start, index, i, re_n):
 
 @njit(cache=True)
 def _feels_fluid(position, start, index, kind, i, re_lap):
+    """Whether some FLUID or INFLOW particle lies within re_lap of i."""
     for m in range(start[i], start[i + 1]):
         j = index[m]
         if kind[j] != FLUID and kind[j] != INFLOW:

@@ -10,9 +10,10 @@ pressure is imposed (free-surface FLUID and boundary particles: 0; INFLOW:
 hydrostatic) move to the right-hand side. DUMMY particles, and WALL/BODY
 particles too far from any fluid to be unknowns, do not take part: as p = 0
 they would drain the pressure out through the wall (in 3D at r_e = 2.1 l0 the
-first step kept only a fifth of the hydrostatic pressure, docs/fluid.md). Multiplying by −1 gives A p = b with A
-symmetric, diagonally dominant and, thanks to the Dirichlet rows and κ > 0,
-positive definite, so CG applies.
+first step of still water kept a quarter of the hydrostatic pressure,
+docs/fluid.md). Multiplying by −1 gives A p = b with A symmetric, diagonally
+dominant and, thanks to the Dirichlet rows and κ > 0, positive definite, so
+CG applies.
 """
 
 from __future__ import annotations

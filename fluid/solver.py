@@ -310,8 +310,7 @@ class Solver:
         unknown = np.zeros(state.size, dtype=np.bool_)
         kernels.classify(state.position, nl.start, nl.index, state.kind, n_star,
                          s.surface_beta * self.n0, self.re_n, self.re_lap, self.min_count,
-                         self.asymmetry_n0,
-                         unknown, state.free_surface)
+                         self.asymmetry_n0, unknown, state.free_surface)
         gamma = s.relaxation
         if s.pressure_source == "standard":
             source = gamma * s.density / dt ** 2 * (n_star - self.n0) / self.n0
