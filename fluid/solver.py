@@ -22,6 +22,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import kernels
 from .bodies import BodyFrames, body_wrenches
@@ -106,6 +107,21 @@ class AdvanceInfo:
         return len(self.steps)
 
 
+def blas_on_one_thread() -> None:
+    """Limit BLAS (NumPy's OpenBLAS) to one thread, for the whole process.
+
+    Idle OpenBLAS workers spin for a while after every call — the rotation of a
+    block's particles is one — and take the cores from Numba's threads: beside
+    them the PPE solve of a 50k-particle dam break took 3.5× longer on 2 cores
+    (docs/fluid.md). The solver's own parallelism is Numba's. SciPy's OpenBLAS,
+    which Numba calls for ``np.dot`` in compiled code, is loaded first so that
+    the limit reaches it too.
+    """
+    import scipy.linalg  # noqa: F401  (loads SciPy's BLAS)
+
+    threadpool_limits(limits=1, user_api="blas")
+
+
 class Solver:
     """The MPS solver for one particle system.
 
@@ -118,6 +134,7 @@ class Solver:
 
     def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None,
                  outflow_x: float | None = None):
+        blas_on_one_thread()
         self.settings = settings
         self.domain = domain
         self.inflow = inflow
