@@ -17,6 +17,7 @@ substeps when the Courant number would exceed its cap.
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 from dataclasses import dataclass, field
@@ -117,8 +118,7 @@ def blas_on_one_thread() -> None:
     which Numba calls for ``np.dot`` in compiled code, is loaded first so that
     the limit reaches it too.
     """
-    import scipy.linalg  # noqa: F401  (loads SciPy's BLAS)
-
+    importlib.import_module("scipy.linalg")
     threadpool_limits(limits=1, user_api="blas")
 
 
