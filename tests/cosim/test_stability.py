@@ -153,7 +153,7 @@ def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, rec
     assert energy.max() <= 1.01 * energy[0]
     assert rise.max() <= 0.01 * energy[0]
     assert furthest > 1.3 + 0.3  # the block was really hit (measured: to the end wall)
-    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40 / 1.0060ND)
+    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40 / 0.40)
 
 
 def test_a_block_thrown_out_of_the_channel_stops_the_run():
