@@ -111,8 +111,9 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
     16 m channel the bore reflected by the end wall is back at the stacks
     from ≈ 3 s, and two upper blocks stalled 0.22–0.24 m ahead of their bases.
     Measured: the upper blocks pass their bases' front edges at 2.66–3.66 s,
-    fall at 3.09–4.12 s (2.0–3.0 s after the bore reaches the stacks at
-    ≈ 1.1 s) and land 0.77–1.10 m in front of their upright bases. With the
+    fall at 3.05–4.12 s (2.0–3.0 s after the bore reaches the stacks at
+    ≈ 1.1 s) and land 0.77–1.17 m in front of their upright bases (two runs,
+    before and after BLAS went single-threaded: round-off moves the falls). With the
     SPEC's 0.4 / 0.3 on every pair they stay on their bases (docs/scenes.md)."""
     summary, run = run_quick("case4", tmp_path,
                              LOW_INTERFACE_FRICTION + ["scene.end_time=4.4", "channel.length=22.0",
