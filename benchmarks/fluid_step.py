@@ -3,8 +3,10 @@
 Prints a table and writes ``benchmarks/results/fluid_step.json``: seconds per
 step split by stage (neighbour search, explicit part, PPE assembly, PPE solve,
 correction), CG iterations, particle-steps per second, peak memory per particle,
-and the growth exponent of the cost from the smallest to the largest size.
-Each size runs in its own process so that its peak memory is its own.
+and the growth exponent of the cost from the smallest to the largest size —
+against all particles (the issue's measure), against the fluid particles, and
+the exponent that a cost exactly proportional to the fluid would read (the
+share of the exponent that is the scene's changing mix of kinds). Each size runs in its own process so that its peak memory is its own.
 
 The size grows in one of two ways (``--grow``):
 - ``refine``: the same dam break at a finer spacing. The column gets more
@@ -39,13 +41,20 @@ OUT = os.path.join(os.path.dirname(__file__), "results", "fluid_step.json")
 WIDEN_SPACING = 0.05
 
 
-def dam_break_3d(spacing: float, width: float = 0.5, **settings):
-    """A column 0.5 × ``width`` × 1.0 m in a tank 2.0 × ``width`` m, walls 1.2 m high."""
+def dam_break_scene(spacing: float, width: float = 0.5, **settings):
+    """A column 0.5 × ``width`` × 1.0 m in a tank 2.0 × ``width`` m, walls 1.2 m high:
+    (state, settings, domain)."""
     s = fluid.Settings(spacing=spacing, dimension=3, **settings)
     walls, domain = fluid.tank((0, 0, 0), (2.0, width, 0), 1.2, spacing, 3, s.wall_layers,
                                s.max_radius)
     water = fluid.fill_box((0, 0, 0), (0.5, width, 1.0), spacing, 3)
-    return fluid.concatenate([water, walls]), fluid.Solver(s, domain)
+    return fluid.concatenate([water, walls]), s, domain
+
+
+def dam_break_3d(spacing: float, width: float = 0.5, **settings):
+    """The dam break of :func:`dam_break_scene` and its solver: (state, solver)."""
+    state, s, domain = dam_break_scene(spacing, width, **settings)
+    return state, fluid.Solver(s, domain)
 
 
 def _bisect(size_of, target: int, lo: float, hi: float) -> float:
@@ -58,13 +67,13 @@ def _bisect(size_of, target: int, lo: float, hi: float) -> float:
 
 def spacing_for(target: int) -> float:
     """The spacing whose dam break (0.5 m wide) has about ``target`` particles."""
-    return 1.0 / _bisect(lambda inv: dam_break_3d(1.0 / inv)[0].size, target, 10.0, 200.0)
+    return 1.0 / _bisect(lambda inv: dam_break_scene(1.0 / inv)[0].size, target, 10.0, 200.0)
 
 
 def width_for(target: int) -> float:
     """The width (m) whose dam break at ``WIDEN_SPACING`` has about ``target`` particles,
     rounded to whole particles."""
-    width = _bisect(lambda w: dam_break_3d(WIDEN_SPACING, w)[0].size, target, 0.05, 20.0)
+    width = _bisect(lambda w: dam_break_scene(WIDEN_SPACING, w)[0].size, target, 0.05, 20.0)
     return WIDEN_SPACING * max(1, round(width / WIDEN_SPACING))
 
 
@@ -120,10 +129,21 @@ def run_sizes(grow: str, sizes: list[int], steps: int) -> dict:
               + f" {r['cg_iterations']:6.0f} {r['particle_steps_per_second']:10.0f}"
               f" {r['peak_bytes_per_particle']:7.0f}")
     first, last = rows[0], rows[-1]
-    exponent = (math.log(last["seconds_per_step"] / first["seconds_per_step"])
-                / math.log(last["particles"] / first["particles"]))
-    print(f"cost grows as N^{exponent:.2f} from {first['particles']} to {last['particles']}\n")
-    return {"rows": rows, "exponent": exponent}
+
+    def growth(num, den):
+        return math.log(last[num] / first[num]) / math.log(last[den] / first[den])
+
+    exponent = growth("seconds_per_step", "particles")
+    fluid_exponent = growth("seconds_per_step", "fluid")
+    # what N^x a cost exactly proportional to the fluid particles would read: the
+    # part of the all-particle exponent that is the scene's changing mix
+    mix_exponent = growth("fluid", "particles")
+    print(f"cost grows as N^{exponent:.2f} from {first['particles']} to {last['particles']}"
+          f" particles, as N_fluid^{fluid_exponent:.2f} against the fluid particles;"
+          f" a cost ∝ N_fluid would read N^{mix_exponent:.2f} (fluid share"
+          f" {first['fluid'] / first['particles']:.0%} → {last['fluid'] / last['particles']:.0%})\n")
+    return {"rows": rows, "exponent": exponent, "fluid_exponent": fluid_exponent,
+            "mix_exponent": mix_exponent}
 
 
 def main() -> None:

@@ -121,23 +121,33 @@ def _feels_fluid(position, start, index, kind, i, re_lap):
 
 @njit(cache=True, parallel=True)
 def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_count,
-             asymmetry_n0, unknown, surface):
-    """Which particles are pressure unknowns, and which FLUID lies on the surface.
+             asymmetry_n0, unknown, surface, imposed):
+    """Which particles are pressure unknowns, which FLUID lies on the surface, and
+    which particles impose their known pressure on their unknown neighbours.
 
     FLUID: on the free surface where n* < β n0, unless (asymmetry_n0 > 0) its
     neighbours surround it, |Σ w_ij r_ij/|r_ij|| < asymmetry_n0; also (min_count
     > 0) where fewer than min_count neighbours lie within re_n. WALL/BODY: an
     unknown where n* ≥ β n0 and some FLUID or INFLOW particle lies within re_lap
-    (a boundary particle no fluid can feel is left out). Everything else is
-    known.
+    (a boundary particle no fluid can feel is left out); below β n0, or without
+    a neighbour list of its own, it is dry and imposes p = 0. INFLOW imposes its
+    hydrostatic pressure.
+    Everything else (DUMMY, and dense boundary particles out of the fluid's
+    reach) is left out of the PPE.
     """
     for i in prange(position.shape[0]):
         k = kind[i]
         unknown[i] = False
         surface[i] = False
-        if k == DUMMY or k == INFLOW or start[i + 1] == start[i]:
+        imposed[i] = k == INFLOW
+        if k == DUMMY or k == INFLOW:
             continue
         dense = n_star[i] >= beta_n0
+        if start[i + 1] == start[i]:
+            # no fluid near enough to give it a list: n* = 0, a dry boundary
+            # particle at p = 0 (the hull of a floating body above the water)
+            imposed[i] = k != FLUID
+            continue
         if k == FLUID:
             if not dense and asymmetry_n0 > 0.0:
                 dense = _asymmetry(position, start, index, i, re_n) < asymmetry_n0
@@ -145,8 +155,11 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_co
                 dense = _neighbor_count(position, start, index, i, re_n) >= min_count
             surface[i] = not dense
             unknown[i] = dense
+            imposed[i] = not dense
         elif dense:
             unknown[i] = _feels_fluid(position, start, index, kind, i, re_lap)
+        else:
+            imposed[i] = True
 
 
 @njit(cache=True, parallel=True)

@@ -324,10 +324,11 @@ class Solver:
         s = self.settings
         n_star = state.number_density
         number_density(state.position, nl.start, nl.index, self.re_n, n_star)
-        unknown = np.zeros(state.size, dtype=np.bool_)
+        unknown = np.empty(state.size, dtype=np.bool_)
+        imposed = np.empty(state.size, dtype=np.bool_)
         kernels.classify(state.position, nl.start, nl.index, state.kind, n_star,
                          s.surface_beta * self.n0, self.re_n, self.re_lap, self.min_count,
-                         self.asymmetry_n0, unknown, state.free_surface)
+                         self.asymmetry_n0, unknown, state.free_surface, imposed)
         gamma = s.relaxation
         if s.pressure_source == "standard":
             source = gamma * s.density / dt ** 2 * (n_star - self.n0) / self.n0
@@ -341,9 +342,6 @@ class Solver:
         coef = 2.0 * s.dimension / (self.lam_lap * self.n0_lap)
         shift = s.density * s.compressibility / dt ** 2
         known = self._known_pressure(state)
-        boundary = (state.kind == Kind.WALL) | (state.kind == Kind.BODY)
-        imposed = (state.free_surface | (state.kind == Kind.INFLOW)
-                   | (boundary & (n_star < s.surface_beta * self.n0)))
         system = assemble(state.position, nl.start, nl.index, unknown, imposed, known,
                           self.re_lap, coef, shift, source[unknown])
         return system + (known,)

@@ -1,9 +1,10 @@
 """The 2D dam break against Martin & Moyce (1952) and Koshizuka & Oka (1996).
 
-Measured (docs/fluid.md): at a/l0 = 20 the front is within 13.8 % of Martin &
-Moyce for T ≥ 1 and 16.9 % of Koshizuka & Oka; the column height within 3.3 %
-up to τ = 2. At a/l0 = 40 the front runs further ahead (18.5 % / 19.8 %): the
-issue's 5 % against Koshizuka & Oka is not met yet."""
+Measured (docs/fluid.md): at a/l0 = 20 the front is within 14.1 % of Martin &
+Moyce for T ≥ 1 and 17.2 % of Koshizuka & Oka; the column height within 3.3 %
+up to τ = 2. At a/l0 = 40 the front runs further ahead (18.8 % / 19.4 %). The
+issue's 5 % against Koshizuka & Oka is not met: the experiment itself lies
+10.0 % from Koshizuka & Oka at T = 2.72 (docs/fluid.md)."""
 
 import numpy as np
 import pytest
