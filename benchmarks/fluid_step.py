@@ -6,7 +6,8 @@ correction), CG iterations, particle-steps per second, peak memory per particle,
 and the growth exponent of the cost from the smallest to the largest size —
 against all particles (the issue's measure), against the fluid particles, and
 the exponent that a cost exactly proportional to the fluid would read (the
-share of the exponent that is the scene's changing mix of kinds). Each size runs in its own process so that its peak memory is its own.
+share of the exponent that is the scene's changing mix of kinds). Each size runs in its own process so that its peak memory is its own, three
+times; the table gives the median run.
 
 The size grows in one of two ways (``--grow``):
 - ``refine``: the same dam break at a finer spacing. The column gets more
@@ -17,6 +18,7 @@ The size grows in one of two ways (``--grow``):
   way Case scenes grow.
 
     python benchmarks/fluid_step.py [--grow refine widen] [--sizes 25000 ...] [--steps 20]
+                                    [--repeat 3]
 """
 
 from __future__ import annotations
@@ -106,28 +108,40 @@ def measure(spacing: float, width: float, steps: int) -> dict:
     }
 
 
-def run_sizes(grow: str, sizes: list[int], steps: int) -> dict:
-    """Measure every size, each in its own process; print the table; return the rows
-    and the growth exponent."""
+def median_run(spacing: float, width: float, steps: int, repeat: int) -> dict:
+    """Measure one size ``repeat`` times, each in a fresh process; return the run
+    with the median seconds per step, and every run's seconds per step."""
+    one = ["--one", repr(spacing), repr(width), "--steps", str(steps)]
+    runs = []
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, __file__, *one], capture_output=True, text=True,
+                             check=True)
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    runs.sort(key=lambda r: r["seconds_per_step"])
+    return {**runs[len(runs) // 2], "repeats": [r["seconds_per_step"] for r in runs]}
+
+
+def run_sizes(grow: str, sizes: list[int], steps: int, repeat: int) -> dict:
+    """Measure every size (the median of ``repeat`` processes); print the table;
+    return the rows and the growth exponents."""
     rows = []
     for size in sizes:
         spacing, width = ((spacing_for(size), 0.5) if grow == "refine"
                           else (WIDEN_SPACING, width_for(size)))
-        one = ["--one", repr(spacing), repr(width), "--steps", str(steps)]
-        out = subprocess.run([sys.executable, __file__, *one], capture_output=True, text=True,
-                             check=True)
-        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+        rows.append(median_run(spacing, width, steps, repeat))
     print(f"grow: {grow}")
     header = (f"{'particles':>9} {'fluid':>7} {'l0 m':>6} {'width':>5} {'s/step':>7} "
               + " ".join(f"{k[:9]:>9}" for k in STAGES)
-              + f" {'CG it':>6} {'p-steps/s':>10} {'B/part':>7}")
+              + f" {'CG it':>6} {'p-steps/s':>10} {'B/part':>7} {'spread':>6}")
     print(header)
     for r in rows:
         print(f"{r['particles']:9d} {r['fluid']:7d} {r['spacing']:6.4f} {r['width']:5.2f}"
               f" {r['seconds_per_step']:7.3f} "
               + " ".join(f"{r['stages'][k]:9.4f}" for k in STAGES)
               + f" {r['cg_iterations']:6.0f} {r['particle_steps_per_second']:10.0f}"
-              f" {r['peak_bytes_per_particle']:7.0f}")
+              f" {r['peak_bytes_per_particle']:7.0f}"
+              f" {(max(r['repeats']) - min(r['repeats'])) / r['seconds_per_step']:6.0%}")
+    print("(spread: fastest to slowest of the repeated runs, over the median)")
     first, last = rows[0], rows[-1]
 
     def growth(num, den):
@@ -152,6 +166,8 @@ def main() -> None:
                         default=["refine", "widen"])
     parser.add_argument("--sizes", type=int, nargs="+", default=[25000, 50000, 100000, 200000])
     parser.add_argument("--steps", type=int, default=20)
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="processes per size; the median is reported")
     parser.add_argument("--one", type=float, nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
@@ -161,7 +177,8 @@ def main() -> None:
     # processes load them and their peak memory is the simulation's
     subprocess.run([sys.executable, __file__, "--one", "0.1", "0.5", "--steps", "1"],
                    capture_output=True, check=True)
-    results = {grow: run_sizes(grow, args.sizes, args.steps) for grow in args.grow}
+    results = {grow: run_sizes(grow, args.sizes, args.steps, args.repeat)
+               for grow in args.grow}
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
     with open(OUT, "w") as fh:
         json.dump({**results, "threads": os.cpu_count()}, fh, indent=1)
