@@ -6,8 +6,9 @@ correction), CG iterations, particle-steps per second, peak memory per particle,
 and the growth exponent of the cost from the smallest to the largest size —
 against all particles (the issue's measure), against the fluid particles, and
 the exponent that a cost exactly proportional to the fluid would read (the
-share of the exponent that is the scene's changing mix of kinds). Each size runs in its own process so that its peak memory is its own, three
-times; the table gives the median run.
+share of the exponent that is the scene's changing mix of kinds). Each size
+runs three times, each in its own process so that its peak memory is its own;
+the table gives the median run.
 
 The size grows in one of two ways (``--grow``):
 - ``refine``: the same dam break at a finer spacing. The column gets more
