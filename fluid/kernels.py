@@ -131,9 +131,8 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_co
     unknown where n* ≥ β n0 and some FLUID or INFLOW particle lies within re_lap
     (a boundary particle no fluid can feel is left out); below β n0, or without
     a neighbour list of its own, it is dry and imposes p = 0. INFLOW imposes its
-    hydrostatic pressure.
-    Everything else (DUMMY, and dense boundary particles out of the fluid's
-    reach) is left out of the PPE.
+    hydrostatic pressure. Everything else (DUMMY, and dense boundary particles
+    out of the fluid's reach) is left out of the PPE.
     """
     for i in prange(position.shape[0]):
         k = kind[i]
@@ -142,12 +141,12 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_co
         imposed[i] = k == INFLOW
         if k == DUMMY or k == INFLOW:
             continue
-        dense = n_star[i] >= beta_n0
         if start[i + 1] == start[i]:
             # no fluid near enough to give it a list: n* = 0, a dry boundary
             # particle at p = 0 (the hull of a floating body above the water)
             imposed[i] = k != FLUID
             continue
+        dense = n_star[i] >= beta_n0
         if k == FLUID:
             if not dense and asymmetry_n0 > 0.0:
                 dense = _asymmetry(position, start, index, i, re_n) < asymmetry_n0
