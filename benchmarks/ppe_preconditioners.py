@@ -1,11 +1,12 @@
-"""Which preconditioner for the PPE: Jacobi-PCG (Numba) against ILU and AMG (SciPy CG).
+"""Which preconditioner for the PPE: Jacobi-PCG against IC(0)-PCG (Numba), ILU and AMG (SciPy CG).
 
 Takes the pressure system of a 3D dam-break step (the benchmark scene of
 ``fluid_step.py``) and solves it from the previous step's pressure with each
-preconditioner to the default tolerance. Prints setup and solve time, iterations
-and the residual reached; pyamg is optional (``pip install pyamg``).
+preconditioner to the default tolerance. Prints setup and solve time (medians
+of repeated calls), iterations and the residual reached; pyamg is optional
+(``pip install pyamg``).
 
-    python benchmarks/ppe_preconditioners.py [--particles 100000]
+    python benchmarks/ppe_preconditioners.py [--particles 100000] [--repeat 5] [--no-ilu]
 """
 
 from __future__ import annotations
@@ -17,9 +18,83 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from numba import njit, prange
+
 from fluid.ppe import pcg
 
 from fluid_step import dam_break_3d, spacing_for
+
+
+@njit(cache=True)
+def ic0_factor(indptr, indices, values):
+    """Incomplete Cholesky IC(0), in place on the lower triangle of A (CSR,
+    columns sorted, the diagonal last in each row): L with L Lᵀ ≈ A on A's pattern."""
+    for i in range(indptr.shape[0] - 1):
+        lo = indptr[i]
+        for p in range(lo, indptr[i + 1]):
+            j = indices[p]
+            s = values[p]
+            pi, pj, end_j = lo, indptr[j], indptr[j + 1] - 1
+            while pi < p and pj < end_j:
+                if indices[pi] == indices[pj]:
+                    s -= values[pi] * values[pj]
+                    pi += 1
+                    pj += 1
+                elif indices[pi] < indices[pj]:
+                    pi += 1
+                else:
+                    pj += 1
+            values[p] = s / values[end_j] if j < i else np.sqrt(s)
+
+
+@njit(cache=True)
+def _ic_apply(indptr, indices, values, r, z):
+    """z = (L Lᵀ)⁻¹ r: a forward and a backward substitution (sequential)."""
+    n = r.shape[0]
+    for i in range(n):
+        s = r[i]
+        for p in range(indptr[i], indptr[i + 1] - 1):
+            s -= values[p] * z[indices[p]]
+        z[i] = s / values[indptr[i + 1] - 1]
+    for i in range(n - 1, -1, -1):
+        z[i] /= values[indptr[i + 1] - 1]
+        for p in range(indptr[i], indptr[i + 1] - 1):
+            z[indices[p]] -= values[p] * z[i]
+
+
+@njit(cache=True, parallel=True)
+def _spmv(indptr, indices, values, x, y):
+    for q in prange(x.shape[0]):
+        acc = 0.0
+        for k in range(indptr[q], indptr[q + 1]):
+            acc += values[k] * x[indices[k]]
+        y[q] = acc
+
+
+@njit(cache=True)
+def ic_pcg(a_ptr, a_idx, a_val, l_ptr, l_idx, l_val, b, x, tol, max_iter):
+    """CG preconditioned by IC(0), in place on the warm start x; returns iterations."""
+    n = b.shape[0]
+    bnorm = np.sqrt(np.dot(b, b))
+    q = np.empty(n)
+    z = np.empty(n)
+    _spmv(a_ptr, a_idx, a_val, x, q)
+    r = b - q
+    _ic_apply(l_ptr, l_idx, l_val, r, z)
+    p = z.copy()
+    rz = np.dot(r, z)
+    it = 0
+    while np.sqrt(np.dot(r, r)) > tol * bnorm and it < max_iter:
+        _spmv(a_ptr, a_idx, a_val, p, q)
+        alpha = rz / np.dot(p, q)
+        x += alpha * p
+        r -= alpha * q
+        _ic_apply(l_ptr, l_idx, l_val, r, z)
+        rz_new = np.dot(r, z)
+        p = z + (rz_new / rz) * p
+        rz = rz_new
+        it += 1
+    return it
 
 
 def capture_system(particles: int):
@@ -38,56 +113,85 @@ def capture_system(particles: int):
     return a, b, state.pressure[particle].copy(), solver.settings.solver_tolerance, state.size
 
 
-def timed(fn):
-    start = time.perf_counter()
+def timed(fn, repeat: int):
+    """(fn()'s last result, the median wall seconds of ``repeat`` calls), after one
+    untimed call that compiles what it needs."""
     out = fn()
-    return out, time.perf_counter() - start
+    seconds = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        out = fn()
+        seconds.append(time.perf_counter() - start)
+    return out, float(np.median(seconds))
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--particles", type=int, default=100000)
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="timed calls of each setup and solve; the median is reported")
     parser.add_argument("--no-ilu", action="store_true", help="skip the (slow) ILU row")
     args = parser.parse_args()
     a, b, x0, tol, n = capture_system(args.particles)
-    print(f"{n} particles, {b.size} unknowns, {a.nnz} non-zeros, tolerance {tol:g}")
+    print(f"{n} particles, {b.size} unknowns, {a.nnz} non-zeros, tolerance {tol:g}; "
+          f"median of {args.repeat} calls")
     rows = []
 
     def report(name, setup, solve, iterations, x):
         res = np.linalg.norm(b - a @ x) / np.linalg.norm(b)
         rows.append((name, setup, solve, iterations, res))
 
+    def warm_started(solve):
+        """Solve from the previous pressure: (iterations, solution)."""
+        x = x0.copy()
+        return solve(x), x
+
     inv = 1.0 / a.diagonal()
-    x = x0.copy()
-    pcg(a.indptr, a.indices, a.data, b, inv, x, tol, 5000)
-    x = x0.copy()
-    (it, _), t = timed(lambda: pcg(a.indptr, a.indices, a.data, b, inv, x, tol, 5000))
+    ((it, _), x), t = timed(lambda: warm_started(
+        lambda x: pcg(a.indptr, a.indices, a.data, b, inv, x, tol, 5000)), args.repeat)
     report("Jacobi PCG (Numba, 2 threads)", 0.0, t, it, x)
 
-    def scipy_cg(m):
+    def incomplete_cholesky():
+        lower = sp.tril(a, format="csr")
+        lower.sort_indices()
+        ic0_factor(lower.indptr, lower.indices, lower.data)
+        return lower
+
+    lower, t_setup = timed(incomplete_cholesky, args.repeat)
+    (it, x), t = timed(lambda: warm_started(
+        lambda x: ic_pcg(a.indptr, a.indices, a.data, lower.indptr, lower.indices,
+                         lower.data, b, x, tol, 5000)), args.repeat)
+    report("IC(0) PCG (Numba, substitutions serial)", t_setup, t, it, x)
+
+    def scipy_cg(m, repeat):
         count = [0]
-        out, t = timed(lambda: spla.cg(a, b, x0=x0, rtol=tol, maxiter=5000, M=m,
-                                       callback=lambda _: count.__setitem__(0, count[0] + 1)))
-        return out[0], t, count[0]
+
+        def solve():
+            count[0] = 0
+            return spla.cg(a, b, x0=x0, rtol=tol, maxiter=5000, M=m,
+                           callback=lambda _: count.__setitem__(0, count[0] + 1))[0]
+        x, t = timed(solve, repeat)
+        return x, t, count[0]
 
     if not args.no_ilu:
         # SuperLU's incomplete LU is not symmetric, so CG on it may stall: a measured
-        # negative result, kept so that the table shows it
-        ilu, t_setup = timed(lambda: spla.spilu(a.tocsc(), drop_tol=1e-4, fill_factor=5))
-        x, t, it = scipy_cg(spla.LinearOperator(a.shape, ilu.solve))
+        # negative result, kept so that the table shows it (one call: it takes a minute)
+        ilu, t_setup = timed(lambda: spla.spilu(a.tocsc(), drop_tol=1e-4, fill_factor=5), 1)
+        x, t, it = scipy_cg(spla.LinearOperator(a.shape, ilu.solve), 1)
         report("ILU(1e-4) + SciPy CG", t_setup, t, it, x)
     try:
         import pyamg
     except ImportError:
         print("pyamg not installed: AMG skipped")
     else:
-        ml, t_setup = timed(lambda: pyamg.smoothed_aggregation_solver(a, symmetry="symmetric"))
-        x, t, it = scipy_cg(ml.aspreconditioner(cycle="V"))
+        ml, t_setup = timed(lambda: pyamg.smoothed_aggregation_solver(a, symmetry="symmetric"),
+                            args.repeat)
+        x, t, it = scipy_cg(ml.aspreconditioner(cycle="V"), args.repeat)
         report("pyamg SA-AMG + SciPy CG", t_setup, t, it, x)
-    print(f"{'preconditioner':32} {'setup s':>8} {'solve s':>8} {'total s':>8} {'iter':>5} "
+    print(f"{'preconditioner':40} {'setup s':>8} {'solve s':>8} {'total s':>8} {'iter':>5} "
           f"{'residual':>9}")
     for name, setup, solve, it, res in rows:
-        print(f"{name:32} {setup:8.3f} {solve:8.3f} {setup + solve:8.3f} {it:5d} {res:9.1e}")
+        print(f"{name:40} {setup:8.3f} {solve:8.3f} {setup + solve:8.3f} {it:5d} {res:9.1e}")
 
 
 if __name__ == "__main__":
