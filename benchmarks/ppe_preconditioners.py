@@ -18,9 +18,9 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from numba import njit, prange
+from numba import njit
 
-from fluid.ppe import pcg
+from fluid.ppe import _spmv_dot, pcg
 
 from fluid_step import dam_break_3d, spacing_for
 
@@ -62,15 +62,6 @@ def _ic_apply(indptr, indices, values, r, z):
             z[indices[p]] -= values[p] * z[i]
 
 
-@njit(cache=True, parallel=True)
-def _spmv(indptr, indices, values, x, y):
-    for q in prange(x.shape[0]):
-        acc = 0.0
-        for k in range(indptr[q], indptr[q + 1]):
-            acc += values[k] * x[indices[k]]
-        y[q] = acc
-
-
 @njit(cache=True)
 def ic_pcg(a_ptr, a_idx, a_val, l_ptr, l_idx, l_val, b, x, tol, max_iter):
     """CG preconditioned by IC(0), in place on the warm start x; returns iterations."""
@@ -78,15 +69,14 @@ def ic_pcg(a_ptr, a_idx, a_val, l_ptr, l_idx, l_val, b, x, tol, max_iter):
     bnorm = np.sqrt(np.dot(b, b))
     q = np.empty(n)
     z = np.empty(n)
-    _spmv(a_ptr, a_idx, a_val, x, q)
+    _spmv_dot(a_ptr, a_idx, a_val, x, q)
     r = b - q
     _ic_apply(l_ptr, l_idx, l_val, r, z)
     p = z.copy()
     rz = np.dot(r, z)
     it = 0
     while np.sqrt(np.dot(r, r)) > tol * bnorm and it < max_iter:
-        _spmv(a_ptr, a_idx, a_val, p, q)
-        alpha = rz / np.dot(p, q)
+        alpha = rz / _spmv_dot(a_ptr, a_idx, a_val, p, q)
         x += alpha * p
         r -= alpha * q
         _ic_apply(l_ptr, l_idx, l_val, r, z)
