@@ -5,6 +5,8 @@ import pytest
 
 import fluid
 from fluid import Kind
+from fluid.kernels import classify
+from fluid.operators import number_density
 from fluid.validation import fluid_speeds, still_tank, submerged_box
 
 RHO_G = 1000.0 * 9.81
@@ -49,6 +51,36 @@ def test_first_step_of_3d_still_water_holds_the_column_up():
     bottom = state.pressure[f & (state.position[:, 2] < spacing)].mean()
     assert bottom > 0.5 * RHO_G * (depth - spacing / 2)
     assert -state.velocity[f, 2].mean() < 0.55 * 9.81 * dt
+
+
+def test_which_particles_are_unknowns_and_which_impose_pressure():
+    """The PPE's three roles in a tank of still water: unknowns (interior fluid,
+    wetted wall), imposed p = 0 (free surface, dry wall), left out (DUMMY, wall
+    out of the fluid's reach); no particle has two."""
+    depth, spacing = 0.5, 0.05
+    state, solver = still_tank(2, spacing, depth, 1.0)
+    solver.step(state, 0.002)
+    nl = solver.neighbors(state)
+    n_star = np.zeros(state.size)
+    number_density(state.position, nl.start, nl.index, solver.re_n, n_star)
+    unknown, surface, imposed = (np.zeros(state.size, dtype=np.bool_) for _ in range(3))
+    classify(state.position, nl.start, nl.index, state.kind, n_star,
+             solver.settings.surface_beta * solver.n0, solver.re_n, solver.re_lap,
+             solver.min_count, solver.asymmetry_n0, unknown, surface, imposed)
+    kind, z = state.kind, state.position[:, 2]
+    f, wall = kind == Kind.FLUID, kind == Kind.WALL
+    assert not (unknown & imposed).any()
+    assert not (unknown | imposed)[kind == Kind.DUMMY].any()
+    assert np.array_equal(imposed[f], surface[f]) and np.array_equal(unknown[f], ~surface[f])
+    assert surface[f & (z > depth - spacing)].all() and not surface[f & (z < depth - 3 * spacing)].any()
+    # the floor's first row under the water is wetted; the side walls' first
+    # rows above the water are dry
+    floor = wall & (z < 0) & (z > -spacing)
+    assert unknown[floor].all()
+    x = state.position[:, 0]
+    first_row = ((x < 0) & (x > -spacing)) | ((x > 1.0) & (x < 1.0 + spacing))
+    high = wall & first_row & (z > depth + 3 * spacing)
+    assert high.any() and imposed[high].all()
 
 
 @pytest.mark.parametrize("asymmetry,false_surface", [(0.08, False), (None, True)])
