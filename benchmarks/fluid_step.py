@@ -153,10 +153,11 @@ def run_sizes(grow: str, sizes: list[int], steps: int, repeat: int) -> dict:
     # what N^x a cost exactly proportional to the fluid particles would read: the
     # part of the all-particle exponent that is the scene's changing mix
     mix_exponent = growth("fluid", "particles")
+    share = [r["fluid"] / r["particles"] for r in (first, last)]
     print(f"cost grows as N^{exponent:.2f} from {first['particles']} to {last['particles']}"
           f" particles, as N_fluid^{fluid_exponent:.2f} against the fluid particles;"
-          f" a cost ∝ N_fluid would read N^{mix_exponent:.2f} (fluid share"
-          f" {first['fluid'] / first['particles']:.0%} → {last['fluid'] / last['particles']:.0%})\n")
+          f" a cost ∝ N_fluid would read N^{mix_exponent:.2f}"
+          f" (fluid share {share[0]:.0%} → {share[1]:.0%})\n")
     return {"rows": rows, "exponent": exponent, "fluid_exponent": fluid_exponent,
             "mix_exponent": mix_exponent}
 

@@ -17,6 +17,7 @@ substeps when the Courant number would exceed its cap.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import math
 import time
@@ -108,8 +109,10 @@ class AdvanceInfo:
         return len(self.steps)
 
 
+@functools.cache
 def blas_on_one_thread() -> None:
-    """Limit BLAS (NumPy's OpenBLAS) to one thread, for the whole process.
+    """Limit BLAS (NumPy's OpenBLAS) to one thread, for the whole process (once:
+    every Solver calls it, the limit outlives them).
 
     Idle OpenBLAS workers spin for a while after every call — the rotation of a
     block's particles is one — and take the cores from Numba's threads: beside

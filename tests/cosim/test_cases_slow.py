@@ -85,8 +85,9 @@ def test_case3_blocks_move(tmp_path, record_property):
     summary, run = run_quick("case3", tmp_path)
     for name in ("b0", "b1", "b2"):
         b = run.body(name)
-        record_property(f"{name} displacement m", round(float(b.position[-1, 0] - b.position[0, 0]), 3))
-        assert run.body(name).position[-1, 0] > 10.25 + 0.3
+        record_property(f"{name} displacement m",
+                        round(float(b.position[-1, 0] - b.position[0, 0]), 3))
+        assert b.position[-1, 0] > 10.25 + 0.3
 
 
 @pytest.mark.slow
@@ -94,7 +95,8 @@ def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property)
     summary, run = run_quick("case4", tmp_path)
     for name in run.body_names:
         b = run.body(name)
-        record_property(f"{name} displacement m", round(float(b.position[-1, 0] - b.position[0, 0]), 3))
+        record_property(f"{name} displacement m",
+                        round(float(b.position[-1, 0] - b.position[0, 0]), 3))
         assert np.all(np.isfinite(b.position)) and b.position[-1, 0] > 10.25 + 0.3
     # at the end the floor carries the six blocks: more than a third of their dry
     # weight (the water lifts them by ρ/ρs = 43 % when submerged), never more than it

@@ -72,7 +72,8 @@ def test_which_particles_are_unknowns_and_which_impose_pressure():
     assert not (unknown & imposed).any()
     assert not (unknown | imposed)[kind == Kind.DUMMY].any()
     assert np.array_equal(imposed[f], surface[f]) and np.array_equal(unknown[f], ~surface[f])
-    assert surface[f & (z > depth - spacing)].all() and not surface[f & (z < depth - 3 * spacing)].any()
+    assert surface[f & (z > depth - spacing)].all()
+    assert not surface[f & (z < depth - 3 * spacing)].any()
     # the floor's first row under the water is wetted; the side walls' first
     # rows above the water are dry
     floor = wall & (z < 0) & (z > -spacing)
