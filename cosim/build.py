@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 import fluid
@@ -65,17 +67,87 @@ def water_particles(scene: Scene, spacing: float, x_min: float) -> fluid.Particl
                             velocity=vel[keep])
 
 
+def _water_ranges(scene: Scene, box, spacing: float) -> list[tuple[int, int]]:
+    return fluid.lattice_indices(box.min, box.max, spacing, scene.dimension)
+
+
+def _block_ranges(scene: Scene, block, spacing: float) -> list[tuple[int, int]]:
+    """Index ranges of the cells whose centres lie strictly inside a block."""
+    lo = block_center(scene, block) - 0.5 * block_size(scene, block)
+    hi = lo + block_size(scene, block)
+    out = []
+    for axis in range(3):
+        if axis == 1 and scene.dimension == 2:
+            out.append((0, 0))
+        else:
+            out.append((math.floor(lo[axis] / spacing - 0.5) + 1,
+                        math.ceil(hi[axis] / spacing - 0.5) - 1))
+    return out
+
+
+def water_count(scene: Scene, spacing: float, x_min: float, boxes=None) -> int:
+    """How many particles :func:`water_particles` makes from ``boxes`` (default
+    all [[water]] boxes), without making them: the cells of their union, less
+    those in blocks or upstream of ``x_min``, counted on the breakpoints of
+    all the boxes (exact, and cheap at any spacing)."""
+    add = [_water_ranges(scene, b, spacing) for b in (scene.water if boxes is None else boxes)]
+    add = [r for r in add if all(last >= first for first, last in r)]
+    if not add:
+        return 0
+    first_x = math.ceil(x_min / spacing - 0.5 - 1e-9)
+    remove = [_block_ranges(scene, b, spacing) for b in scene.block]
+    big = 2 ** 62
+    remove.append([(-big, first_x - 1), (-big, big), (-big, big)])
+    cuts = [sorted({v for r in add + remove for v in (r[a][0], r[a][1] + 1)}) for a in range(3)]
+    lows = np.meshgrid(*[np.array(c[:-1], dtype=np.int64) for c in cuts], indexing="ij")
+    sizes = np.meshgrid(*[np.diff(np.array(c, dtype=np.int64)) for c in cuts], indexing="ij")
+
+    def inside(ranges):
+        return np.logical_and.reduce([(lows[a] >= ranges[a][0]) & (lows[a] <= ranges[a][1])
+                                      for a in range(3)])
+
+    wet = np.logical_or.reduce([inside(r) for r in add])
+    for r in remove:
+        wet &= ~inside(r)
+    return int((sizes[0] * sizes[1] * sizes[2])[wet].sum())
+
+
+def particle_counts(scene: Scene, settings: fluid.Settings) -> tuple[int, int]:
+    """(all particles, FLUID particles) that :func:`fluid_system` makes at t = 0."""
+    ch = scene.channel
+    dim = scene.dimension
+    l0 = settings.spacing
+    x_lo, extra = 0.0, 0
+    inflow = make_inflow(scene)
+    if inflow is not None:
+        extra = inflow.buffer_count(l0, dim, settings.max_radius)
+        x_lo = scene.inflow.x - inflow.buffer_length(l0, settings.max_radius)
+    width = ch.width if dim == 3 else 0.0
+    walls = fluid.tank_count((x_lo, 0.0, 0.0), (ch.length, width, 0.0), ch.height, l0, dim,
+                             settings.wall_layers, settings.max_radius,
+                             open_ends=(inflow is not None, False))
+    water = water_count(scene, l0, scene.inflow.x if inflow else 0.0)
+    bodies = sum(fluid.solid_box_count(block_size(scene, b), l0, dim) for b in scene.block)
+    return water + extra + walls + bodies, water
+
+
+def make_inflow(scene: Scene) -> fluid.Inflow | None:
+    """The scene's inflow plane, or None."""
+    if scene.inflow is None:
+        return None
+    return fluid.Inflow(x=scene.inflow.x, depth=scene.inflow.depth,
+                        velocity=scene.inflow.velocity, y_range=(0.0, scene.channel.width))
+
+
 def fluid_system(scene: Scene, settings: fluid.Settings):
     """(state, solver, inflow) of the scene's fluid, blocks and channel."""
     ch = scene.channel
     dim = scene.dimension
     l0 = settings.spacing
-    inflow = None
+    inflow = make_inflow(scene)
     parts = []
     x_lo = 0.0
-    if scene.inflow is not None:
-        inflow = fluid.Inflow(x=scene.inflow.x, depth=scene.inflow.depth,
-                              velocity=scene.inflow.velocity, y_range=(0.0, ch.width))
+    if inflow is not None:
         buffer, newest = fluid.initial_buffer(inflow, l0, dim, settings.max_radius)
         x_lo = scene.inflow.x - inflow.buffer_length(l0, settings.max_radius)
         parts.append(buffer)

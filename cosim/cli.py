@@ -1,46 +1,76 @@
-"""The ``cosim`` command line."""
+"""The ``cosim`` command line.
+
+Every user mistake ends in one line on stderr (``cosim: error: …``) and a
+non-zero exit status, before any work starts where it can be known then;
+``--debug`` shows the traceback instead (docs/reliability.md). Exit statuses:
+0 done, 1 the simulation failed, 2 bad input or files, 130 interrupted.
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 
 from .cases import PRESETS, resolve
 
 
+def _time(text: str) -> float:
+    """An argparse type: a finite time in seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds (got {text})")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``cosim`` command."""
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--debug", action="store_true",
+                        help="show the Python traceback of an error")
     parser = argparse.ArgumentParser(
-        prog="cosim",
+        prog="cosim", parents=[common],
         description="Fluid–rigid co-simulation of tsunami bores hitting blocks (MPS + PyBullet).")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    run = sub.add_parser("run", help="run a scene file or a Case (case1..case4)")
+    run = sub.add_parser("run", parents=[common], help="run a scene file or a Case (case1..case4)")
     run.add_argument("scene", nargs="?", help="a scene file (TOML) or case1..case4")
     run.add_argument("--resume", metavar="FILE",
-                     help="continue the run FILE from its last checkpoint")
-    run.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+                     help="continue the run FILE from its checkpoint; with "
+                     "--set scene.end_time=T extend a finished run")
+    run.add_argument("--preset", choices=sorted(PRESETS),
+                     help="a Case's preset (default paper); scene files take --set instead")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a scene key, e.g. numerics.spacing=0.2 or block.b0.density=500")
     run.add_argument("--out", help="HDF5 output file (default: output.path of the scene)")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace an existing run file, its .xdmf and its checkpoint")
     run.add_argument("--backend", choices=["pybullet", "reference"], help="rigid backend")
-    run.add_argument("--quiet", action="store_true", help="no progress line")
-    plan = sub.add_parser("plan", help="print the effects a scene will simulate and why")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    plan = sub.add_parser("plan", parents=[common],
+                          help="print the effects a scene will simulate and why, and its cost")
     plan.add_argument("scene")
-    plan.add_argument("--preset", default="paper", choices=sorted(PRESETS))
+    plan.add_argument("--preset", choices=sorted(PRESETS))
     plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
-    contacts = sub.add_parser("contacts", help="the contact stack at a saved time")
+    contacts = sub.add_parser("contacts", parents=[common], help="the contact stack at a saved time")
     contacts.add_argument("file")
-    contacts.add_argument("--time", type=float, required=True)
-    plot = sub.add_parser("plot", help="paper-style plan and side views, or block histories")
+    contacts.add_argument("--time", type=_time, required=True)
+    plot = sub.add_parser("plot", parents=[common],
+                          help="paper-style plan and side views, or block histories")
     plot.add_argument("file")
     what = plot.add_mutually_exclusive_group(required=True)
-    what.add_argument("--time", type=float, help="frame time (s) of the plan and side views")
+    what.add_argument("--time", type=_time, help="frame time (s) of the plan and side views")
     what.add_argument("--bodies", action="store_true", help="block displacement and rotation")
     plot.add_argument("--out", help="file name prefix (default: the run file's)")
-    study = sub.add_parser("study", help="sweep the numerics: error against wall time "
-                           "(dask.distributed)")
-    study.add_argument("--out", default="docs/accuracy_cost.md",
-                       help="Markdown report; the PNG and JSON go beside it")
+    study = sub.add_parser("study", parents=[common], help="sweep the numerics: error against "
+                           "wall time (dask.distributed)")
+    study.add_argument("--out", metavar="DIR",
+                       help="folder of the report (accuracy_cost.md, .png, .json); default a "
+                       "new study-YYYYMMDD-HHMMSS folder here")
+    study.add_argument("--overwrite", action="store_true",
+                       help="replace an earlier study's report in --out")
     study.add_argument("--notes", metavar="FILE",
                        help="Markdown to append under 'Reading the results'")
     study.add_argument("--from-rows", metavar="JSON",
@@ -61,50 +91,122 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``cosim`` console script; returns the exit status."""
+    import fluid
+
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command is None:
         parser.print_help()
         return 0
+    if not args.debug:
+        sys.unraisablehook = _quiet_h5py_cleanup
     try:
         return COMMANDS[args.command](args)
-    except ValueError as err:
-        print(f"cosim: error: {err}", file=sys.stderr)
+    except fluid.SimulationError as err:
+        if args.debug:
+            raise
+        print(f"cosim: error: the simulation failed: {err}. {_advice(args)}", file=sys.stderr)
+        return 1
+    except (ValueError, OSError) as err:
+        if args.debug:
+            raise
+        print(f"cosim: error: {_one_line(err)}", file=sys.stderr)
         return 2
 
 
+def _quiet_h5py_cleanup(unraisable) -> None:
+    """After a failed write (a full disk) h5py's objects complain again as they
+    are freed; the error was reported once already. Others go to Python's hook."""
+    if "h5py" not in repr(unraisable.object) and "h5py" not in str(unraisable.err_msg):
+        sys.__unraisablehook__(unraisable)
+
+
+def _one_line(err: Exception) -> str:
+    if isinstance(err, OSError) and err.strerror and err.filename:
+        return f"{err.filename}: {err.strerror}"
+    return " ".join(str(err).split())
+
+
+def _advice(args) -> str:
+    where = f" in {args.out or args.resume}" if getattr(args, "out", None) or \
+        getattr(args, "resume", None) else ""
+    return (f"What was written before it is kept{where}. Try a shorter numerics.dt or a "
+            "lower numerics.courant (e.g. --set numerics.courant=0.1 --overwrite)")
+
+
 def _run(args) -> int:
+    from .output import open_run
     from .run import run
-    if args.scene is None and args.resume is None:
-        raise ValueError("run needs a scene (or --resume FILE)")
-    scene = resolve(args.scene, args.preset, args.set) if args.scene else None
     if args.resume:
+        if args.scene is not None:
+            raise ValueError(f"--resume {args.resume} takes no scene ({args.scene}): the run "
+                             "file holds its scene; change it with --set")
+        if args.out is not None:
+            raise ValueError(f"--out {args.out} with --resume: a resumed run continues its own "
+                             f"file {args.resume}")
+        if args.preset is not None:
+            raise ValueError("--preset with --resume: the run file holds its scene")
+        if args.overwrite:
+            raise ValueError("--overwrite with --resume: resuming never replaces the run")
+        scene = None
+        if args.set:
+            from .scene import override
+            saved = open_run(args.resume)
+            scene = override(saved.scene, args.set)
+            saved.close()
         out = args.resume
     else:
+        if args.scene is None:
+            raise ValueError("run needs a scene (a TOML file or case1..case4) or --resume FILE")
+        scene = resolve(args.scene, args.preset, args.set)
         out = args.out or scene.output.path or f"{scene.scene.name}.h5"
     summary = run(scene, out=out, progress=not args.quiet, backend=args.backend,
-                  resume=args.resume is not None)
+                  resume=args.resume is not None, overwrite=args.overwrite)
     scene = summary.simulation.scene
     share = summary.coupling_seconds / summary.wall_seconds if summary.wall_seconds else 0.0
-    print(f"{scene.scene.name}: {summary.steps} steps to t = {summary.time:.3f} s in "
+    print(f"{scene.scene.name}: {summary.steps} steps to t = {summary.time:.6g} s in "
           f"{summary.wall_seconds:.1f} s ({summary.particles} particles; coupling + rigid "
           f"{share:.1%}); fluid inside blocks: {summary.inside_blocks}; wrote {out}"
-          + (" (interrupted)" if summary.interrupted else ""))
+          + (" (interrupted: cosim run --resume continues it)" if summary.interrupted else ""))
     for name, r in summary.simulation.records().items():
         print(f"  {name}: position {r.position.round(3).tolist()}")
     return 130 if summary.interrupted else 0
 
 
 def _plan(args) -> int:
+    from .estimate import InsufficientMemory, check_memory, estimate
     from .plan import make_plan
-    print(make_plan(resolve(args.scene, args.preset, args.set)).text())
+    scene = resolve(args.scene, args.preset, args.set)
+    print(make_plan(scene).text())
+    print(_resolved(scene, args.preset))
+    print("\n".join(estimate(scene).lines()))
+    try:
+        check_memory(scene)
+    except InsufficientMemory as err:
+        print(f"cosim: error: {err}", file=sys.stderr)
+        return 2
     return 0
+
+
+def _resolved(scene, preset: str | None) -> str:
+    """The scene's resolved numbers, as one line."""
+    ch = scene.channel
+    settings = scene.fluid_settings()
+    across = f" × {ch.width:g}" if scene.dimension == 3 else ""
+    label = f"preset {preset}" if preset else "no preset"
+    return (f"{scene.scene.name} ({label}): {scene.dimension}D, spacing {settings.spacing:g} m, "
+            f"channel {ch.length:g}{across} × {ch.height:g} m, end time "
+            f"{scene.scene.end_time:g} s, dt {scene.numerics.dt:g} s, Courant "
+            f"{settings.courant:g}")
 
 
 def _contacts(args) -> int:
     import rigid
     from .output import open_run
     run = open_run(args.file)
+    used = run.step_time(args.time)
+    print(f"contacts at the step t = {used:.6g} s"
+          + (f" (the step nearest {args.time:g} s)" if abs(used - args.time) > 1e-9 else ""))
     print(rigid.contact_stack(run.contacts(args.time)).text())
     return 0
 
@@ -119,7 +221,9 @@ def _plot(args) -> int:
     if args.bodies:
         written = [plots.body_history(run, f"{prefix}_bodies.png")]
     else:
-        stem = f"{prefix}_t{args.time:.2f}"
+        used = run.frame_time(args.time)
+        print(f"frame {plots.frame_label(args.time, used)}")
+        stem = f"{prefix}_t{used:.2f}"
         written = [plots.plan_view(run, args.time, f"{stem}_plan.png"),
                    plots.side_view(run, args.time, f"{stem}_side.png")]
     print("\n".join(written))
@@ -128,6 +232,7 @@ def _plot(args) -> int:
 
 def _study(args) -> int:
     import os
+    import time
 
     from . import study
     if args.workers < 1:
@@ -136,23 +241,25 @@ def _study(args) -> int:
         raise ValueError(f"--threads must be >= 1 (got {args.threads})")
     notes = ""
     if args.notes:
-        if not os.path.exists(args.notes):
+        if not os.path.isfile(args.notes):
             raise ValueError(f"--notes {args.notes}: no such file")
         with open(args.notes, encoding="utf-8") as fh:
             notes = fh.read()
-    if args.from_rows:
-        if not os.path.exists(args.from_rows):
-            raise ValueError(f"--from-rows {args.from_rows}: no such file")
-        header, rows = study.load_rows(args.from_rows)
-        print("\n".join(study.write_report(rows, args.out, header, notes)))
+    if args.from_rows and not os.path.isfile(args.from_rows):
+        raise ValueError(f"--from-rows {args.from_rows}: no such file")
+    loaded = study.load_rows(args.from_rows) if args.from_rows else None
+    out = study.report_path(args.out or time.strftime("study-%Y%m%d-%H%M%S"), args.overwrite)
+    if loaded is not None:
+        header, rows = loaded
+        print("\n".join(study.write_report(rows, out, header, notes)))
         return 0
     jobs = study.make_jobs(study.QUICK_SWEEPS if args.quick else study.SWEEPS, args.only)
     where = args.scheduler or study.machine_line(args.threads, args.workers)
-    print(f"{len(jobs)} runs on {where}", flush=True)
+    print(f"{len(jobs)} runs on {where}; the report goes to {out}", flush=True)
     rows = study.run_study(jobs, scheduler=args.scheduler, workers=args.workers,
                            threads=args.threads, log=lambda line: print(line, flush=True))
     header = f"Measured on {where}, {len(rows)} runs."
-    print("\n".join(study.write_report(rows, args.out, header, notes)))
+    print("\n".join(study.write_report(rows, out, header, notes)))
     return 1 if any(r.status != "ok" for r in rows) else 0
 
 

@@ -2,17 +2,21 @@
 
 Layout (one file per run):
     /                 attrs: version, scene (resolved TOML), scene_source (as given),
-                      fluid_settings (JSON, every fluid.Settings value), complete
+                      fluid_settings (JSON, every fluid.Settings value), complete,
+                      run_id (random, the run's identity), scene_hash (of the scene)
     /frames/NNNNNN    attrs: time; datasets position, velocity (N, 3), pressure (N,),
                       kind (N,) int8, body_id (N,) int32, tag (N,) int64 — gzip
+    /frames/NNNNNN/blocks/NAME   datasets corners (8, 3): the block's box at its
+                      pose (hexahedron order), force (1, 3): its fluid force (N)
     /bodies/NAME      datasets time (S,), position, velocity, angular_velocity,
                       force, torque (S, 3), orientation (S, 4) — one row per step
     /contacts         datasets time (S,), offset (S + 1,) into the per-contact
                       datasets body_a, body_b (names), point, normal,
                       friction_force (M, 3), normal_force, slip_speed (M,)
 Every frame and step is flushed as it is written, so a killed run keeps them.
-An XDMF file beside it (same name, ``.xdmf``), rewritten at every frame, lets
-ParaView open the frames as a time series of point clouds.
+An XDMF file beside it (the whole name with ``.xdmf``), rewritten at every
+frame, lets ParaView open the frames as a time series: the particles as a
+point cloud, and each block as a hexahedron named after it, with its force.
 """
 
 from __future__ import annotations
@@ -20,8 +24,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import dataclasses
+import errno
+import functools
 import json
+import math
 import os
+import re
+import shutil
 from xml.sax.saxutils import quoteattr
 
 import h5py
@@ -33,11 +42,35 @@ from .simulation import BlockRecord
 
 VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
 FRAME_FIELDS = ("position", "velocity", "pressure", "kind", "body_id", "tag")
+#: the longest body name a run file stores (fixed-length strings, kept inside
+#: their dataset: HDF5's global heap of variable-length strings does not
+#: survive a writer killed half-way)
+NAME_BYTES = 64
 #: per-contact datasets: (name, shape of one row, dtype); the rigid.Contact fields
-CONTACT_FIELDS = (("body_a", (), h5py.string_dtype()), ("body_b", (), h5py.string_dtype()),
+CONTACT_FIELDS = (("body_a", (), f"S{NAME_BYTES}"), ("body_b", (), f"S{NAME_BYTES}"),
                   ("point", (3,), "f8"), ("normal", (3,), "f8"),
                   ("friction_force", (3,), "f8"), ("normal_force", (), "f8"),
                   ("slip_speed", (), "f8"))
+
+
+#: bytes kept free beyond what a write needs (HDF5's metadata, chunk allocation)
+SPACE_MARGIN = 256 * 1024
+#: bytes per particle of a frame before compression (FRAME_FIELDS)
+FRAME_BYTES_PER_PARTICLE = 3 * 8 + 3 * 8 + 8 + 1 + 4 + 8
+
+
+def _as_os_error(method):
+    """Report HDF5's write failures (raised by h5py as RuntimeError, the errno in
+    the text) as OSError, as every other file-system error is."""
+    @functools.wraps(method)
+    def wrapped(self, *args, **kwargs):
+        try:
+            return method(self, *args, **kwargs)
+        except RuntimeError as err:
+            found = re.search(r"errno = (\d+)", str(err))
+            code = int(found.group(1)) if found else errno.EIO
+            raise OSError(code, os.strerror(code), self.path) from err
+    return wrapped
 
 
 def _append(group, name, row):
@@ -46,83 +79,137 @@ def _append(group, name, row):
     data[-1] = row
 
 
+def _extend(data, rows) -> None:
+    """Append ``rows`` (leading axis) to a resizable dataset."""
+    n = data.shape[0]
+    data.resize(n + len(rows), axis=0)
+    data[n:] = rows
+
+
+def _new_file(path: str, body_names: list[str]) -> h5py.File:
+    """An empty run file: the frames group and the per-step tables."""
+    f = h5py.File(path, "w")
+    f.attrs["version"] = __version__
+    f.create_group("frames")
+    bodies = f.create_group("bodies")
+    for name in body_names:
+        g = bodies.create_group(name)
+        g.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+        g.create_dataset("orientation", (0, 4), maxshape=(None, 4), chunks=(1024, 4),
+                         dtype="f8")
+        for v in VECTORS:
+            g.create_dataset(v, (0, 3), maxshape=(None, 3), chunks=(1024, 3), dtype="f8")
+    c = f.create_group("contacts")
+    c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+    c.create_dataset("offset", data=np.zeros(1, dtype=np.int64), maxshape=(None,),
+                     chunks=(1024,))
+    for name, shape, dtype in CONTACT_FIELDS:
+        c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype,
+                         chunks=(1024, *shape))
+    return f
+
+
 class RunWriter:
     """Writes a run as it goes (frames, per-step bodies and contacts).
 
-    ``resume_at`` (s) reopens an existing file instead, dropping what was
-    written after that time (the steps after the checkpoint a run resumes from).
+    ``resume_at`` (s) continues an existing file instead: what it holds up to
+    that time (the checkpoint a run resumes from) is copied into a fresh file
+    that then replaces it, so that whatever a killed writer left half-written
+    after the checkpoint is never read or built on.
     """
 
-    def __init__(self, path, scene: Scene, body_names: list[str],
+    @_as_os_error
+    def __init__(self, path, scene: Scene, body_names: list[str], identity: dict,
                  resume_at: float | None = None):
         self.path = str(path)
+        self.body_names = list(body_names)
+        self._xdmf: list[XdmfFrame] = []
         if resume_at is not None:
-            self._reopen(resume_at)
-            return
-        self.file = h5py.File(self.path, "w")
-        self.file.attrs["version"] = __version__
-        self.file.attrs["scene"] = to_toml(scene)
-        self.file.attrs["scene_source"] = scene.source
-        self.file.attrs["fluid_settings"] = json.dumps(dataclasses.asdict(scene.fluid_settings()))
-        self.file.attrs["complete"] = False
-        self.frames = self.file.create_group("frames")
-        self._xdmf: list[tuple[str, float, int]] = []
-        self.bodies = self.file.create_group("bodies")
-        for name in body_names:
-            g = self.bodies.create_group(name)
-            g.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
-            g.create_dataset("orientation", (0, 4), maxshape=(None, 4), chunks=(1024, 4),
-                             dtype="f8")
-            for v in VECTORS:
-                g.create_dataset(v, (0, 3), maxshape=(None, 3), chunks=(1024, 3), dtype="f8")
-        c = self.file.create_group("contacts")
-        c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
-        c.create_dataset("offset", data=np.zeros(1, dtype=np.int64), maxshape=(None,),
-                         chunks=(1024,))
-        for name, shape, dtype in CONTACT_FIELDS:
-            c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype,
-                             chunks=(1024, *shape))
+            self._rebuild(resume_at)
+        else:
+            self.file = _new_file(self.path, body_names)
+        self._describe(scene, identity)
 
-    def _reopen(self, t: float) -> None:
-        self.file = h5py.File(self.path, "a")
-        self.file.attrs["complete"] = False
-        self.frames = self.file["frames"]
-        self.bodies = self.file["bodies"]
-        eps = 1e-9
-        for key in list(self.frames):
-            if self.frames[key].attrs["time"] > t + eps:
-                del self.frames[key]
-        for g in self.bodies.values():
-            keep = int(np.count_nonzero(g["time"][()] <= t + eps))
-            for name in g:
-                g[name].resize(keep, axis=0)
-        c = self.file["contacts"]
-        steps = int(np.count_nonzero(c["time"][()] <= t + eps))
-        c["time"].resize(steps, axis=0)
-        c["offset"].resize(steps + 1, axis=0)
-        total = int(c["offset"][-1])
-        for name, _, _ in CONTACT_FIELDS:
-            c[name].resize(total, axis=0)
-        self._xdmf = [(k, float(self.frames[k].attrs["time"]), self.frames[k]["kind"].shape[0])
-                      for k in sorted(self.frames)]
+    def _describe(self, scene: Scene, identity: dict) -> None:
+        """The scene and the run's identity in the file's attributes (a resumed
+        run that extends the end time writes its new scene)."""
+        a = self.file.attrs
+        a["scene"] = to_toml(scene)
+        a["scene_source"] = scene.source
+        a["fluid_settings"] = json.dumps(dataclasses.asdict(scene.fluid_settings()))
+        a["run_id"], a["scene_hash"] = identity["run_id"], identity["scene_hash"]
+        a["complete"] = False
         self.file.flush()
 
-    def frame(self, time: float, state) -> None:
-        """Write the particles at ``time`` (s), and the XDMF index of all frames."""
+    def _rebuild(self, t: float) -> None:
+        """Copy the frames, steps and contacts up to ``t`` (s) into a new file,
+        which replaces the old one."""
+        eps = 1e-9
+        tmp = f"{self.path}.resume.tmp"
+        with h5py.File(self.path, "r") as old:
+            new = _new_file(tmp, self.body_names)
+            for key, value in old.attrs.items():
+                new.attrs[key] = value
+            for key in sorted(old["frames"]):
+                time = float(old["frames"][key].attrs["time"])
+                if time <= t + eps:
+                    old.copy(old["frames"][key], new["frames"], name=key)
+                    self._xdmf.append(XdmfFrame(key, time,
+                                                old["frames"][key]["kind"].shape[0]))
+            for name in self.body_names:
+                g = old["bodies"][name]
+                keep = int(np.count_nonzero(g["time"][()] <= t + eps))
+                for field in g:
+                    _extend(new["bodies"][name][field], g[field][:keep])
+            c = old["contacts"]
+            steps = int(np.count_nonzero(c["time"][()] <= t + eps))
+            _extend(new["contacts"]["time"], c["time"][:steps])
+            _extend(new["contacts"]["offset"], c["offset"][1:steps + 1])
+            total = int(c["offset"][steps])
+            for name, _, _ in CONTACT_FIELDS:
+                _extend(new["contacts"][name], c[name][:total])
+            new.flush()
+            new.close()
+        os.replace(tmp, self.path)
+        self.file = h5py.File(self.path, "a")
+
+    def reserve(self, nbytes: float) -> None:
+        """Raise OSError(ENOSPC) unless the file's disk has ``nbytes`` plus a
+        margin free: HDF5 is not crash-safe, and a write that fails half-way
+        can leave the file unreadable, so a run stops before it."""
+        free = shutil.disk_usage(os.path.dirname(os.path.abspath(self.path))).free
+        if free < nbytes + SPACE_MARGIN:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), self.path)
+
+    @_as_os_error
+    def frame(self, time: float, state, corners: np.ndarray, force: np.ndarray) -> None:
+        """Write the particles and the blocks at ``time`` (s), and the XDMF index.
+
+        Args:
+            corners: (B, 8, 3) each block's box corners (m), hexahedron order.
+            force: (B, 3) each block's fluid force (N).
+        """
         key = f"{len(self._xdmf):06d}"
-        g = self.frames.create_group(key)
+        g = self.file["frames"].create_group(key)
         g.attrs["time"] = time
         for name in FRAME_FIELDS:
             g.create_dataset(name, data=getattr(state, name), compression="gzip",
                              compression_opts=4)
+        blocks = g.create_group("blocks")
+        for name, c, f in zip(self.body_names, corners, force):
+            b = blocks.create_group(name)
+            b.create_dataset("corners", data=np.asarray(c, dtype=np.float64))
+            b.create_dataset("force", data=np.asarray(f, dtype=np.float64).reshape(1, 3))
         self.file.flush()
-        self._xdmf.append((key, time, state.size))
-        write_xdmf(xdmf_path(self.path), os.path.basename(self.path), self._xdmf)
+        self._xdmf.append(XdmfFrame(key, time, state.size))
+        write_xdmf(xdmf_path(self.path), os.path.basename(self.path), self._xdmf,
+                   self.body_names)
 
+    @_as_os_error
     def step(self, time: float, records: dict, contacts: list) -> None:
         """Write one step's block records and contacts."""
         for name, r in records.items():
-            g = self.bodies[name]
+            g = self.file["bodies"][name]
             _append(g, "time", time)
             _append(g, "orientation", r.orientation)
             for v in VECTORS:
@@ -133,11 +220,15 @@ class RunWriter:
         _append(c, "offset", start + len(contacts))
         if contacts:
             n = start + len(contacts)
-            for name, _, _ in CONTACT_FIELDS:
+            for name, _, dtype in CONTACT_FIELDS:
+                values = [getattr(k, name) for k in contacts]
+                if dtype == f"S{NAME_BYTES}":
+                    values = [v.encode() for v in values]
                 c[name].resize(n, axis=0)
-                c[name][start:n] = [getattr(k, name) for k in contacts]
+                c[name][start:n] = values
         self.file.flush()
 
+    @_as_os_error
     def close(self, complete: bool) -> None:
         """Mark the run complete (or not) and close the file."""
         if self.file:
@@ -147,8 +238,17 @@ class RunWriter:
 
 
 def xdmf_path(h5_path: str) -> str:
-    """The XDMF file beside a run file."""
-    return os.path.splitext(h5_path)[0] + ".xdmf"
+    """The XDMF file beside a run file: the whole file name with ``.xdmf``."""
+    return f"{h5_path}.xdmf"
+
+
+@dataclass(frozen=True)
+class XdmfFrame:
+    """One frame of the XDMF index: its group key, time (s) and particle count."""
+
+    key: str
+    time: float
+    particles: int
 
 
 #: XDMF attribute name → (dataset, centre type, number type, precision, components)
@@ -156,26 +256,61 @@ XDMF_ATTRIBUTES = (("velocity", "Vector", "Float", 8, 3), ("pressure", "Scalar",
                    ("kind", "Scalar", "Char", 1, 1), ("body_id", "Scalar", "Int", 4, 1))
 
 
-def write_xdmf(path: str, h5_name: str, frames: list[tuple[str, float, int]]) -> None:
-    """An XDMF 3 temporal collection of Polyvertex grids over the frames in the HDF5."""
+def _hdf_item(ref: str, dims: str, number: str = "Float", precision: int = 8) -> str:
+    return (f'<DataItem Dimensions="{dims}" NumberType="{number}" Precision="{precision}" '
+            f'Format="HDF">{ref}</DataItem>')
+
+
+def _particle_grid(h5_name: str, frame: XdmfFrame) -> list[str]:
+    ref = f"{h5_name}:/frames/{frame.key}"
+    n = frame.particles
+    out = [f'<Grid Name={quoteattr(frame.key)} GridType="Uniform">',
+           f'<Time Value="{frame.time!r}"/>',
+           f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>',
+           '<Geometry GeometryType="XYZ">', _hdf_item(f"{ref}/position", f"{n} 3"),
+           "</Geometry>"]
+    for name, kind, number, precision, comps in XDMF_ATTRIBUTES:
+        dims = f"{n} {comps}" if comps > 1 else f"{n}"
+        out += [f'<Attribute Name="{name}" AttributeType="{kind}" Center="Node">',
+                _hdf_item(f"{ref}/{name}", dims, number, precision), "</Attribute>"]
+    return out + ["</Grid>"]
+
+
+def _block_grids(h5_name: str, frame: XdmfFrame, names: list[str]) -> list[str]:
+    """One hexahedron per block, named after it, with its force and body id."""
+    ref = f"{h5_name}:/frames/{frame.key}/blocks"
+    out = [f'<Grid Name={quoteattr(frame.key)} GridType="Collection" '
+           'CollectionType="Spatial">', f'<Time Value="{frame.time!r}"/>']
+    for k, name in enumerate(names):
+        out += [f'<Grid Name={quoteattr(name)} GridType="Uniform">',
+                '<Topology TopologyType="Hexahedron" NumberOfElements="1">',
+                '<DataItem Dimensions="1 8" NumberType="Int" Format="XML">0 1 2 3 4 5 6 7'
+                '</DataItem>', '</Topology>',
+                '<Geometry GeometryType="XYZ">', _hdf_item(f"{ref}/{name}/corners", "8 3"),
+                '</Geometry>',
+                '<Attribute Name="force" AttributeType="Vector" Center="Cell">',
+                _hdf_item(f"{ref}/{name}/force", "1 3"), '</Attribute>',
+                '<Attribute Name="body_id" AttributeType="Scalar" Center="Cell">',
+                f'<DataItem Dimensions="1" NumberType="Int" Format="XML">{k}</DataItem>',
+                '</Attribute>', "</Grid>"]
+    return out + ["</Grid>"]
+
+
+def write_xdmf(path: str, h5_name: str, frames: list[XdmfFrame], body_names: list[str]) -> None:
+    """An XDMF 3 index over the frames in the HDF5: a temporal collection of
+    Polyvertex grids (the particles) and, when the scene has blocks, one of
+    spatial collections of hexahedra (the blocks)."""
     out = ['<?xml version="1.0" ?>', '<Xdmf Version="3.0">', "<Domain>",
            '<Grid Name="particles" GridType="Collection" CollectionType="Temporal">']
-    for key, time, n in frames:
-        ref = f"{h5_name}:/frames/{key}"
-        out += [f'<Grid Name={quoteattr(key)} GridType="Uniform">',
-                f'<Time Value="{time!r}"/>',
-                f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>',
-                '<Geometry GeometryType="XYZ">',
-                f'<DataItem Dimensions="{n} 3" NumberType="Float" Precision="8" '
-                f'Format="HDF">{ref}/position</DataItem>', "</Geometry>"]
-        for name, kind, number, precision, comps in XDMF_ATTRIBUTES:
-            dims = f"{n} {comps}" if comps > 1 else f"{n}"
-            out += [f'<Attribute Name="{name}" AttributeType="{kind}" Center="Node">',
-                    f'<DataItem Dimensions="{dims}" NumberType="{number}" '
-                    f'Precision="{precision}" Format="HDF">{ref}/{name}</DataItem>',
-                    "</Attribute>"]
+    for frame in frames:
+        out += _particle_grid(h5_name, frame)
+    out.append("</Grid>")
+    if body_names:
+        out.append('<Grid Name="blocks" GridType="Collection" CollectionType="Temporal">')
+        for frame in frames:
+            out += _block_grids(h5_name, frame, body_names)
         out.append("</Grid>")
-    out += ["</Grid>", "</Domain>", "</Xdmf>", ""]
+    out += ["</Domain>", "</Xdmf>", ""]
     tmp = path + ".tmp"
     with open(tmp, "w") as fh:
         fh.write("\n".join(out))
@@ -203,35 +338,71 @@ class BodyHistory(BlockRecord):
     time: np.ndarray
 
 
+def _open_h5(path: str) -> h5py.File:
+    """A run file opened for reading; ValueError naming it when it cannot be."""
+    if os.path.isdir(path):
+        raise ValueError(f"{path} is a directory, not a run file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as err:
+        raise ValueError(f"{path}: not a readable run file ({err})") from None
+    if "frames" not in f or "bodies" not in f:
+        f.close()
+        raise ValueError(f"{path}: not a cosim run file (no frames/bodies)")
+    return f
+
+
+def read_identity(path: str) -> dict:
+    """The run id and scene hash a run file carries (None for files written before
+    runs had identities)."""
+    with _open_h5(path) as f:
+        return {k: (_text(f.attrs[k]) if k in f.attrs else None)
+                for k in ("run_id", "scene_hash")}
+
+
 class Run:
     """A run read back from its HDF5 file (see :func:`open_run`)."""
 
     def __init__(self, path):
         self.path = str(path)
-        try:
-            self._file = h5py.File(self.path, "r")
-        except (OSError, FileNotFoundError) as err:
-            raise ValueError(f"{self.path}: not a readable run file ({err})") from None
-        f = self._file
-        if "frames" not in f or "bodies" not in f:
-            raise ValueError(f"{self.path}: not a cosim run file (no frames/bodies)")
+        self._file = f = _open_h5(self.path)
         self.scene = scene_from_dict(tomllib.loads(f.attrs["scene"]),
                                      source=f.attrs["scene_source"])
-        keys = sorted(f["frames"])
-        self._frames = keys
-        self.times = np.array([f["frames"][k].attrs["time"] for k in keys])
+        self._frames, times, self.damaged = [], [], []
+        for key in sorted(f["frames"]):
+            try:
+                times.append(float(f["frames"][key].attrs["time"]))
+                self._frames.append(key)
+            except (KeyError, OSError, RuntimeError):  # a write cut short
+                self.damaged.append(key)
+        self.times = np.array(times)
         self.body_names = list(f["bodies"])
         self.complete = bool(f.attrs["complete"])
+        self.run_id = _text(f.attrs["run_id"]) if "run_id" in f.attrs else None
 
-    def _check_time(self, t, times):
+    @staticmethod
+    def _nearest(t, times, what: str) -> int:
+        """Index of the entry of ``times`` nearest ``t``; ValueError when ``t`` is
+        not a number or lies outside them."""
+        if not isinstance(t, (int, float, np.floating)) or not math.isfinite(t):
+            raise ValueError(f"time {t!r}: must be a finite number of seconds")
         if len(times) == 0 or t < times[0] - 1e-9 or t > times[-1] + 1e-9:
             span = f"[{times[0]:.4g}, {times[-1]:.4g}] s" if len(times) else "nothing"
-            raise ValueError(f"time {t} s is outside the run ({span})")
+            raise ValueError(f"time {t} s is outside the run's {what} ({span})")
+        return int(np.argmin(np.abs(np.asarray(times) - t)))
+
+    def frame_time(self, t: float) -> float:
+        """The time (s) of the saved frame nearest ``t``: what :meth:`frame` returns."""
+        return float(self.times[self._nearest(t, self.times, "frames")])
+
+    def step_time(self, t: float) -> float:
+        """The time (s) of the step nearest ``t``: what :meth:`contacts` returns."""
+        times = self._file["contacts"]["time"][()]
+        return float(times[self._nearest(t, times, "steps")])
 
     def frame(self, t: float) -> Frame:
         """The saved frame nearest ``t`` (s)."""
-        self._check_time(t, self.times)
-        g = self._file["frames"][self._frames[int(np.argmin(np.abs(self.times - t)))]]
+        g = self._file["frames"][self._frames[self._nearest(t, self.times, "frames")]]
         return Frame(float(g.attrs["time"]), *(g[n][()] for n in FRAME_FIELDS))
 
     def body(self, name: str) -> BodyHistory:
@@ -245,9 +416,7 @@ class Run:
         """The contacts at the step nearest ``t`` (s)."""
         import rigid
         c = self._file["contacts"]
-        times = c["time"][()]
-        self._check_time(t, times)
-        k = int(np.argmin(np.abs(times - t)))
+        k = self._nearest(t, c["time"][()], "steps")
         a, b = c["offset"][k], c["offset"][k + 1]
         return [rigid.Contact(_text(c["body_a"][i]), _text(c["body_b"][i]), c["point"][i],
                               c["normal"][i], float(c["normal_force"][i]),

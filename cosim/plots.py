@@ -48,6 +48,14 @@ def surface_particles(frame, spacing: float) -> np.ndarray:
     return fluid_rows[order[first]]
 
 
+def frame_label(asked: float, frame_time: float) -> str:
+    """"t = 1.00 s", saying which frame stands for a time between frames."""
+    label = f"t = {frame_time:.2f} s"
+    if abs(asked - frame_time) > 1e-9:
+        label += f" (the frame nearest {asked:g} s)"
+    return label
+
+
 def plan_view(run: Run, t: float, path: str, x_range=(0.0, 20.0)) -> str:
     """The free surface from above at the frame nearest ``t``, saved to ``path``."""
     plt = _pyplot()
@@ -61,7 +69,8 @@ def plan_view(run: Run, t: float, path: str, x_range=(0.0, 20.0)) -> str:
         outline = _footprint(run, b.name, frame.time)
         ax.fill(outline[:, 0], outline[:, 1], color="0.4", zorder=3)
     ax.set(xlim=x_range, ylim=(0, run.scene.channel.width), aspect="equal", xlabel="x (m)",
-           ylabel="y (m)", title=f"{run.scene.scene.name}: free surface at t = {frame.time:.2f} s")
+           ylabel="y (m)",
+           title=f"{run.scene.scene.name}: free surface at {frame_label(t, frame.time)}")
     fig.colorbar(art, ax=ax, label="speed (m/s)")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -80,7 +89,7 @@ def side_view(run: Run, t: float, path: str, x_range=(0.0, 20.0)) -> str:
     body = frame.kind == Kind.BODY
     ax.scatter(frame.position[body, 0], frame.position[body, 2], s=2, color="0.3")
     ax.set(xlim=x_range, ylim=(0, run.scene.channel.height), xlabel="x (m)", ylabel="z (m)",
-           title=f"{run.scene.scene.name}: side view at t = {frame.time:.2f} s")
+           title=f"{run.scene.scene.name}: side view at {frame_label(t, frame.time)}")
     fig.colorbar(art, ax=ax, label="speed (m/s)")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)

@@ -9,6 +9,7 @@ changed from Python alone (``dataclasses.replace`` or :func:`override`).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import pathlib
 from dataclasses import dataclass, field, fields
@@ -267,7 +268,12 @@ def scene_from_dict(data: dict, source: str = "") -> Scene:
 
 def load_scene(path) -> Scene:
     """Read and validate a scene file (TOML)."""
-    text = pathlib.Path(path).read_text()
+    try:
+        text = pathlib.Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise SceneError(f"{path}: not a scene file (not UTF-8 text)") from None
+    except OSError as err:
+        raise SceneError(f"{path}: cannot read the scene file ({err.strerror})") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -298,10 +304,14 @@ def validate(scene: Scene) -> None:
         raise SceneError(f"scene.dimension: must be 2 or 3 (got {scene.scene.dimension})")
     _positive(scene.scene.end_time, "scene.end_time")
     _positive(scene.numerics.dt, "numerics.dt")
+    if scene.numerics.dt > scene.scene.end_time:
+        raise SceneError(f"numerics.dt: {scene.numerics.dt} s is longer than scene.end_time "
+                         f"{scene.scene.end_time} s")
     try:
         settings = scene.fluid_settings()
-    except ValueError as err:
-        raise SceneError(f"numerics/fluid: {err}") from None
+    except fluid.SettingError as err:
+        table = "fluid" if err.name in ("density", "viscosity", "gravity") else "numerics"
+        raise SceneError(f"{table}.{err.name}: {err.problem}") from None
     ch = scene.channel
     for name in ("length", "width", "height"):
         _positive(getattr(ch, name), f"channel.{name}")
@@ -316,16 +326,26 @@ def validate(scene: Scene) -> None:
             if w.min[a] < -eps or w.max[a] > size[a] + eps:
                 raise SceneError(f"water[{k}]: outside the channel [0, {size[a]}] on axis "
                                  f"{'xyz'[a]}")
+            if w.max[a] - w.min[a] < settings.spacing - eps:
+                raise SceneError(f"water[{k}]: {w.max[a] - w.min[a]:g} m thick on axis "
+                                 f"{'xyz'[a]}, thinner than numerics.spacing "
+                                 f"{settings.spacing} m (no particle layer fits)")
     if scene.inflow is not None:
         _positive(scene.inflow.depth, "inflow.depth")
         _positive(scene.inflow.velocity, "inflow.velocity")
+        if not 0.0 <= scene.inflow.x < ch.length:
+            raise SceneError(f"inflow.x: {scene.inflow.x} m is outside the channel "
+                             f"[0, {ch.length}) m")
         if scene.inflow.depth > ch.height:
-            raise SceneError("inflow.depth: deeper than the channel walls")
+            raise SceneError(f"inflow.depth: {scene.inflow.depth} m is deeper than the channel "
+                             f"walls ({ch.height} m)")
     names = set()
     for k, b in enumerate(scene.block):
         key = f"block[{k}]"
         if b.name in names:
             raise SceneError(f"{key}.name: '{b.name}' used twice")
+        if not 0 < len(b.name.encode()) <= 64:
+            raise SceneError(f"{key}.name: must be 1 to 64 bytes long (got {b.name!r})")
         names.add(b.name)
         for a in axes:
             _positive(b.size[a], f"{key}.size")
@@ -345,6 +365,7 @@ def validate(scene: Scene) -> None:
             olo, ohi = block_bounds(other, scene.dimension)
             if all(min(hi[a], ohi[a]) - max(lo[a], olo[a]) > eps for a in axes):
                 raise SceneError(f"{key}: overlaps block[{j}] ('{other.name}')")
+    _check_water_particles(scene, settings.spacing)
     if scene.rigid.backend not in ("pybullet", "reference"):
         raise SceneError(f"rigid.backend: must be 'pybullet' or 'reference' "
                          f"(got {scene.rigid.backend!r})")
@@ -352,6 +373,17 @@ def validate(scene: Scene) -> None:
         raise SceneError(f"rigid.substeps: must be >= 1 (got {scene.rigid.substeps})")
     _positive(scene.output.every, "output.every")
     _positive(scene.output.checkpoint_every, "output.checkpoint_every")
+
+
+def _check_water_particles(scene: Scene, spacing: float) -> None:
+    """Every [[water]] box must give particles once blocks (and the water upstream
+    of an inflow plane) are taken out."""
+    from .build import water_count
+    x_min = scene.inflow.x if scene.inflow is not None else 0.0
+    for k, w in enumerate(scene.water):
+        if water_count(scene, spacing, x_min, boxes=[w]) == 0:
+            raise SceneError(f"water[{k}]: yields no fluid particle at spacing {spacing} m "
+                             "(inside blocks, or upstream of inflow.x)")
 
 
 def _friction(mu_s, mu_d, key):
@@ -442,3 +474,30 @@ def to_toml(scene: Scene) -> str:
             lines += [f"{k} = {_toml_value(v)}" for k, v in item.items() if v is not None]
             lines.append("")
     return "\n".join(lines)
+
+
+def scene_hash(scene: Scene) -> str:
+    """SHA-256 (hex) of the resolved scene: equal scenes, equal hashes."""
+    return hashlib.sha256(to_toml(scene).encode()).hexdigest()
+
+
+def _flat(data: dict) -> dict:
+    """``--set``-style keys (``numerics.spacing``, ``block.b0.density``,
+    ``water.1.max``) → values, over TOML-shaped scene data."""
+    out = {}
+    for table, value in data.items():
+        if isinstance(value, list):
+            for k, item in enumerate(value):
+                label = item.get("name", k) if table == "block" else k
+                out.update({f"{table}.{label}.{key}": v for key, v in item.items()})
+            out[f"{table}.count"] = len(value)
+        else:
+            out.update({f"{table}.{key}": v for key, v in value.items()})
+    return out
+
+
+def changed_keys(a: Scene, b: Scene) -> list[str]:
+    """The ``--set``-style keys whose values differ between two scenes (a table
+    present in one only counts as its keys)."""
+    fa, fb = _flat(to_dict(a)), _flat(to_dict(b))
+    return sorted(k for k in fa.keys() | fb.keys() if fa.get(k) != fb.get(k))

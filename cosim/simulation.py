@@ -24,6 +24,11 @@ from .plan import Plan, make_plan
 from .scene import Scene
 
 
+#: unit-box corners in hexahedron (VTK) order
+HEX_CORNERS = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
+                        [-1, -1, 1], [1, -1, 1], [1, 1, 1], [-1, 1, 1]], dtype=np.float64)
+
+
 @dataclass
 class BlockRecord:
     """One step of one block: pose, velocity and the fluid wrench (world axes)."""
@@ -41,6 +46,7 @@ class StepReport:
     """What one coupled step did."""
 
     time: float
+    dt: float
     substeps: int
     iterations: int
     particles: int
@@ -83,16 +89,22 @@ class Simulation:
         self.last_torque = np.zeros((n, 3))
 
     # ------------------------------------------------------------- one step
-    def step(self) -> StepReport:
-        """One coupled step of ``numerics.dt``."""
-        dt = self.scene.numerics.dt
+    def step(self, dt: float | None = None, stop=None) -> StepReport:
+        """One coupled step of ``dt`` (s; default ``numerics.dt``).
+
+        ``stop`` (a callable) is asked between the fluid's Courant substeps; when
+        it returns true the step ends after the current substep and the rigid
+        world advances the same, shorter time (:attr:`StepReport.dt`).
+        """
+        dt = self.scene.numerics.dt if dt is None else dt
         substeps = iterations = 0
         if self.solver is not None:
             started = time.perf_counter()
             if self.dynamic:
                 fluid.place_bodies(self.state, self.frames)
             self.coupling_seconds += time.perf_counter() - started
-            info = self.solver.advance(self.state, dt, self.frames)
+            info = self.solver.advance(self.state, dt, self.frames, stop=stop)
+            dt = info.dt
             substeps = info.substeps
             iterations = sum(s.iterations for s in info.steps)
             self.last_force, self.last_torque = info.force, info.torque
@@ -105,12 +117,12 @@ class Simulation:
             for k in self.dynamic:
                 self.rigid.apply_wrench(self.handles[self.blocks[k].name], self.last_force[k],
                                         self.last_torque[k])
-            self.rigid.step()
+            self.rigid.step(dt)
             self._read_poses()
             self.coupling_seconds += time.perf_counter() - started
         self.time += dt
         self.steps += 1
-        return StepReport(self.time, substeps, iterations,
+        return StepReport(self.time, dt, substeps, iterations,
                           0 if self.state is None else self.state.size, self.records())
 
     def _read_poses(self) -> None:
@@ -221,6 +233,13 @@ class Simulation:
                                       f.angular_velocity[k].copy(), self.last_force[k].copy(),
                                       self.last_torque[k].copy())
         return out
+
+    def block_corners(self) -> np.ndarray:
+        """(B, 8, 3) each block's box corners (m) at its pose, in hexahedron
+        order (the bottom face counter-clockwise seen from above, then the top)."""
+        f = self.frames
+        return f.center[:, None, :] + np.einsum("bij,bkj->bki", f.rotation,
+                                                HEX_CORNERS * 0.5 * self.sizes[:, None, :])
 
     def particles_inside_blocks(self) -> int:
         """FLUID particles deeper than half a spacing inside any block."""

@@ -107,8 +107,9 @@ def _submerged_box(spacing=0.05, dt=0.002, **settings) -> dict:
 
 
 def _case2(spacing=0.16, substeps=1, dt=0.005, end_time=CASE2_TIME, **settings) -> dict:
-    changes = [f"numerics.spacing={spacing}", f"numerics.dt={dt}",
-               f"rigid.substeps={substeps}", f"scene.end_time={end_time}"]
+    # the quick preset's film, one particle layer at every spacing of the sweep
+    changes = [f"numerics.spacing={spacing}", f"water.0.max=[16.0, 5.0, {max(spacing, 0.1)}]",
+               f"numerics.dt={dt}", f"rigid.substeps={substeps}", f"scene.end_time={end_time}"]
     changes += [f"numerics.{k}={json.dumps(v)}" for k, v in settings.items()]
     sim = Simulation(resolve("case2", "quick", changes))
     start = sim.frames.center[0].copy()
@@ -371,16 +372,43 @@ def write_report(rows: list[Row], path: str, header: str = "", notes: str = "") 
 
 
 def load_rows(path: str) -> tuple[str, list[Row]]:
-    """(header, rows) of a study's JSON (written by :func:`write_report`)."""
-    with open(path, encoding="utf-8") as fh:
-        data = json.load(fh)
-    rows = []
-    for item in data["rows"]:
-        job = item.pop("job")
-        job = Job(job["problem"], tuple(map(tuple, job["params"])),
-                  tuple(map(tuple, job["changed"])), tuple(map(tuple, job["axes"])))
-        rows.append(Row(job=job, **item))
-    return data["header"], rows
+    """(header, rows) of a study's JSON (written by :func:`write_report`);
+    ValueError naming the file when it is not one."""
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+        rows = []
+        for item in data["rows"]:
+            job = item.pop("job")
+            job = Job(job["problem"], tuple(map(tuple, job["params"])),
+                      tuple(map(tuple, job["changed"])), tuple(map(tuple, job["axes"])))
+            rows.append(Row(job=job, **item))
+        return data["header"], rows
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a study's rows (not text)") from None
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path}: not a study's rows (not JSON: {err})") from None
+    except (KeyError, TypeError, AttributeError) as err:
+        raise ValueError(f"{path}: not a study's rows (JSON without the study's "
+                         f"fields: {err})") from None
+
+
+#: the files a study writes in its folder
+REPORT_NAMES = ("accuracy_cost.md", "accuracy_cost.png", "accuracy_cost.json")
+
+
+def report_path(folder: str, overwrite: bool = False) -> str:
+    """The report's path in ``folder`` (made if missing); ValueError when it would
+    replace an earlier study's files and ``overwrite`` is false."""
+    if os.path.exists(folder) and not os.path.isdir(folder):
+        raise ValueError(f"--out {folder}: a file, not a folder")
+    for name in REPORT_NAMES:
+        existing = os.path.join(folder, name)
+        if os.path.exists(existing) and not overwrite:
+            raise ValueError(f"{existing} exists (an earlier study): pass --overwrite to "
+                             "replace it, or choose another --out")
+    os.makedirs(folder, exist_ok=True)
+    return os.path.join(folder, REPORT_NAMES[0])
 
 
 def plot_error_cost(rows: list[Row], path: str) -> str:

@@ -5,15 +5,18 @@ particles whose positions and velocities the caller sets (:func:`place_bodies`).
 """
 
 from .bodies import BodyFrames, body_wrenches, place_bodies
-from .geometry import Domain, fill_box, lattice_points, solid_box, tank
+from .geometry import (Domain, fill_box, lattice_count, lattice_indices, lattice_points,
+                       solid_box, solid_box_count, tank, tank_count)
 from .inflow import Inflow, initial_buffer
 from .kinds import Kind
-from .settings import Settings
+from .settings import SettingError, Settings
 from .solver import AdvanceInfo, SimulationError, Solver, StepInfo
 from .state import ParticleState, concatenate, make_state
 
 __all__ = [
-    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "ParticleState", "Settings",
+    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "ParticleState", "SettingError",
+    "Settings",
     "SimulationError", "Solver", "StepInfo", "body_wrenches", "concatenate", "fill_box",
-    "initial_buffer", "lattice_points", "make_state", "place_bodies", "solid_box", "tank",
+    "initial_buffer", "lattice_count", "lattice_indices", "lattice_points", "make_state",
+    "place_bodies", "solid_box", "solid_box_count", "tank", "tank_count",
 ]

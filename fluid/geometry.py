@@ -27,16 +27,33 @@ def _axes(dimension: int) -> tuple[int, ...]:
     return (0, 2) if dimension == 2 else (0, 1, 2)
 
 
+def lattice_indices(lo, hi, spacing: float, dimension: int) -> list[tuple[int, int]]:
+    """Per axis, the (first, last) cell index i whose centre (i + ½)·l0 lies in
+    [lo, hi] (m); last < first when none does; y is (0, 0) in 2D."""
+    out = []
+    for axis in range(3):
+        if axis == 1 and dimension == 2:
+            out.append((0, 0))
+            continue
+        out.append((math.ceil(lo[axis] / spacing - 0.5 - 1e-9),
+                    math.floor(hi[axis] / spacing - 0.5 + 1e-9)))
+    return out
+
+
+def lattice_count(lo, hi, spacing: float, dimension: int) -> int:
+    """How many points :func:`lattice_points` gives, without making them."""
+    return math.prod(max(last - first + 1, 0)
+                     for first, last in lattice_indices(lo, hi, spacing, dimension))
+
+
 def lattice_points(lo, hi, spacing: float, dimension: int) -> np.ndarray:
     """Cell centres (i + ½)·l0 inside the box [lo, hi] (m); shape (M, 3)."""
     ranges = []
-    for axis in range(3):
+    for axis, (first, last) in enumerate(lattice_indices(lo, hi, spacing, dimension)):
         if axis == 1 and dimension == 2:
             ranges.append(np.zeros(1))
-            continue
-        first = math.ceil(lo[axis] / spacing - 0.5 - 1e-9)
-        last = math.floor(hi[axis] / spacing - 0.5 + 1e-9)
-        ranges.append((np.arange(first, last + 1) + 0.5) * spacing)
+        else:
+            ranges.append((np.arange(first, last + 1) + 0.5) * spacing)
     grid = np.meshgrid(*ranges, indexing="ij")
     return np.stack([g.ravel() for g in grid], axis=1)
 
@@ -72,6 +89,32 @@ class Domain:
     dimension: int
 
 
+def _tank_box(lo, hi, wall_height, spacing, wall_layers, max_radius, open_ends):
+    """The outer corners (m) of a tank's walls around the fluid region [lo, hi]."""
+    pad = (wall_layers + dummy_layers(max_radius)) * spacing
+    outer_lo = np.asarray(lo, dtype=np.float64) - pad
+    outer_hi = np.asarray(hi, dtype=np.float64) + pad
+    outer_hi[2] = lo[2] + wall_height
+    if open_ends[0]:
+        outer_lo[0] = lo[0]
+    if open_ends[1]:
+        outer_hi[0] = hi[0]
+    return outer_lo, outer_hi
+
+
+def tank_count(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers: int,
+               max_radius: float, open_ends: tuple[bool, bool] = (False, False)) -> int:
+    """How many WALL and DUMMY particles :func:`tank` makes, without making them:
+    the lattice of the outer box less that of the region inside the walls."""
+    outer_lo, outer_hi = _tank_box(lo, hi, wall_height, spacing, wall_layers, max_radius,
+                                   open_ends)
+    inner_lo = np.maximum(np.asarray(lo, dtype=np.float64), outer_lo)
+    inner_hi = np.array([hi[0], hi[1], outer_hi[2]], dtype=np.float64)
+    inner_hi = np.minimum(inner_hi, outer_hi)
+    return (lattice_count(outer_lo, outer_hi, spacing, dimension)
+            - lattice_count(inner_lo, inner_hi, spacing, dimension))
+
+
 def tank(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers: int,
          max_radius: float, open_ends: tuple[bool, bool] = (False, False)
          ) -> tuple[ParticleState, Domain]:
@@ -93,15 +136,8 @@ def tank(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers
     """
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
-    thick = wall_layers + dummy_layers(max_radius)
-    pad = thick * spacing
-    outer_lo = lo - pad
-    outer_hi = hi + pad
-    outer_hi[2] = lo[2] + wall_height
-    if open_ends[0]:
-        outer_lo[0] = lo[0]
-    if open_ends[1]:
-        outer_hi[0] = hi[0]
+    outer_lo, outer_hi = _tank_box(lo, hi, wall_height, spacing, wall_layers, max_radius,
+                                   open_ends)
     pos = lattice_points(outer_lo, outer_hi, spacing, dimension)
     layer = np.zeros(pos.shape[0], dtype=np.int64)
     for axis in _axes(dimension):
@@ -117,6 +153,19 @@ def tank(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers
     domain = Domain(tuple(lo), tuple(hi), float(lo[2] + wall_height), closed,
                     0.5 * spacing, dimension)
     return make_state(pos, kinds), domain
+
+
+def _box_counts(size, spacing: float, dimension: int) -> np.ndarray:
+    """Particles along each axis of a solid box: round(size_k / l0), at least 1."""
+    counts = np.ones(3, dtype=np.int64)
+    for axis in _axes(dimension):
+        counts[axis] = max(int(round(size[axis] / spacing)), 1)
+    return counts
+
+
+def solid_box_count(size, spacing: float, dimension: int) -> int:
+    """How many particles :func:`solid_box` makes for a box of ``size`` (m)."""
+    return int(np.prod(_box_counts(size, spacing, dimension)))
 
 
 def solid_box(center, size, spacing: float, dimension: int, wall_layers: int, body_id: int,
@@ -137,10 +186,9 @@ def solid_box(center, size, spacing: float, dimension: int, wall_layers: int, bo
     size = np.asarray(size, dtype=np.float64)
     rotation = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
     axes = _axes(dimension)
-    counts = np.ones(3, dtype=np.int64)
+    counts = _box_counts(size, spacing, dimension)
     pitch = np.ones(3)
     for axis in axes:
-        counts[axis] = max(int(round(size[axis] / spacing)), 1)
         pitch[axis] = size[axis] / counts[axis]
     idx = np.stack([g.ravel() for g in np.meshgrid(*[np.arange(c) for c in counts],
                                                    indexing="ij")], axis=1)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import lattice_points
+from .geometry import lattice_count, lattice_points
 from .kinds import Kind
 from .state import ParticleState, make_state
 
@@ -49,11 +49,26 @@ class Inflow:
         """Length of the buffer upstream of x0 (m): whole slabs covering r_e."""
         return math.ceil(max_radius) * spacing
 
+    def _slab_box(self, spacing: float):
+        """The corners of one slab's cross-section, on a lattice column (x = l0/2)."""
+        x = 0.5 * spacing
+        return (x, self.y_range[0], self.floor), (x, self.y_range[1], self.floor + self.depth)
+
+    def slab_count(self, spacing: float, dimension: int) -> int:
+        """Particles in one slab; the plane adds velocity/l0 slabs per second."""
+        return lattice_count(*self._slab_box(spacing), spacing, dimension)
+
+    def buffer_count(self, spacing: float, dimension: int, max_radius: float) -> int:
+        """Particles in the buffer, as :func:`initial_buffer` makes it."""
+        return self.buffer_slabs(spacing, max_radius) * self.slab_count(spacing, dimension)
+
+    def buffer_slabs(self, spacing: float, max_radius: float) -> int:
+        """Slabs in the buffer: whole slabs covering r_e."""
+        return int(round(self.buffer_length(spacing, max_radius) / spacing))
+
     def slab(self, x: float, spacing: float, dimension: int) -> ParticleState:
         """One lattice slab of INFLOW particles at x (m), moving at the inflow velocity."""
-        lo = (x, self.y_range[0], self.floor)
-        hi = (x, self.y_range[1], self.floor + self.depth)
-        pos = lattice_points(lo, hi, spacing, dimension)
+        pos = lattice_points(*self._slab_box(spacing), spacing, dimension)
         pos[:, 0] = x
         vel = np.zeros_like(pos)
         vel[:, 0] = self.velocity
@@ -72,8 +87,8 @@ def initial_buffer(inflow: Inflow, spacing: float, dimension: int,
                    max_radius: float) -> tuple[ParticleState, float]:
     """The full buffer at t = 0 and the x of its newest (upstream-most) slab."""
     x_first = inflow.first_slab_x(spacing, max_radius)
-    n_slabs = int(round(inflow.buffer_length(spacing, max_radius) / spacing))
-    slabs = [inflow.slab(x_first + k * spacing, spacing, dimension) for k in range(n_slabs)]
+    slabs = [inflow.slab(x_first + k * spacing, spacing, dimension)
+             for k in range(inflow.buffer_slabs(spacing, max_radius))]
     buffer = slabs[0]
     for s in slabs[1:]:
         buffer.append(s)

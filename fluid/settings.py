@@ -116,9 +116,18 @@ class Settings:
         return self.viscosity / self.density
 
 
+class SettingError(ValueError):
+    """An invalid setting; ``name`` is the :class:`Settings` field."""
+
+    def __init__(self, name: str, problem: str, value: object):
+        self.name = name
+        self.problem = f"{problem} (got {value!r})"
+        super().__init__(f"setting '{name}' {self.problem}")
+
+
 def _require(condition: bool, name: str, problem: str, value: object) -> None:
     if not condition:
-        raise ValueError(f"setting '{name}' {problem} (got {value!r})")
+        raise SettingError(name, problem, value)
 
 
 def _finite_positive(s: Settings, name: str) -> None:
@@ -128,10 +137,11 @@ def _finite_positive(s: Settings, name: str) -> None:
 
 
 def _validate(s: Settings) -> None:
-    """Raise ValueError naming the first invalid setting."""
+    """Raise SettingError naming the first invalid setting."""
     for name in ("spacing", "density", "radius_density", "compressibility",
                  "solver_tolerance", "courant", "collision_distance"):
         _finite_positive(s, name)
+    _require(s.courant <= 1.0, "courant", "must lie in (0, 1]", s.courant)
     _require(s.dimension in (2, 3), "dimension", "must be 2 or 3", s.dimension)
     _require(isinstance(s.viscosity, (int, float)) and math.isfinite(s.viscosity)
              and s.viscosity >= 0, "viscosity", "must be a finite number >= 0", s.viscosity)

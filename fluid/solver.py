@@ -97,11 +97,13 @@ class AdvanceInfo:
     Attributes:
         steps: the substeps' :class:`StepInfo`.
         force, torque: (B, 3) time-averaged body wrench over the substeps.
+        dt: time advanced (s): the requested step, or less when stopped early.
     """
 
     steps: list
     force: np.ndarray
     torque: np.ndarray
+    dt: float
 
     @property
     def substeps(self) -> int:
@@ -211,21 +213,28 @@ class Solver:
         limit = self.settings.courant * self.settings.spacing
         return max(1, math.ceil(speed * dt / limit - 1e-12))
 
-    def advance(self, state: ParticleState, dt: float,
-                bodies: BodyFrames | None = None) -> AdvanceInfo:
+    def advance(self, state: ParticleState, dt: float, bodies: BodyFrames | None = None,
+                stop=None) -> AdvanceInfo:
         """Advance by ``dt`` (s), in as many equal substeps as the Courant cap needs.
 
         Body particles stay where the caller placed them; the returned wrench
-        is the time average over the substeps.
+        is the time average over the substeps. ``stop``, a callable asked after
+        every substep but the last, ends the advance early when it returns true
+        (a stop request): :attr:`AdvanceInfo.dt` then says how far it went.
         """
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"time step dt must be a finite number > 0 (got {dt!r})")
         n = self.substeps(state, dt)
-        steps = [self.step(state, dt / n, bodies) for _ in range(n)]
+        steps = []
+        for k in range(n):
+            steps.append(self.step(state, dt / n, bodies))
+            if k < n - 1 and stop is not None and stop():
+                break
         b = 0 if bodies is None else bodies.count
-        force = sum((s.force for s in steps), np.zeros((b, 3))) / n
-        torque = sum((s.torque for s in steps), np.zeros((b, 3))) / n
-        return AdvanceInfo(steps, force, torque)
+        m = len(steps)
+        force = sum((s.force for s in steps), np.zeros((b, 3))) / m
+        torque = sum((s.torque for s in steps), np.zeros((b, 3))) / m
+        return AdvanceInfo(steps, force, torque, dt if m == n else m * (dt / n))
 
     def step(self, state: ParticleState, dt: float,
              bodies: BodyFrames | None = None) -> StepInfo:

@@ -6,7 +6,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from .types import BoxSpec, Contact
+from .types import BoxSpec, Contact, check_step
 
 #: features a backend may declare; conformance tests run where the feature is
 FEATURES = frozenset({
@@ -36,8 +36,9 @@ class RigidBackend(Protocol):
         """Force (N) and torque (N m) in world axes about the centre of mass, held
         through the next :meth:`step` and then cleared."""
 
-    def step(self) -> None:
-        """Advance by ``dt``."""
+    def step(self, dt: float | None = None) -> None:
+        """Advance by ``dt`` (s; default the backend's own): a run shortens its
+        last step to end exactly at its end time."""
 
     def pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         """(position (3,), quaternion (x, y, z, w))."""
@@ -74,8 +75,7 @@ def make_backend(name: str, gravity=(0.0, 0.0, -9.81), dt: float = 0.005,
         raise ValueError(f"unknown rigid backend '{name}'; choose one of {BACKENDS}")
     if not (isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f"'substeps' must be an integer >= 1 (got {substeps!r})")
-    if not (np.isfinite(dt) and dt > 0):
-        raise ValueError(f"'dt' must be a finite number > 0 (got {dt!r})")
+    check_step(dt)
     if name == "pybullet":
         from .pybullet_backend import PyBulletBackend
         return PyBulletBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)

@@ -27,7 +27,7 @@ import tempfile
 import numpy as np
 import pybullet
 
-from .types import BoxSpec, Contact, check_wrench, pair_friction
+from .types import BoxSpec, Contact, check_step, check_wrench, pair_friction
 
 
 class PyBulletBackend:
@@ -127,8 +127,9 @@ class PyBulletBackend:
         pybullet.resetBaseVelocity(body, list(linear), list(angular), physicsClientId=self._c)
 
     # ------------------------------------------------------------------ step
-    def step(self) -> None:
-        """Apply the held wrenches and the kinetic corrections; advance ``dt``."""
+    def step(self, dt: float | None = None) -> None:
+        """Apply the held wrenches and the kinetic corrections; advance ``dt``
+        (default :attr:`dt`; another length is set for this step only)."""
         for body, (force, torque) in self._wrench.items():
             if self._specs[body].fixed:
                 continue
@@ -145,7 +146,12 @@ class PyBulletBackend:
                                                 point.tolist(), pybullet.WORLD_FRAME,
                                                 physicsClientId=self._c)
         self._wrench.clear()
+        other = dt is not None and check_step(dt) != self.dt
+        if other:
+            pybullet.setPhysicsEngineParameter(fixedTimeStep=float(dt), physicsClientId=self._c)
         pybullet.stepSimulation(physicsClientId=self._c)
+        if other:
+            pybullet.setPhysicsEngineParameter(fixedTimeStep=self.dt, physicsClientId=self._c)
         self._contacts = self._gather_contacts()
 
     def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import rotation
-from .types import BoxSpec, Contact, check_wrench, pair_friction
+from .types import BoxSpec, Contact, check_step, check_wrench, pair_friction
 
 #: how close (m) a bottom face must be to a support's top face to rest on it
 GAP = 1e-6
@@ -98,9 +98,10 @@ class ReferenceBackend:
         self._contacts = []
 
     # ------------------------------------------------------------------ step
-    def step(self) -> None:
-        """Advance ``dt`` in ``substeps`` equal parts with the held wrenches."""
-        h = self.dt / self.substeps
+    def step(self, dt: float | None = None) -> None:
+        """Advance ``dt`` (default :attr:`dt`) in ``substeps`` equal parts with the
+        held wrenches."""
+        h = check_step(self.dt if dt is None else dt) / self.substeps
         contacts = {}
         for _ in range(self.substeps):
             for k, body in enumerate(self._bodies):

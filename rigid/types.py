@@ -121,3 +121,11 @@ def check_wrench(force, torque) -> tuple[np.ndarray, np.ndarray]:
     if t.shape != (3,) or not np.all(np.isfinite(t)):
         raise ValueError(f"'torque' must be three finite numbers (got {torque!r})")
     return f, t
+
+
+def check_step(dt) -> float:
+    """A validated step length (s): a finite number > 0, else ValueError."""
+    if isinstance(dt, bool) or not isinstance(dt, (int, float, np.floating)) \
+            or not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"'dt' must be a finite number > 0 (got {dt!r})")
+    return float(dt)

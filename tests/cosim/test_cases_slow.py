@@ -119,7 +119,7 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
     SPEC's 0.4 / 0.3 on every pair they stay on their bases (docs/scenes.md)."""
     summary, run = run_quick("case4", tmp_path,
                              LOW_INTERFACE_FRICTION + ["scene.end_time=4.4", "channel.length=22.0",
-                                                       "water.0.max=[22.0, 5.0, 0.1]"])
+                                                       "water.0.max=[22.0, 5.0, 0.125]"])
     for upper, base in (("b3", "b0"), ("b4", "b1"), ("b5", "b2")):
         u, b = run.body(upper), run.body(base)
         ahead = u.position[:, 0] - b.position[:, 0]

@@ -41,8 +41,8 @@ def test_running_case1_never_imports_pybullet(tmp_path):
     code = ("import sys, cosim; from cosim.cases import resolve; "
             "s = resolve('case1', 'quick', ['scene.end_time=0.01']); "
             "cosim.run(s, progress=False); print('pybullet' in sys.modules)")
-    # the scene writes its output.path (case1.h5) in the working directory
+    # the preset writes its output.path (case1_quick.h5) in the working directory
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=tmp_path)
-    assert (tmp_path / "case1.h5").exists()
+    assert (tmp_path / "case1_quick.h5").exists()
     assert out.stdout.strip().splitlines()[-1] == "False"

@@ -67,8 +67,8 @@ def test_xdmf_points_at_datasets_of_the_right_shape(tmp_path):
 
     scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.2), ["output.every=0.1"])
     summary = cosim.run(scene, out=str(tmp_path / "x.h5"), progress=False)
-    root = ET.parse(tmp_path / "x.xdmf").getroot()
-    grids = root.findall("./Domain/Grid/Grid")
+    root = ET.parse(tmp_path / "x.h5.xdmf").getroot()
+    grids = root.findall("./Domain/Grid[@Name='particles']/Grid")
     assert [float(g.find("Time").get("Value")) for g in grids] == pytest.approx([0, 0.1, 0.2])
     with h5py.File(summary.path) as h5:
         for grid in grids:
@@ -88,7 +88,7 @@ def test_plots_are_written_and_not_blank(tmp_path, capsys):
     summary = cosim.run(scene, out=str(tmp_path / "p.h5"), progress=False)
     assert main(["plot", summary.path, "--time", "0.05"]) == 0
     assert main(["plot", summary.path, "--bodies"]) == 0
-    written = capsys.readouterr().out.split()
+    written = [w for w in capsys.readouterr().out.split() if w.endswith(".png")]
     assert len(written) == 3
     for path in written:
         pixels = matplotlib.image.imread(path)
@@ -102,7 +102,7 @@ def test_killed_run_resumes_to_the_same_final_state(tmp_path):
     scene_file = tmp_path / "s.toml"
     scene_file.write_text(to_toml(scene))
     out = tmp_path / "killed.h5"
-    ckpt = tmp_path / "killed.ckpt"
+    ckpt = tmp_path / "killed.h5.ckpt"
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(scene_file),
                              "--out", str(out), "--quiet"])
     deadline = time.time() + 120
@@ -130,10 +130,10 @@ def test_resume_errors_leave_files_alone(tmp_path):
     out = tmp_path / "r.h5"
     cosim.run(tank_with_block(0.5, 0.25, end_time=0.01), out=str(out), progress=False)
     before = out.read_bytes()
-    other = tank_with_block(0.5, 0.25, end_time=0.02)
-    with pytest.raises(ValueError, match="another scene"):
+    other = tank_with_block(0.5, 0.25, end_time=0.02, density=1800.0)
+    with pytest.raises(ValueError, match="cannot change block.b0.density"):
         cosim.run(other, out=str(out), resume=True)
-    with pytest.raises(ValueError, match="no checkpoint"):
+    with pytest.raises(ValueError, match="no run file"):
         cosim.run(None, out=str(tmp_path / "none.h5"), resume=True)
     assert out.read_bytes() == before
 

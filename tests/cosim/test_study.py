@@ -95,12 +95,42 @@ def test_command_line_rewrites_a_report_from_its_rows(tiny_rows, tmp_path, capsy
     _, _, rows_json = study.write_report(tiny_rows, str(tmp_path / "first.md"), "Measured here.")
     notes = tmp_path / "notes.md"
     notes.write_text("The base is cheapest.")
-    out = tmp_path / "again.md"
+    out = tmp_path / "again"
     assert main(["study", "--from-rows", rows_json, "--notes", str(notes),
                  "--out", str(out)]) == 0
-    text = out.read_text(encoding="utf-8")
+    text = (out / "accuracy_cost.md").read_text(encoding="utf-8")
     assert "Measured here." in text and "## Reading the results" in text
     assert "The base is cheapest." in text
+    assert sorted(p.name for p in out.iterdir()) == sorted(study.REPORT_NAMES)
     assert main(["study", "--notes", str(tmp_path / "missing.md")]) == 2
     assert "missing.md: no such file" in capsys.readouterr().err
     assert main(["study", "--workers", "0"]) == 2
+
+
+def test_a_study_never_writes_over_an_earlier_report(tiny_rows, tmp_path, capsys, monkeypatch):
+    from cosim.cli import main
+    _, _, rows_json = study.write_report(tiny_rows, str(tmp_path / "first.md"), "Measured here.")
+    out = tmp_path / "report"
+    assert main(["study", "--from-rows", rows_json, "--out", str(out)]) == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    assert main(["study", "--from-rows", rows_json, "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "accuracy_cost.md exists" in err and "--overwrite" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    assert main(["study", "--from-rows", rows_json, "--out", str(out), "--overwrite"]) == 0
+    monkeypatch.chdir(tmp_path)  # the default is a new folder in the working directory
+    assert main(["study", "--from-rows", rows_json]) == 0
+    made = [p for p in tmp_path.iterdir() if p.name.startswith("study-")]
+    assert len(made) == 1 and (made[0] / "accuracy_cost.md").exists()
+
+
+def test_rows_that_are_not_json_are_named(tmp_path, capsys):
+    from cosim.cli import main
+    bad = tmp_path / "rows.json"
+    bad.write_text("{not json")
+    assert main(["study", "--from-rows", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}: not a study's rows (not JSON" in err and "Traceback" not in err
+    bad.write_text('{"rows": [{"nothing": 1}]}')
+    assert main(["study", "--from-rows", str(bad), "--out", str(tmp_path / "r")]) == 2
+    assert "without the study's fields" in capsys.readouterr().err

@@ -1,0 +1,247 @@
+"""What a scene will cost before it runs: particles, memory and wall time.
+
+Particle counts are exact at the start (the builders' own lattice counts, no
+particle made) and add the inflow's supply to the end time. Memory is a
+measured bytes-per-particle model (docs/reliability.md); a scene that needs
+more than the machine has available is refused before anything is allocated.
+Wall time is the work (particles × Courant substeps, summed over the steps)
+times a rate: the rate of earlier runs on this machine where any were
+recorded, else the package's reference rate measured on 2 cores.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import glob
+import json
+import math
+import os
+import statistics
+from dataclasses import dataclass
+
+import fluid
+
+from .build import make_inflow, particle_counts
+from .scene import Scene
+
+#: resident memory (bytes) of a run before its particles: Python, NumPy, Numba,
+#: PyBullet and the compiled kernels (measured 250–260 MB)
+BASE_MEMORY = 300 * 2 ** 20
+#: peak resident bytes per particle, by dimension (measured: docs/reliability.md)
+BYTES_PER_PARTICLE = {2: 800, 3: 1200}
+#: seconds per particle-substep on 2 cores when no run was recorded here
+#: (Case 4 at the paper preset, docs/reliability.md), by dimension
+REFERENCE_RATE = {2: 2.0e-6, 3: 2.9e-6}
+#: runs with less work than this (particle-substeps) are dominated by start-up
+#: and are not recorded
+MIN_RECORDED_WORK = 1e7
+#: recorded runs kept per dimension
+KEPT_RATES = 20
+
+
+class InsufficientMemory(ValueError):
+    """A scene that needs more memory than the machine has available."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The cost of a scene, before it runs.
+
+    Attributes:
+        particles: (start, end) all particles.
+        fluid: (start, end) FLUID particles (the end adds the inflow's supply).
+        memory: peak resident memory (bytes) at the end's particle count.
+        available: memory the machine has available now (bytes).
+        steps: coupled steps of ``numerics.dt``.
+        substeps: Courant substeps per step expected from the scene's speeds.
+        wall: expected wall time (s) on this machine.
+        rate: seconds per particle-substep used for ``wall``.
+        rate_source: where the rate comes from, in words.
+    """
+
+    particles: tuple[int, int]
+    fluid: tuple[int, int]
+    memory: float
+    available: float
+    steps: int
+    substeps: int
+    wall: float
+    rate: float
+    rate_source: str
+
+    def lines(self) -> list[str]:
+        """The estimate as the lines ``cosim plan`` prints."""
+        (n0, n1), (f0, f1) = self.particles, self.fluid
+        return [f"particles ≈ {n0:,} at the start → {n1:,} at the end "
+                f"(fluid {f0:,} → {f1:,})",
+                f"memory ≈ {_gib(self.memory)} at the end, of {_gib(self.available)} "
+                "available",
+                f"{self.steps:,} steps × ≈ {self.substeps} Courant substep(s): wall time "
+                f"≈ {_duration(self.wall)} ({self.rate * 1e6:.2f} µs per particle-substep, "
+                f"{self.rate_source})"]
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2 ** 30:.2f} GiB"
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def available_memory() -> float:
+    """Memory (bytes) available to a new allocation now: MemAvailable on Linux,
+    else the physical memory."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def counts(scene: Scene, spacing: float | None = None) -> tuple[tuple[int, int], tuple[int, int]]:
+    """((start, end) all particles, (start, end) FLUID particles) of a scene, at
+    its own spacing or at ``spacing`` (m). A dry scene has none."""
+    if not scene.water and scene.inflow is None:
+        return (0, 0), (0, 0)
+    settings = scene.fluid_settings()
+    if spacing is not None:
+        settings = dataclasses.replace(settings, spacing=spacing)
+    total, water = particle_counts(scene, settings)
+    inflow = make_inflow(scene)
+    supply = 0
+    if inflow is not None:
+        slabs = scene.scene.end_time * inflow.velocity / settings.spacing
+        supply = int(round(slabs * inflow.slab_count(settings.spacing, scene.dimension)))
+    return (total, total + supply), (water, water + supply)
+
+
+def memory_needed(dimension: int, particles: int) -> float:
+    """Peak resident memory (bytes) of a run with ``particles`` particles."""
+    return BASE_MEMORY + BYTES_PER_PARTICLE[dimension] * particles if particles else BASE_MEMORY
+
+
+def expected_substeps(scene: Scene) -> int:
+    """Courant substeps per step: the fastest water or inflow speed plus the
+    shallow-water wave speed √(g h) of the deepest water, against the cap."""
+    g = math.sqrt(sum(v * v for v in scene.fluid.gravity))
+    speeds = [math.sqrt(sum(v * v for v in w.velocity)) for w in scene.water]
+    depths = [w.max[2] - w.min[2] for w in scene.water]
+    if scene.inflow is not None:
+        speeds.append(scene.inflow.velocity)
+        depths.append(scene.inflow.depth)
+    if not depths:
+        return 1
+    settings = scene.fluid_settings()
+    speed = max(speeds) + math.sqrt(g * max(depths))
+    return max(1, math.ceil(speed * scene.numerics.dt / (settings.courant * settings.spacing)))
+
+
+def rates_path() -> str:
+    """Where measured rates are kept: $COSIM_CACHE_DIR, else ~/.cache/cosim."""
+    root = os.environ.get("COSIM_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "cosim")
+    return os.path.join(root, "rates.json")
+
+
+def _read_rates() -> dict:
+    try:
+        with open(rates_path()) as fh:
+            data = json.load(fh)
+        return data if isinstance(data, dict) else {}
+    except (OSError, ValueError):
+        return {}
+
+
+def record_rate(dimension: int, wall: float, work: float) -> None:
+    """Keep the rate of a finished run (wall s over particle-substeps) for the
+    plan's wall-time estimate. Best effort: a cache that cannot be written is
+    skipped."""
+    if work < MIN_RECORDED_WORK or wall <= 0:
+        return
+    data = _read_rates()
+    kept = data.get(str(dimension), [])[-(KEPT_RATES - 1):] + [wall / work]
+    data[str(dimension)] = kept
+    path = rates_path()
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        tmp = f"{path}.{os.getpid()}.tmp"
+        with open(tmp, "w") as fh:
+            json.dump(data, fh)
+        os.replace(tmp, path)
+    except OSError:
+        pass
+
+
+def machine_rate(dimension: int) -> tuple[float, str]:
+    """(seconds per particle-substep, where it comes from)."""
+    kept = _read_rates().get(str(dimension), [])
+    kept = [r for r in kept if isinstance(r, (int, float)) and r > 0]
+    if kept:
+        return statistics.median(kept), f"median of {len(kept)} earlier run(s) on this machine"
+    return REFERENCE_RATE[dimension], "the package's reference rate on 2 cores; no run " \
+                                      "recorded here yet"
+
+
+def estimate(scene: Scene) -> Estimate:
+    """The particles, memory and wall time a scene will need."""
+    particles, fluid_counts = counts(scene)
+    steps = math.ceil(scene.scene.end_time / scene.numerics.dt - 1e-9)
+    substeps = expected_substeps(scene)
+    rate, source = machine_rate(scene.dimension)
+    work = steps * substeps * 0.5 * (particles[0] + particles[1])
+    return Estimate(particles, fluid_counts, memory_needed(scene.dimension, particles[1]),
+                    available_memory(), steps, substeps, work * rate, rate, source)
+
+
+def fitting_spacing(scene: Scene, memory: float) -> float | None:
+    """The finest spacing (m, to 3 significant figures) at which the scene's end
+    count needs at most ``memory`` bytes; None if even 100 × coarser does not."""
+    spacing = scene.fluid_settings().spacing
+
+    def fits(l0):
+        return memory_needed(scene.dimension, counts(scene, l0)[0][1]) <= memory
+
+    lo, hi = spacing, 100.0 * spacing
+    if not fits(hi):
+        return None
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+    digits = 10 ** (math.floor(math.log10(hi)) - 2)
+    return math.ceil(hi / digits) * digits
+
+
+def check_memory(scene: Scene) -> Estimate:
+    """The estimate, or InsufficientMemory when the scene needs more memory than is
+    available, with the numbers and the spacing that would fit."""
+    e = estimate(scene)
+    if e.memory > e.available:
+        fit = fitting_spacing(scene, 0.8 * e.available)
+        advice = (f"numerics.spacing = {fit:.3g} m would fit" if fit is not None
+                  else "no spacing makes it fit")
+        raise InsufficientMemory(
+            f"numerics.spacing: {scene.fluid_settings().spacing} m needs ≈ {e.particles[1]:,} "
+            f"particles and {_gib(e.memory)} of memory, {_gib(e.available)} available; "
+            f"{advice}")
+    return e
+
+
+def kernels_cached() -> bool:
+    """Whether Numba's cache holds compiled fluid kernels for this Python (a cold
+    cache means the first step compiles them, about a minute)."""
+    import sys
+    tag = f"py{sys.version_info.major}{sys.version_info.minor}"
+    here = os.path.join(os.path.dirname(fluid.__file__), "__pycache__", f"*{tag}*.nbi")
+    roots = [here]
+    cache_dir = os.environ.get("NUMBA_CACHE_DIR")
+    if cache_dir:
+        roots.append(os.path.join(cache_dir, "**", f"*{tag}*.nbi"))
+    return any(glob.glob(r, recursive=True) for r in roots)
