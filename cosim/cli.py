@@ -26,15 +26,22 @@ def _time(text: str) -> float:
     return value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors as the one line every other error is."""
+
+    def error(self, message):
+        self.exit(2, f"cosim: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``cosim`` command."""
-    common = argparse.ArgumentParser(add_help=False)
+    common = _Parser(add_help=False)
     common.add_argument("--debug", action="store_true",
                         help="show the Python traceback of an error")
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="cosim", parents=[common],
         description="Fluid–rigid co-simulation of tsunami bores hitting blocks (MPS + PyBullet).")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     run = sub.add_parser("run", parents=[common], help="run a scene file or a Case (case1..case4)")
     run.add_argument("scene", nargs="?", help="a scene file (TOML) or case1..case4")
     run.add_argument("--resume", metavar="FILE",

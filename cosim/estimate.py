@@ -25,13 +25,14 @@ from .build import make_inflow, particle_counts
 from .scene import Scene
 
 #: resident memory (bytes) of a run before its particles: Python, NumPy, Numba,
-#: PyBullet and the compiled kernels (measured 250–260 MB)
+#: PyBullet and the loaded kernels (measured ≈ 225 MB; docs/reliability.md)
 BASE_MEMORY = 300 * 2 ** 20
-#: peak resident bytes per particle, by dimension (measured: docs/reliability.md)
-BYTES_PER_PARTICLE = {2: 800, 3: 1200}
-#: seconds per particle-substep on 2 cores when no run was recorded here
-#: (Case 4 at the paper preset, docs/reliability.md), by dimension
-REFERENCE_RATE = {2: 2.0e-6, 3: 2.9e-6}
+#: peak resident bytes per particle, by dimension: about twice the measured
+#: growth (3D ≈ 590, 2D ≈ 730 B), which deeper water and a denser PPE raise later
+BYTES_PER_PARTICLE = {2: 1500, 3: 1200}
+#: seconds per particle-substep on 2 cores when no run was recorded here, by
+#: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/reliability.md)
+REFERENCE_RATE = {2: 2.4e-6, 3: 2.9e-6}
 #: runs with less work than this (particle-substeps) are dominated by start-up
 #: and are not recorded
 MIN_RECORDED_WORK = 1e7

@@ -131,3 +131,22 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
         assert u.position[-1, 2] < 0.5  # …down to the floor
         assert ahead[-1] > 0.5  # …in front of its base
         assert b.position[-1, 2] == pytest.approx(0.25, abs=0.02)  # the base stays upright
+
+
+@pytest.mark.slow
+def test_the_readme_python_example_runs_from_any_directory(tmp_path, record_property):
+    """The README's Python block, as written, in a folder of its own."""
+    import pathlib
+    import re
+    import subprocess
+    import sys
+    import time
+    readme = (pathlib.Path(__file__).resolve().parents[2] / "README.md").read_text()
+    code = re.search(r"```python\n(.*?)```", readme, re.S).group(1)
+    started = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], cwd=tmp_path, check=True,
+                   capture_output=True, text=True)
+    seconds = time.perf_counter() - started
+    record_property("seconds", round(seconds, 1))
+    run = cosim.open_run(tmp_path / "case2.h5")
+    assert run.complete and run.scene.scene.end_time == 2.0
