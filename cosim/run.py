@@ -5,7 +5,8 @@ A run file never loses what it holds (docs/reliability.md):
   ``overwrite=True`` (``--overwrite``);
 - every run has an identity (a random run id and the hash of its resolved
   scene) stored in the run file and in its checkpoint ``RUN.h5.ckpt``;
-  resuming refuses a checkpoint of another run and then changes nothing;
+  resuming refuses a checkpoint with another run id, or whose scene does not
+  match its hash, and then changes nothing;
 - a lock (``RUN.h5.lock``) refuses a second run aimed at a file in use;
 - the checkpoint is written atomically, never from a state that failed;
 - Ctrl-C and SIGTERM end the run after the current Courant substep.
@@ -139,14 +140,16 @@ def _resume_point(out: str, scene: Scene | None, backend: str | None):
     checkpoint is this file's and that only extensible keys changed."""
     if not os.path.exists(out):
         raise RunError(f"no run file {out}: nothing to resume")
-    on_file = read_identity(out)
+    on_file = read_identity(out)["run_id"]
     snapshot = read_checkpoint(checkpoint_path(out))
-    mine = {k: snapshot.get(k) for k in ("run_id", "scene_hash")}
-    if on_file["run_id"] is None or mine != on_file:
-        raise RunError(f"{checkpoint_path(out)} belongs to another run (run id "
-                       f"{mine['run_id']}, {out} has {on_file['run_id']}): not resumed, "
-                       "nothing changed")
+    mine = snapshot.get("run_id")
+    if on_file is None or mine != on_file:
+        raise RunError(f"{checkpoint_path(out)} belongs to another run (run id {mine}, "
+                       f"{out} has {on_file}): not resumed, nothing changed")
     old = snapshot["scene"]
+    if snapshot.get("scene_hash") != scene_hash(old):
+        raise RunError(f"{checkpoint_path(out)}: its scene does not match its hash (a damaged "
+                       "or edited checkpoint): not resumed, nothing changed")
     scene = old if scene is None else scene
     if backend is not None:
         scene = replace(scene, rigid=replace(scene.rigid, backend=backend))
@@ -158,7 +161,7 @@ def _resume_point(out: str, scene: Scene | None, backend: str | None):
         raise RunError(f"{out} already reaches t = {snapshot['time']:.6g} s: nothing to resume "
                        f"(extend it with --set scene.end_time=T, T > {snapshot['time']:.6g})")
     snapshot["scene"] = scene
-    return snapshot, scene, {"run_id": on_file["run_id"], "scene_hash": scene_hash(scene)}
+    return snapshot, scene, {"run_id": on_file, "scene_hash": scene_hash(scene)}
 
 
 def _eps(scene: Scene) -> float:
@@ -288,6 +291,8 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
     try:
         writer = (RunWriter(path, scene, [b.name for b in sim.blocks], identity,
                             resume_at=sim.time if resumed else None) if path else None)
+        if resumed and snapshot["scene_hash"] != identity["scene_hash"]:
+            write_checkpoint(ckpt, sim, identity)  # an extension survives a kill from here
     except OSError as err:
         raise _write_failed(path, err, sim, saved) from None
     next_frame = _next_time(sim.time, scene.output.every, eps)

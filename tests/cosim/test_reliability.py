@@ -50,6 +50,15 @@ def _same_run(a: str, b: str) -> None:
     rb.close()
 
 
+def _run_id(data: bytes) -> str:
+    """The run id of a run file held as bytes."""
+    import io
+
+    import h5py
+    with h5py.File(io.BytesIO(data), "r") as f:
+        return f.attrs["run_id"]
+
+
 # ----------------------------------------------------------- data never lost
 def test_an_existing_run_is_never_overwritten_without_the_flag(tmp_path, capsys):
     scene_file = _scene_file(tmp_path, tank_with_block(0.5, 0.25, end_time=0.01))
@@ -73,15 +82,7 @@ def test_an_existing_run_is_never_overwritten_without_the_flag(tmp_path, capsys)
             cosim.run(tank_with_block(0.5, 0.25, end_time=0.01), out=alone, progress=False)
         os.remove(f"{alone}{leftover[len(out):]}")
     assert main(["run", scene_file, "--out", out, "--quiet", "--overwrite"]) == 0
-    assert cosim.open_run(out).run_id != before_run_id(before, out)
-
-
-def before_run_id(before, out):
-    import io
-
-    import h5py
-    with h5py.File(io.BytesIO(before[out]), "r") as f:
-        return f.attrs["run_id"]
+    assert cosim.open_run(out).run_id != _run_id(before[out])
 
 
 def test_checkpoints_are_named_after_the_whole_file(tmp_path):
@@ -117,6 +118,44 @@ def test_a_finished_run_extends_bit_identically(tmp_path, capsys):
     assert main(["run", "--resume", out, "--set", "scene.end_time=0.04", "--quiet"]) == 0
     _same_run(direct, out)
     assert cosim.open_run(out).scene.scene.end_time == 0.04
+
+
+def test_an_extension_killed_before_its_next_checkpoint_resumes(tmp_path):
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.4),
+                           ["output.every=0.01", "output.checkpoint_every=5.0"])
+    direct = str(tmp_path / "direct.h5")
+    cosim.run(scene, out=direct, progress=False)
+    out = str(tmp_path / "ext.h5")
+    cosim.run(cosim.override(scene, ["scene.end_time=0.02"]), out=out, progress=False)
+    ckpt = checkpoint_path(out)
+    written = os.stat(ckpt).st_mtime_ns
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "--resume", out,
+                             "--set", "scene.end_time=0.4", "--quiet"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 120
+    while time.time() < deadline and os.stat(ckpt).st_mtime_ns == written:
+        time.sleep(0.01)
+    time.sleep(0.2)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert not cosim.open_run(out).complete
+    assert main(["run", "--resume", out, "--quiet"]) == 0  # goes on to 0.4 s
+    _same_run(direct, out)
+
+
+def test_a_checkpoint_whose_scene_does_not_match_its_hash_is_refused(tmp_path, capsys):
+    import pickle
+    out = str(tmp_path / "r.h5")
+    cosim.run(tank_with_block(0.5, 0.25, end_time=0.01), out=out, progress=False)
+    with open(checkpoint_path(out), "rb") as fh:
+        snapshot = pickle.load(fh)
+    snapshot["scene"] = cosim.override(snapshot["scene"], ["block.b0.density=900"])
+    with open(checkpoint_path(out), "wb") as fh:
+        pickle.dump(snapshot, fh)
+    before = _bytes(run_files(out))
+    assert main(["run", "--resume", out, "--set", "scene.end_time=0.02", "--quiet"]) == 2
+    assert "does not match its hash" in capsys.readouterr().err
+    assert _bytes(run_files(out)) == before
 
 
 def test_a_resumed_run_may_change_only_its_end_time_and_output(tmp_path, capsys):
