@@ -143,6 +143,8 @@ def run_sizes(grow: str, sizes: list[int], steps: int, repeat: int) -> dict:
               f" {r['peak_bytes_per_particle']:7.0f}"
               f" {(max(r['repeats']) - min(r['repeats'])) / r['seconds_per_step']:6.0%}")
     print("(spread: fastest to slowest of the repeated runs, over the median)")
+    if len(rows) < 2:
+        return {"rows": rows}
     first, last = rows[0], rows[-1]
 
     def growth(num, den):

@@ -94,13 +94,12 @@ def capture_system(particles: int):
     dt = 0.2 * spacing / np.sqrt(2 * 9.81)
     for _ in range(5):
         solver.step(state, dt)
-    solver._refresh(state, reorder=True)
-    nl = solver._neighbors
-    n_k = solver._explicit(state, nl, np.flatnonzero(state.kind == 0), dt)
-    system = solver._pressure_system(state, nl, dt, n_k)
-    indptr, cols, vals, b, diag, particle, _ = system
-    a = sp.csr_matrix((vals, cols, indptr), shape=(b.size, b.size))
-    return a, b, state.pressure[particle].copy(), solver.settings.solver_tolerance, state.size
+    solver.update_neighbors(state)
+    n_k = solver.explicit(state, dt)
+    solver.update_neighbors(state, reorder=False)
+    system = solver.pressure_system(state, dt, n_k, solver.free_surface(state))
+    return (system.matrix(), system.source, state.pressure[system.unknowns].copy(),
+            solver.settings.solver_tolerance, state.size)
 
 
 def timed(fn, repeat: int):

@@ -10,12 +10,12 @@ from .geometry import (Domain, fill_box, lattice_count, lattice_indices, lattice
 from .inflow import Inflow, initial_buffer
 from .kinds import Kind
 from .settings import SettingError, Settings
-from .solver import AdvanceInfo, SimulationError, Solver, StepInfo
-from .state import ParticleState, concatenate, make_state
+from .solver import AdvanceInfo, PressureRoles, PressureSystem, Solver, StepInfo
+from .state import ParticleState, SimulationError, concatenate, make_state
 
 __all__ = [
-    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "ParticleState", "SettingError",
-    "Settings",
+    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "ParticleState", "PressureRoles",
+    "PressureSystem", "SettingError", "Settings",
     "SimulationError", "Solver", "StepInfo", "body_wrenches", "concatenate", "fill_box",
     "initial_buffer", "lattice_count", "lattice_indices", "lattice_points", "make_state",
     "place_bodies", "solid_box", "solid_box_count", "tank", "tank_count",

@@ -93,3 +93,21 @@ def initial_buffer(inflow: Inflow, spacing: float, dimension: int,
     for s in slabs[1:]:
         buffer.append(s)
     return buffer, x_first
+
+
+def feed(inflow: Inflow, state: ParticleState, spacing: float, max_radius: float,
+         dimension: int) -> int:
+    """Turn buffer particles past the plane into FLUID and add slabs behind the
+    newest one as it moves on; returns the particles added."""
+    crossed = (state.kind == Kind.INFLOW) & (state.position[:, 0] >= inflow.x)
+    if crossed.any():
+        state.kind[crossed] = Kind.FLUID
+        state.neighbors = None  # a list's rows depend on the kinds
+    first = inflow.first_slab_x(spacing, max_radius)
+    added = 0
+    while state.inflow_last_x - spacing >= first - 1e-9 * spacing:
+        state.inflow_last_x -= spacing
+        slab = inflow.slab(state.inflow_last_x, spacing, dimension)
+        state.append(slab)
+        added += slab.size
+    return added

@@ -96,17 +96,6 @@ def _asymmetry(position, start, index, i, re_n):
 
 
 @njit(cache=True)
-def _neighbor_count(position, start, index, i, re_n):
-    """How many neighbours of i lie within re_n."""
-    count = 0
-    for m in range(start[i], start[i + 1]):
-        dx, dy, dz, r2 = offset(position, i, index[m])
-        if r2 < re_n * re_n:
-            count += 1
-    return count
-
-
-@njit(cache=True)
 def _feels_fluid(position, start, index, kind, i, re_lap):
     """Whether some FLUID or INFLOW particle lies within re_lap of i."""
     for m in range(start[i], start[i + 1]):
@@ -120,14 +109,13 @@ def _feels_fluid(position, start, index, kind, i, re_lap):
 
 
 @njit(cache=True, parallel=True)
-def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_count,
-             asymmetry_n0, unknown, surface, imposed):
+def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, asymmetry_n0,
+             unknown, surface, imposed):
     """Which particles are pressure unknowns, which FLUID lies on the surface, and
     which particles impose their known pressure on their unknown neighbours.
 
     FLUID: on the free surface where n* < β n0, unless (asymmetry_n0 > 0) its
-    neighbours surround it, |Σ w_ij r_ij/|r_ij|| < asymmetry_n0; also (min_count
-    > 0) where fewer than min_count neighbours lie within re_n. WALL/BODY: an
+    neighbours surround it, |Σ w_ij r_ij/|r_ij|| < asymmetry_n0. WALL/BODY: an
     unknown where n* ≥ β n0 and some FLUID or INFLOW particle lies within re_lap
     (a boundary particle no fluid can feel is left out); below β n0, or without
     a neighbour list of its own, it is dry and imposes p = 0. INFLOW imposes its
@@ -150,8 +138,6 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, min_co
         if k == FLUID:
             if not dense and asymmetry_n0 > 0.0:
                 dense = _asymmetry(position, start, index, i, re_n) < asymmetry_n0
-            if dense and min_count > 0:
-                dense = _neighbor_count(position, start, index, i, re_n) >= min_count
             surface[i] = not dense
             unknown[i] = dense
             imposed[i] = not dense

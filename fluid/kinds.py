@@ -1,6 +1,8 @@
-"""Particle kinds of the MPS solver."""
+"""Particle kinds of the MPS solver, and the masks kernels select them by."""
 
 from enum import IntEnum
+
+import numpy as np
 
 
 class Kind(IntEnum):
@@ -24,3 +26,18 @@ class Kind(IntEnum):
     DUMMY = 2
     BODY = 3
     INFLOW = 4
+
+
+def kind_mask(*kinds: Kind) -> np.ndarray:
+    """A ``use_kind`` mask (one bool per :class:`Kind`) that admits the given kinds."""
+    mask = np.zeros(len(Kind), dtype=np.bool_)
+    for k in kinds:
+        mask[int(k)] = True
+    return mask
+
+
+#: every kind: the velocity Laplacian and divergence see walls and bodies as
+#: they move (non-slip)
+ALL_KINDS = kind_mask(*Kind)
+#: every kind but DUMMY: the pressure gradient leaves DUMMY out (no pressure)
+PRESSURE_KINDS = kind_mask(Kind.FLUID, Kind.WALL, Kind.BODY, Kind.INFLOW)

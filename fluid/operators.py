@@ -12,7 +12,7 @@ With r_ij = r_j − r_i and sums over neighbours j ≠ i closer than r_e:
 
 n0 and λ come from a full lattice of spacing l0 (:func:`lattice_constants`).
 Every kernel runs over the CSR rows of a :class:`fluid.neighbors.NeighborList`
-and takes a per-kind mask ``use_kind`` (length 5, indexed by Kind) of the
+and takes a per-kind mask ``use_kind`` (:func:`fluid.kinds.kind_mask`) of the
 neighbours that take part. Radii are in metres.
 """
 
@@ -59,13 +59,6 @@ def lattice_constants(radius: float, dimension: int) -> tuple[float, float]:
             n0 += w
             second += r * r * w
     return n0, second / n0
-
-
-def lattice_neighbor_count(radius: float, dimension: int) -> int:
-    """Number of lattice points within r_e = radius·l0 of a point (itself excluded)."""
-    reach = int(math.ceil(radius))
-    return sum(1 for o in itertools.product(range(-reach, reach + 1), repeat=dimension)
-               if 0 < sum(v * v for v in o) < radius * radius)
 
 
 @njit(cache=True, parallel=True)
@@ -203,11 +196,3 @@ def divergence(position, start, index, kind, use_kind, u, re, n0, dim, rows, out
                       + (u[j, 2] - u[i, 2]) * dz)
                 s += du * weight(math.sqrt(r2), re) / r2
         out[i] = scale * s
-
-
-def kind_mask(*kinds) -> np.ndarray:
-    """A ``use_kind`` mask (length 5, bool) that admits the given kinds."""
-    mask = np.zeros(5, dtype=np.bool_)
-    for k in kinds:
-        mask[int(k)] = True
-    return mask

@@ -33,9 +33,6 @@ class Settings:
             the rarefied interior particles that plain β marks stay ≤ 0.05 in
             still water, docs/fluid.md). A false surface particle drops the
             pressure around it to 0 for a step. ``None`` turns the test off.
-        surface_neighbor_ratio: optional second criterion: also free surface
-            where the neighbour count within ``radius_density`` is below this
-            fraction of the full-lattice count; ``None`` turns it off.
         pressure_source: ``"standard"`` (number-density deviation) or
             ``"mixed"`` (velocity divergence plus a weak density term).
         gradient_correction: the pressure gradient is multiplied by the
@@ -70,7 +67,6 @@ class Settings:
     radius_laplacian: float | None = None
     surface_beta: float = 0.97
     surface_asymmetry: float | None = 0.08
-    surface_neighbor_ratio: float | None = None
     pressure_source: str = "mixed"
     gradient_correction: float = 0.98
     relaxation_standard: float = 0.2
@@ -156,9 +152,6 @@ def _validate(s: Settings) -> None:
     _require(0.0 < s.surface_beta < 1.0, "surface_beta", "must lie in (0, 1)", s.surface_beta)
     if s.surface_asymmetry is not None:
         _finite_positive(s, "surface_asymmetry")
-    if s.surface_neighbor_ratio is not None:
-        _require(0.0 < s.surface_neighbor_ratio < 1.0, "surface_neighbor_ratio",
-                 "must lie in (0, 1) or be None", s.surface_neighbor_ratio)
     _require(isinstance(s.gradient_correction, (int, float))
              and 0.0 <= s.gradient_correction < 1.0, "gradient_correction",
              "must lie in [0, 1) (0: off)", s.gradient_correction)

@@ -1,15 +1,24 @@
-"""One MPS step (Koshizuka & Oka 1996; SPEC §2) and Courant-limited advance.
+"""One MPS step (Koshizuka & Oka 1996; docs/method.md) and Courant-limited advance.
 
-A step k → k+1:
- 1. u* = u + Δt(ν∇²u + g) for FLUID (walls and bodies enter the Laplacian with
-    their own velocity: non-slip); r* = r + Δt u*; optional collision model.
- 2. n* at r*; free surface where n* < β n0; p = 0 there.
- 3. PPE over the unknowns with the standard or mixed (Tanaka & Masunaga 2010)
-    source and the compressibility term; PCG warm-started from the last p.
- 4. negative pressure clamped; u' = −(Δt/ρ)∇p for FLUID; u = u* + u';
-    r = r* + Δt u'.
- 5. inflow slabs, removal of fluid that left through open faces, and a check
-    that nothing is NaN or leaked through a closed wall.
+:meth:`Solver.step` is a chain of public stages over the particle state, in
+this order:
+
+ 1. :meth:`~Solver.update_neighbors` — the Verlet list (``state.neighbors``),
+    rebuilt and re-sorted by cell when some particle moved half the skin;
+ 2. :meth:`~Solver.explicit` — u* = u + Δt(ν∇²u + g) for FLUID (walls and
+    bodies enter the Laplacian with their own velocity: non-slip);
+    r* = r + Δt u*; the optional collision model;
+ 3. :meth:`~Solver.free_surface` — n* at r*; the free surface where
+    n* < β n0; which particles are pressure unknowns, which impose theirs;
+ 4. :meth:`~Solver.pressure_system` — the PPE as a :class:`PressureSystem`
+    (standard or mixed source, Tanaka & Masunaga 2010; compressibility);
+ 5. :meth:`~Solver.solve` — PCG warm-started from the last pressure; negative
+    pressure clamped;
+ 6. :meth:`~Solver.correct` — u' = −(Δt/ρ)∇p for FLUID; u = u* + u';
+    r = r* + Δt u'; the pressure wrench on the bodies;
+ 7. inflow slabs (:func:`fluid.inflow.feed`), removal of fluid that left
+    through open faces, and a check that nothing is NaN or leaked through a
+    closed wall (:meth:`~Solver.check_domain`).
 
 :meth:`Solver.step` does no I/O; :meth:`Solver.advance` splits a step into
 substeps when the Courant number would exceed its cap.
@@ -17,6 +26,7 @@ substeps when the Courant number would exceed its cap.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
 import math
@@ -24,39 +34,25 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse
 from threadpoolctl import threadpool_limits
 
 from . import kernels
 from .bodies import BodyFrames, body_wrenches
 from .geometry import Domain
-from .inflow import Inflow
-from .kinds import Kind
-from .neighbors import NeighborList, bin_particles, max_displacement, neighbor_list
-from .operators import (divergence, gradient, kind_mask, laplacian, lattice_constants,
-                        lattice_neighbor_count, local_minimum, number_density)
+from .inflow import Inflow, feed
+from .kinds import ALL_KINDS, PRESSURE_KINDS, Kind
+from .neighbors import bin_particles, max_displacement, neighbor_list
+from .operators import (divergence, gradient, laplacian, lattice_constants, local_minimum,
+                        number_density)
 from .ppe import assemble, pcg
 from .settings import Settings
-from .state import ParticleState
+from .state import ParticleState, SimulationError
 
-STAGES = ("neighbors", "explicit", "assembly", "solve", "correction")
-_ALL = kind_mask(Kind.FLUID, Kind.WALL, Kind.DUMMY, Kind.BODY, Kind.INFLOW)
-_NON_DUMMY = kind_mask(Kind.FLUID, Kind.WALL, Kind.BODY, Kind.INFLOW)
+#: the stages of a step, as :attr:`StepInfo.seconds` names them
+STAGES = ("neighbors", "explicit", "free_surface", "assembly", "solve", "correction",
+          "bodies", "inflow", "domain")
 
-
-class SimulationError(RuntimeError):
-    """The run cannot go on: a NaN, or fluid through a closed wall.
-
-    Attributes: step, time (s), particle (its tag), position (m, (3,)).
-    """
-
-    def __init__(self, problem: str, step: int, time_s: float, particle: int,
-                 position: np.ndarray):
-        self.step = step
-        self.time = time_s
-        self.particle = particle
-        self.position = np.asarray(position)
-        super().__init__(f"{problem} at step {step}, t = {time_s:.6g} s: particle {particle} "
-                         f"at {np.array2string(self.position, precision=4)}")
 
 
 @dataclass
@@ -111,20 +107,77 @@ class AdvanceInfo:
         return len(self.steps)
 
 
+@dataclass
+class PressureRoles:
+    """What each particle is to the pressure solve (the free-surface stage).
+
+    Attributes:
+        unknown: (N,) bool, pressure unknowns: interior FLUID, wetted WALL/BODY.
+        imposed: (N,) bool, particles whose known pressure enters their unknown
+            neighbours' rows: free-surface FLUID and dry WALL/BODY (p = 0),
+            INFLOW (hydrostatic). DUMMY, and boundary particles out of the
+            fluid's reach, are neither.
+    """
+
+    unknown: np.ndarray
+    imposed: np.ndarray
+
+
+@dataclass
+class PressureSystem:
+    """The PPE A p = b over the unknown particles (docs/method.md).
+
+    Attributes:
+        indptr, cols, vals: A in CSR, M rows, the diagonal first in each row.
+        source: b, shape (M,).
+        diagonal: A's diagonal, shape (M,).
+        unknowns: (M,) particle index of each row.
+        known: (N,) pressure (Pa) of the particles that are not unknowns.
+        imposed: (N,) bool, the particles whose known pressure enters A p = b.
+    """
+
+    indptr: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+    source: np.ndarray
+    diagonal: np.ndarray
+    unknowns: np.ndarray
+    known: np.ndarray
+    imposed: np.ndarray
+
+    def matrix(self) -> scipy.sparse.csr_matrix:
+        """A as a SciPy CSR matrix (M, M)."""
+        m = self.source.size
+        return scipy.sparse.csr_matrix((self.vals, self.cols, self.indptr), shape=(m, m))
+
+
 @functools.cache
 def blas_on_one_thread() -> None:
     """Limit BLAS (NumPy's OpenBLAS) to one thread, for the whole process (once:
     every Solver calls it, the limit outlives them).
 
-    Idle OpenBLAS workers spin for a while after every call — the rotation of a
-    block's particles is one — and take the cores from Numba's threads: beside
-    them the PPE solve of a 50k-particle dam break took 3.5× longer on 2 cores
-    (docs/fluid.md). The solver's own parallelism is Numba's. SciPy's OpenBLAS,
-    which Numba calls for ``np.dot`` in compiled code, is loaded first so that
-    the limit reaches it too.
+    Idle OpenBLAS workers spin after every call and take the cores from Numba's
+    threads (docs/fluid.md). The solver's own parallelism is Numba's. SciPy's
+    OpenBLAS, which Numba calls for ``np.dot`` in compiled code, is loaded
+    first so that the limit reaches it too.
     """
     importlib.import_module("scipy.linalg")
     threadpool_limits(limits=1, user_api="blas")
+
+
+class _StageClock:
+    """Adds the wall time of ``with clock(stage):`` blocks to a StepInfo's seconds."""
+
+    def __init__(self, seconds: dict):
+        self.seconds = seconds
+
+    @contextlib.contextmanager
+    def __call__(self, stage: str):
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[stage] += time.perf_counter() - started
 
 
 class Solver:
@@ -134,16 +187,13 @@ class Solver:
         settings: numerical and physical settings.
         domain: where fluid may be (closed walls, open faces, wall top).
         inflow: an optional inflow plane.
-        outflow_x: optional plane x (m) beyond which fluid is removed.
     """
 
-    def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None,
-                 outflow_x: float | None = None):
+    def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None):
         blas_on_one_thread()
         self.settings = settings
         self.domain = domain
         self.inflow = inflow
-        self.outflow_x = outflow_x
         s = settings
         l0 = s.spacing
         self.re_n = s.radius_density * l0
@@ -152,58 +202,13 @@ class Solver:
         self.n0_lap, lam = lattice_constants(s.laplacian_radius, s.dimension)
         self.lam_lap = lam * l0 * l0
         self.list_radius = (s.max_radius + s.neighbor_skin) * l0
-        full = lattice_neighbor_count(s.radius_density, s.dimension)
-        ratio = s.surface_neighbor_ratio
-        self.min_count = 0 if ratio is None else int(math.ceil(ratio * full))
         self.asymmetry_n0 = (s.surface_asymmetry or 0.0) * self.n0
         self._lo = np.asarray(domain.lo, dtype=np.float64)
         self._hi = np.asarray(domain.hi, dtype=np.float64)
-        if outflow_x is not None:
-            self._hi[0] = min(self._hi[0], outflow_x)
-        closed = list(domain.closed)
-        if outflow_x is not None:
-            closed[1] = False
-        self._closed = np.asarray(closed, dtype=np.bool_)
+        self._closed = np.asarray(domain.closed, dtype=np.bool_)
         self._gravity = np.asarray(s.gravity, dtype=np.float64)
-        self._neighbors: NeighborList | None = None
-        self._token = None
 
-    # ----------------------------------------------------------------- neighbours
-    def _token_of(self, state: ParticleState):
-        return (id(state), state.size, state.step)
-
-    def neighbors(self, state: ParticleState) -> NeighborList:
-        """A neighbour list valid at the current positions (rebuilt when needed)."""
-        self._refresh(state, reorder=True)
-        return self._neighbors
-
-    def _refresh(self, state: ParticleState, reorder: bool) -> int:
-        """Make the list valid at the current positions; return rebuilds done (0/1).
-
-        A list is a pure function of ``state.build_position`` and the storage
-        order, so a restored state rebuilds exactly the list it had.
-        """
-        if self._token != self._token_of(state) or self._neighbors is None:
-            if not np.isnan(state.build_position).any():
-                self._neighbors = neighbor_list(state.build_position, state.kind,
-                                                self.list_radius)
-            else:
-                self._neighbors = None
-        stale = self._neighbors is None
-        if not stale:
-            moved = max_displacement(state.position, state.build_position)
-            stale = 2.0 * moved >= self.settings.neighbor_skin * self.settings.spacing
-        if stale:
-            grid = bin_particles(state.position, state.kind, self.list_radius)
-            if reorder:
-                state.take(grid.order)
-                grid = bin_particles(state.position, state.kind, self.list_radius)
-            self._neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid)
-            state.build_position = state.position.copy()
-        self._token = self._token_of(state)
-        return int(stale)
-
-    # ----------------------------------------------------------------------- step
+    # ----------------------------------------------------------------- stepping
     def substeps(self, state: ParticleState, dt: float) -> int:
         """Substeps needed so that u_max·Δt/l0 stays below the Courant cap."""
         moving = state.kind != Kind.WALL
@@ -243,67 +248,71 @@ class Solver:
         Raises:
             SimulationError: a NaN appeared or fluid passed through a closed wall.
         """
-        s = self.settings
         info = StepInfo(dt=dt)
-        clock = time.perf_counter()
-
-        def lap(stage):
-            nonlocal clock
-            now = time.perf_counter()
-            info.seconds[stage] += now - clock
-            clock = now
-
-        info.rebuilt = self._refresh(state, reorder=True)
-        nl = self._neighbors
-        fluid = np.flatnonzero(state.kind == Kind.FLUID)
-        lap("neighbors")
-
-        n_k = self._explicit(state, nl, fluid, dt)
-        lap("explicit")
-        info.rebuilt += self._refresh(state, reorder=False)
-        nl = self._neighbors
-        lap("neighbors")
-
-        system = self._pressure_system(state, nl, dt, n_k)
-        info.unknowns = system[5].size
-        info.surface = int(np.count_nonzero(state.free_surface))
-        lap("assembly")
-
-        self._solve(state, system, info)
-        lap("solve")
-
-        grad_p = np.zeros_like(state.position)
-        p_min = np.empty(state.size)
-        local_minimum(state.position, nl.start, nl.index, state.kind, _NON_DUMMY,
-                      state.pressure, self.re_n, p_min)
-        gradient(state.position, nl.start, nl.index, state.kind, _NON_DUMMY, state.pressure,
-                 p_min, self.re_n, self.n0, s.dimension, fluid, grad_p,
-                 float(s.gradient_correction))
-        if bodies is not None:
-            info.force, info.torque = body_wrenches(state, nl, bodies, s.spacing, self.re_n,
-                                                    s.dimension)
-        kernels.correct(state.position, state.velocity, grad_p, dt, s.density, fluid)
-        if s.dimension == 2:
-            # nothing restores y in 2D: round-off from the bodies' poses would grow
-            # exponentially (pressure pushes apart along y) and tear the plane up
-            state.position[fluid, 1] = 0.0
-            state.velocity[fluid, 1] = 0.0
-        lap("correction")
-
-        info.added, converted = self._feed_inflow(state, dt)
-        info.removed = self._check_domain(state)
+        clock = _StageClock(info.seconds)
+        with clock("neighbors"):
+            info.rebuilt = self.update_neighbors(state, reorder=True)
+        with clock("explicit"):
+            n_k = self.explicit(state, dt)
+        with clock("neighbors"):
+            info.rebuilt += self.update_neighbors(state, reorder=False)
+        with clock("free_surface"):
+            roles = self.free_surface(state)
+            info.surface = int(np.count_nonzero(state.free_surface))
+        with clock("assembly"):
+            system = self.pressure_system(state, dt, n_k, roles)
+            info.unknowns = system.unknowns.size
+        with clock("solve"):
+            self.solve(state, system, info)
+        with clock("bodies"):
+            if bodies is not None:
+                info.force, info.torque = body_wrenches(state, state.neighbors, bodies,
+                                                        self.settings.spacing, self.re_n,
+                                                        self.settings.dimension)
+        with clock("correction"):
+            self.correct(state, dt)
+        with clock("inflow"):
+            if self.inflow is not None:
+                info.added = feed(self.inflow, state, self.settings.spacing,
+                                  self.settings.max_radius, self.settings.dimension)
+        with clock("domain"):
+            info.removed = self.check_domain(state)
         state.time += dt
         state.step += 1
-        if info.added or info.removed or converted:
-            self._token = None
-        else:
-            self._token = self._token_of(state)
-        lap("correction")
         return info
 
-    def _explicit(self, state, nl, fluid, dt):
-        """Viscosity and gravity, r*, collisions; returns n^k for the mixed source."""
+    # ------------------------------------------------------------------- stages
+    def update_neighbors(self, state: ParticleState, reorder: bool = True) -> int:
+        """Make ``state.neighbors`` valid at the current positions; returns the
+        rebuilds done (0 or 1).
+
+        A state without a list (new, copied, reordered, grown or shrunk) gets
+        the list of its ``build_position`` first, so that a restored state goes
+        on with exactly the list it had. The list is rebuilt when some particle
+        moved half the skin; ``reorder`` then also re-sorts the particles by cell.
+        """
+        if state.neighbors is None and not np.isnan(state.build_position).any():
+            state.neighbors = neighbor_list(state.build_position, state.kind,
+                                            self.list_radius)
+        stale = state.neighbors is None
+        if not stale:
+            moved = max_displacement(state.position, state.build_position)
+            stale = 2.0 * moved >= self.settings.neighbor_skin * self.settings.spacing
+        if stale:
+            grid = bin_particles(state.position, state.kind, self.list_radius)
+            if reorder:
+                state.take(grid.order)
+                grid = bin_particles(state.position, state.kind, self.list_radius)
+            state.neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid)
+            state.build_position = state.position.copy()
+        return int(stale)
+
+    def explicit(self, state: ParticleState, dt: float) -> np.ndarray | None:
+        """Viscosity and gravity, r*, collisions; returns n^k (N,) for the mixed
+        source (None for the standard one)."""
         s = self.settings
+        nl = state.neighbors
+        fluid = np.flatnonzero(state.kind == Kind.FLUID)
         n_k = None
         if s.pressure_source == "mixed":
             n_k = np.zeros(state.size)
@@ -311,7 +320,7 @@ class Solver:
         lap_u = np.empty((0, 3))
         if s.viscosity > 0:
             lap_u = np.zeros_like(state.velocity)
-            laplacian(state.position, nl.start, nl.index, state.kind, _ALL, state.velocity,
+            laplacian(state.position, nl.start, nl.index, state.kind, ALL_KINDS, state.velocity,
                       self.re_lap, self.n0_lap, self.lam_lap, s.dimension, fluid, lap_u)
         kernels.add_gravity_and_viscosity(state.velocity, lap_u, s.kinematic_viscosity,
                                           self._gravity, dt, fluid)
@@ -323,8 +332,22 @@ class Solver:
                             s.collision_distance * s.spacing, s.restitution, dt, fluid)
         return n_k
 
-    def _known_pressure(self, state):
-        """Pressure of the particles that are not unknowns: 0, or hydrostatic in the inflow."""
+    def free_surface(self, state: ParticleState) -> PressureRoles:
+        """n* at the current positions (into ``state.number_density``), the free
+        surface (``state.free_surface``) and each particle's role in the PPE."""
+        nl = state.neighbors
+        n_star = state.number_density
+        number_density(state.position, nl.start, nl.index, self.re_n, n_star)
+        roles = PressureRoles(np.empty(state.size, dtype=np.bool_),
+                              np.empty(state.size, dtype=np.bool_))
+        kernels.classify(state.position, nl.start, nl.index, state.kind, n_star,
+                         self.settings.surface_beta * self.n0, self.re_n, self.re_lap,
+                         self.asymmetry_n0, roles.unknown, state.free_surface, roles.imposed)
+        return roles
+
+    def known_pressure(self, state: ParticleState) -> np.ndarray:
+        """(N,) pressure (Pa) of the particles that are not unknowns: 0, or
+        hydrostatic in the inflow buffer."""
         known = np.zeros(state.size)
         if self.inflow is not None:
             buf = np.flatnonzero(state.kind == Kind.INFLOW)
@@ -332,69 +355,70 @@ class Solver:
                                               abs(self._gravity[2]))
         return known
 
-    def _pressure_system(self, state, nl, dt, n_k):
+    def pressure_system(self, state: ParticleState, dt: float, n_k: np.ndarray | None,
+                        roles: PressureRoles) -> PressureSystem:
+        """The PPE of this step (after :meth:`free_surface`)."""
         s = self.settings
+        nl = state.neighbors
         n_star = state.number_density
-        number_density(state.position, nl.start, nl.index, self.re_n, n_star)
-        unknown = np.empty(state.size, dtype=np.bool_)
-        imposed = np.empty(state.size, dtype=np.bool_)
-        kernels.classify(state.position, nl.start, nl.index, state.kind, n_star,
-                         s.surface_beta * self.n0, self.re_n, self.re_lap, self.min_count,
-                         self.asymmetry_n0, unknown, state.free_surface, imposed)
         gamma = s.relaxation
         if s.pressure_source == "standard":
             source = gamma * s.density / dt ** 2 * (n_star - self.n0) / self.n0
         else:
             div = np.zeros(state.size)
-            rows = np.flatnonzero(unknown)
-            divergence(state.position, nl.start, nl.index, state.kind, _ALL, state.velocity,
-                       self.re_n, self.n0, s.dimension, rows, div)
+            rows = np.flatnonzero(roles.unknown)
+            divergence(state.position, nl.start, nl.index, state.kind, ALL_KINDS,
+                       state.velocity, self.re_n, self.n0, s.dimension, rows, div)
             source = (-(1.0 - gamma) * s.density / dt * div
                       + gamma * s.density / dt ** 2 * (n_k - self.n0) / self.n0)
         coef = 2.0 * s.dimension / (self.lam_lap * self.n0_lap)
         shift = s.density * s.compressibility / dt ** 2
-        known = self._known_pressure(state)
-        system = assemble(state.position, nl.start, nl.index, unknown, imposed, known,
-                          self.re_lap, coef, shift, source[unknown])
-        return system + (known,)
+        known = self.known_pressure(state)
+        indptr, cols, vals, b, diag, unknowns = assemble(
+            state.position, nl.start, nl.index, roles.unknown, roles.imposed, known,
+            self.re_lap, coef, shift, source[roles.unknown])
+        return PressureSystem(indptr, cols, vals, b, diag, unknowns, known, roles.imposed)
 
-    def _solve(self, state, system, info):
+    def solve(self, state: ParticleState, system: PressureSystem, info: StepInfo) -> None:
+        """PCG on the system, warm-started from ``state.pressure``; the result
+        (known pressures elsewhere, negatives clamped) into ``state.pressure``."""
         s = self.settings
-        indptr, cols, vals, b, diag, particle, known = system
-        x = np.ascontiguousarray(state.pressure[particle])
+        x = np.ascontiguousarray(state.pressure[system.unknowns])
+        diag = system.diagonal
         inv = 1.0 / diag if s.preconditioner == "jacobi" else np.ones_like(diag)
-        it, res = pcg(indptr, cols, vals, b, inv, x, s.solver_tolerance, s.max_iterations)
+        it, res = pcg(system.indptr, system.cols, system.vals, system.source, inv, x,
+                      s.solver_tolerance, s.max_iterations)
         info.iterations, info.residual = int(it), float(res)
         info.converged = res <= s.solver_tolerance
-        p = known
-        p[particle] = x
+        p = system.known
+        p[system.unknowns] = x
         if s.clamp_negative_pressure:
             np.maximum(p, 0.0, out=p)
         state.pressure = p
 
-    # ---------------------------------------------------------- inflow / domain
-    def _feed_inflow(self, state, dt) -> tuple[int, int]:
-        """Turn buffer particles past the plane into FLUID; add slabs behind.
+    def correct(self, state: ParticleState, dt: float) -> None:
+        """u' = −(Δt/ρ)∇p for FLUID (DUMMY left out of the gradient); u += u';
+        r += Δt u'."""
+        s = self.settings
+        nl = state.neighbors
+        fluid = np.flatnonzero(state.kind == Kind.FLUID)
+        grad_p = np.zeros_like(state.position)
+        p_min = np.empty(state.size)
+        local_minimum(state.position, nl.start, nl.index, state.kind, PRESSURE_KINDS,
+                      state.pressure, self.re_n, p_min)
+        gradient(state.position, nl.start, nl.index, state.kind, PRESSURE_KINDS,
+                 state.pressure, p_min, self.re_n, self.n0, s.dimension, fluid, grad_p,
+                 float(s.gradient_correction))
+        kernels.correct(state.position, state.velocity, grad_p, dt, s.density, fluid)
+        if s.dimension == 2:
+            # nothing restores y in 2D: round-off from the bodies' poses would grow
+            # exponentially (pressure pushes apart along y) and tear the plane up
+            state.position[fluid, 1] = 0.0
+            state.velocity[fluid, 1] = 0.0
 
-        Returns (particles added, particles turned into FLUID)."""
-        if self.inflow is None:
-            return 0, 0
-        inf = self.inflow
-        l0 = self.settings.spacing
-        crossed = (state.kind == Kind.INFLOW) & (state.position[:, 0] >= inf.x)
-        state.kind[crossed] = Kind.FLUID
-        converted = int(np.count_nonzero(crossed))
-        first = inf.first_slab_x(l0, self.settings.max_radius)
-        added = 0
-        while state.inflow_last_x - l0 >= first - 1e-9 * l0:
-            state.inflow_last_x -= l0
-            slab = inf.slab(state.inflow_last_x, l0, self.settings.dimension)
-            state.append(slab)
-            added += slab.size
-        return added, converted
-
-    def _check_domain(self, state) -> int:
-        """Remove fluid that left through open faces; raise on NaN or leaks."""
+    def check_domain(self, state: ParticleState) -> int:
+        """Remove fluid that left through open faces (returns how many); raise
+        SimulationError on NaN or on fluid leaked through a closed wall."""
         d = self.domain
         status = np.empty(state.size, dtype=np.int8)
         kernels.check_domain(state.position, state.velocity, state.pressure, state.kind,

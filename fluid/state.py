@@ -7,6 +7,23 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from .kinds import Kind
+from .neighbors import NeighborList
+
+
+class SimulationError(RuntimeError):
+    """The run cannot go on: a NaN, or fluid through a closed wall.
+
+    Attributes: step, time (s), particle (its tag), position (m, (3,)).
+    """
+
+    def __init__(self, problem: str, step: int, time_s: float, particle: int,
+                 position: np.ndarray):
+        self.step = step
+        self.time = time_s
+        self.particle = particle
+        self.position = np.asarray(position)
+        super().__init__(f"{problem} at step {step}, t = {time_s:.6g} s: particle {particle} "
+                         f"at {np.array2string(self.position, precision=4)}")
 
 #: per-particle arrays of :class:`ParticleState`, in storage order
 PARTICLE_ARRAYS = ("position", "velocity", "pressure", "number_density", "kind", "body_id",
@@ -39,6 +56,11 @@ class ParticleState:
         next_tag: the tag the next new particle gets.
         removed: particles removed through open boundaries or over wall tops.
         inflow_last_x: x (m) of the newest inflow slab, NaN without inflow.
+        neighbors: the Verlet list built at ``build_position`` in the current
+            storage order, or None: anything that reorders, adds or removes
+            particles, or changes a kind, drops it, and a copy starts without
+            one (it is a pure function of ``build_position``, order and kinds,
+            so it is rebuilt exactly).
     """
 
     position: np.ndarray
@@ -57,6 +79,7 @@ class ParticleState:
     next_tag: int = 0
     removed: int = 0
     inflow_last_x: float = float("nan")
+    neighbors: NeighborList | None = None
 
     @property
     def size(self) -> int:
@@ -71,6 +94,7 @@ class ParticleState:
         """Keep only the particles ``index`` (a permutation or a subset), in that order."""
         for name in PARTICLE_ARRAYS:
             setattr(self, name, np.ascontiguousarray(getattr(self, name)[index]))
+        self.neighbors = None
 
     def append(self, other: "ParticleState") -> None:
         """Append the particles of ``other``, giving them fresh tags."""
@@ -79,12 +103,14 @@ class ParticleState:
             setattr(self, name, np.concatenate([getattr(self, name), getattr(other, name)]))
         self.tag[self.size - n_new:] = np.arange(self.next_tag, self.next_tag + n_new)
         self.next_tag += n_new
+        self.neighbors = None
 
     def copy(self) -> "ParticleState":
-        """A deep copy."""
+        """A deep copy, without the neighbour list (see :attr:`neighbors`)."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         for name in PARTICLE_ARRAYS:
             values[name] = values[name].copy()
+        values["neighbors"] = None
         return ParticleState(**values)
 
 

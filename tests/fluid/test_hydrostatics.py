@@ -5,8 +5,6 @@ import pytest
 
 import fluid
 from fluid import Kind
-from fluid.kernels import classify
-from fluid.operators import number_density
 from fluid.validation import fluid_speeds, still_tank, submerged_box
 
 RHO_G = 1000.0 * 9.81
@@ -60,13 +58,9 @@ def test_which_particles_are_unknowns_and_which_impose_pressure():
     depth, spacing = 0.5, 0.05
     state, solver = still_tank(2, spacing, depth, 1.0)
     solver.step(state, 0.002)
-    nl = solver.neighbors(state)
-    n_star = np.zeros(state.size)
-    number_density(state.position, nl.start, nl.index, solver.re_n, n_star)
-    unknown, surface, imposed = (np.zeros(state.size, dtype=np.bool_) for _ in range(3))
-    classify(state.position, nl.start, nl.index, state.kind, n_star,
-             solver.settings.surface_beta * solver.n0, solver.re_n, solver.re_lap,
-             solver.min_count, solver.asymmetry_n0, unknown, surface, imposed)
+    solver.update_neighbors(state)
+    roles = solver.free_surface(state)
+    unknown, surface, imposed = roles.unknown, state.free_surface, roles.imposed
     kind, z = state.kind, state.position[:, 2]
     f, wall = kind == Kind.FLUID, kind == Kind.WALL
     assert not (unknown & imposed).any()

@@ -5,8 +5,9 @@ import pytest
 
 import fluid
 from fluid import Kind
+from fluid.kinds import kind_mask
 from fluid.neighbors import neighbor_list
-from fluid.operators import (divergence, gradient, kind_mask, laplacian, lattice_constants,
+from fluid.operators import (divergence, gradient, laplacian, lattice_constants,
                              local_minimum, number_density)
 
 SPACING = 0.1

@@ -12,7 +12,6 @@ INVALID = [
     ("radius_density", 0.9), ("radius_laplacian", 1.0),
     ("surface_beta", 0.0), ("surface_beta", 1.0), ("surface_beta", 1.2),
     ("gradient_correction", -0.1), ("gradient_correction", 1.0),
-    ("surface_neighbor_ratio", 1.5),
     ("surface_asymmetry", -0.1),
     ("surface_asymmetry", float("nan")),
     ("pressure_source", "weird"),
