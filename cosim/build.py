@@ -37,6 +37,15 @@ def block_center(scene: Scene, block) -> np.ndarray:
     return c
 
 
+def block_spec(scene: Scene, block) -> rigid.BoxSpec:
+    """The rigid box of a block (raises rigid.SpecError naming a bad field)."""
+    return rigid.BoxSpec(size=tuple(block_size(scene, block)),
+                         center=tuple(block_center(scene, block)), density=block.density,
+                         fixed=block.motion == "fixed", name=block.name,
+                         static_friction=block.static_friction,
+                         dynamic_friction=block.dynamic_friction)
+
+
 def water_particles(scene: Scene, spacing: float, x_min: float) -> fluid.ParticleState:
     """The union of the [[water]] boxes on the lattice, later boxes setting the
     velocity, less cells inside blocks or upstream of ``x_min``."""
@@ -139,8 +148,9 @@ def make_inflow(scene: Scene) -> fluid.Inflow | None:
                         velocity=scene.inflow.velocity, y_range=(0.0, scene.channel.width))
 
 
-def fluid_system(scene: Scene, settings: fluid.Settings):
-    """(state, solver, inflow) of the scene's fluid, blocks and channel."""
+def fluid_system(scene: Scene):
+    """(state, solver) of the scene's fluid, blocks and channel."""
+    settings = scene.settings
     ch = scene.channel
     dim = scene.dimension
     l0 = settings.spacing
@@ -165,12 +175,10 @@ def fluid_system(scene: Scene, settings: fluid.Settings):
     return state, fluid.Solver(settings, domain, inflow=inflow)
 
 
-def rigid_world(scene: Scene, plan_kinetic: bool):
+def rigid_world(scene: Scene):
     """(backend, handle per block name or None for fixed ones) for the dynamic blocks."""
-    settings = {"kinetic_friction": plan_kinetic} if scene.rigid.backend == "pybullet" else {}
     backend = rigid.make_backend(scene.rigid.backend, gravity=scene.fluid.gravity,
-                                 dt=scene.numerics.dt, substeps=scene.rigid.substeps,
-                                 **settings)
+                                 dt=scene.numerics.dt, substeps=scene.rigid.substeps)
     ch = scene.channel
     width = ch.width if scene.dimension == 3 else 1.0
     y_mid = 0.5 * ch.width if scene.dimension == 3 else 0.0
@@ -194,12 +202,7 @@ def rigid_world(scene: Scene, plan_kinetic: bool):
                                           name=name, **friction))
     handles = {}
     for block in scene.block:
-        spec = rigid.BoxSpec(size=tuple(block_size(scene, block)),
-                             center=tuple(block_center(scene, block)), density=block.density,
-                             fixed=block.motion == "fixed", name=block.name,
-                             static_friction=block.static_friction,
-                             dynamic_friction=block.dynamic_friction)
-        handle = backend.add_box(spec)
+        handle = backend.add_box(block_spec(scene, block))
         handles[block.name] = handle if block.motion == "dynamic" else None
     return backend, handles
 
@@ -210,13 +213,3 @@ def face_index(rotation: np.ndarray, world_normal: np.ndarray) -> int:
     local = rotation.T @ world_normal
     axis = int(np.argmax(np.abs(local)))
     return 2 * axis + (1 if local[axis] > 0 else 0)
-
-
-def face_geometry(size: np.ndarray, face: int):
-    """(centre offset (3,), outward normal (3,), area) of a face in the body frame."""
-    axis, positive = divmod(face, 2)
-    normal = np.zeros(3)
-    normal[axis] = 1.0 if positive else -1.0
-    others = [a for a in range(3) if a != axis]
-    return 0.5 * size[axis] * normal, normal, float(size[others[0]] * size[others[1]])
-

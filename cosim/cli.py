@@ -166,12 +166,12 @@ def _run(args) -> int:
         if args.scene is None:
             raise ValueError("run needs a scene (a TOML file or case1..case4) or --resume FILE")
         scene = resolve(args.scene, args.preset, args.set)
-        out = args.out or scene.output.path or f"{scene.scene.name}.h5"
+        out = args.out or scene.output.path or f"{scene.info.name}.h5"
     summary = run(scene, out=out, progress=not args.quiet, backend=args.backend,
                   resume=args.resume is not None, overwrite=args.overwrite)
     scene = summary.simulation.scene
     share = summary.coupling_seconds / summary.wall_seconds if summary.wall_seconds else 0.0
-    print(f"{scene.scene.name}: {summary.steps} steps to t = {summary.time:.6g} s in "
+    print(f"{scene.info.name}: {summary.steps} steps to t = {summary.time:.6g} s in "
           f"{summary.wall_seconds:.1f} s ({summary.particles} particles; coupling + rigid "
           f"{share:.1%}); fluid inside blocks: {summary.inside_blocks}; wrote {out}"
           + (" (interrupted: cosim run --resume continues it)" if summary.interrupted else ""))
@@ -198,12 +198,12 @@ def _plan(args) -> int:
 def _resolved(scene, preset: str | None) -> str:
     """The scene's resolved numbers, as one line."""
     ch = scene.channel
-    settings = scene.fluid_settings()
+    settings = scene.settings
     across = f" × {ch.width:g}" if scene.dimension == 3 else ""
     label = f"preset {preset}" if preset else "no preset"
-    return (f"{scene.scene.name} ({label}): {scene.dimension}D, spacing {settings.spacing:g} m, "
+    return (f"{scene.info.name} ({label}): {scene.dimension}D, spacing {settings.spacing:g} m, "
             f"channel {ch.length:g}{across} × {ch.height:g} m, end time "
-            f"{scene.scene.end_time:g} s, dt {scene.numerics.dt:g} s, Courant "
+            f"{scene.info.end_time:g} s, dt {scene.numerics.dt:g} s, Courant "
             f"{settings.courant:g}")
 
 

@@ -112,14 +112,14 @@ def counts(scene: Scene, spacing: float | None = None) -> tuple[tuple[int, int],
     its own spacing or at ``spacing`` (m). A dry scene has none."""
     if not scene.water and scene.inflow is None:
         return (0, 0), (0, 0)
-    settings = scene.fluid_settings()
+    settings = scene.settings
     if spacing is not None:
         settings = dataclasses.replace(settings, spacing=spacing)
     total, water = particle_counts(scene, settings)
     inflow = make_inflow(scene)
     supply = 0
     if inflow is not None:
-        slabs = scene.scene.end_time * inflow.velocity / settings.spacing
+        slabs = scene.info.end_time * inflow.velocity / settings.spacing
         supply = int(round(slabs * inflow.slab_count(settings.spacing, scene.dimension)))
     return (total, total + supply), (water, water + supply)
 
@@ -140,7 +140,7 @@ def expected_substeps(scene: Scene) -> int:
         depths.append(scene.inflow.depth)
     if not depths:
         return 1
-    settings = scene.fluid_settings()
+    settings = scene.settings
     speed = max(speeds) + math.sqrt(g * max(depths))
     return max(1, math.ceil(speed * scene.numerics.dt / (settings.courant * settings.spacing)))
 
@@ -194,7 +194,7 @@ def machine_rate(dimension: int) -> tuple[float, str]:
 def estimate(scene: Scene) -> Estimate:
     """The particles, memory and wall time a scene will need."""
     particles, fluid_counts = counts(scene)
-    steps = math.ceil(scene.scene.end_time / scene.numerics.dt - 1e-9)
+    steps = math.ceil(scene.info.end_time / scene.numerics.dt - 1e-9)
     substeps = expected_substeps(scene)
     rate, source = machine_rate(scene.dimension)
     work = steps * substeps * 0.5 * (particles[0] + particles[1])
@@ -205,7 +205,7 @@ def estimate(scene: Scene) -> Estimate:
 def fitting_spacing(scene: Scene, memory: float) -> float | None:
     """The finest spacing (m, to 3 significant figures) at which the scene's end
     count needs at most ``memory`` bytes; None if even 100 × coarser does not."""
-    spacing = scene.fluid_settings().spacing
+    spacing = scene.settings.spacing
 
     def fits(l0):
         return memory_needed(scene.dimension, counts(scene, l0)[0][1]) <= memory
@@ -229,7 +229,7 @@ def check_memory(scene: Scene) -> Estimate:
         advice = (f"numerics.spacing = {fit:.3g} m would fit" if fit is not None
                   else "no spacing makes it fit")
         raise InsufficientMemory(
-            f"numerics.spacing: {scene.fluid_settings().spacing} m needs ≈ {e.particles[1]:,} "
+            f"numerics.spacing: {scene.settings.spacing} m needs ≈ {e.particles[1]:,} "
             f"particles and {_gib(e.memory)} of memory, {_gib(e.available)} available; "
             f"{advice}")
     return e

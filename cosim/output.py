@@ -136,7 +136,7 @@ class RunWriter:
         a = self.file.attrs
         a["scene"] = to_toml(scene)
         a["scene_source"] = scene.source
-        a["fluid_settings"] = json.dumps(dataclasses.asdict(scene.fluid_settings()))
+        a["fluid_settings"] = json.dumps(dataclasses.asdict(scene.settings))
         a["run_id"], a["scene_hash"] = identity["run_id"], identity["scene_hash"]
         a["complete"] = False
         self.file.flush()

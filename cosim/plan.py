@@ -4,8 +4,9 @@ imported: a scene without dynamic blocks never imports pybullet."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+import rigid
 
 from .scene import Scene
 
@@ -26,8 +27,23 @@ class Plan:
     stages: tuple[Stage, ...]
 
     def has(self, name: str) -> bool:
-        """Whether the stage ``name`` is on."""
-        return any(s.name == name and s.on for s in self.stages)
+        """Whether the stage ``name`` is on; ValueError for a name the plan does
+        not have (a typo must not switch a stage off)."""
+        for s in self.stages:
+            if s.name == name:
+                return s.on
+        raise ValueError(f"no stage '{name}' in the plan "
+                         f"({', '.join(s.name for s in self.stages)})")
+
+    @property
+    def fluid(self) -> bool:
+        """Whether the scene has a fluid (the ``fluid-2d`` or ``fluid-3d`` stage)."""
+        return any(s.on for s in self.stages if s.name.startswith("fluid-"))
+
+    @property
+    def rigid(self) -> bool:
+        """Whether the scene needs a rigid engine (its ``rigid-BACKEND`` stage)."""
+        return any(s.on for s in self.stages if s.name.startswith("rigid-"))
 
     def text(self) -> str:
         """One line per stage: on/off, name, reason."""
@@ -46,8 +62,8 @@ def _pairs_with_kinetic_friction(scene: Scene) -> list[str]:
         for name, mu_s, mu_d in surfaces:
             if name == block.name:
                 continue
-            pair_s = math.sqrt(block.static_friction * mu_s)
-            pair_d = math.sqrt(block.dynamic_friction * mu_d)
+            pair_s, pair_d = rigid.combine_friction(
+                (block.static_friction, block.dynamic_friction), (mu_s, mu_d))
             if pair_s - pair_d > 1e-12:
                 out.append(f"{block.name}–{name}")
     return out

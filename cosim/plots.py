@@ -60,7 +60,7 @@ def plan_view(run: Run, t: float, path: str, x_range=(0.0, 20.0)) -> str:
     """The free surface from above at the frame nearest ``t``, saved to ``path``."""
     plt = _pyplot()
     frame = run.frame(t)
-    top = surface_particles(frame, run.scene.numerics.spacing)
+    top = surface_particles(frame, run.scene.settings.spacing)
     speed = np.linalg.norm(frame.velocity[top], axis=1)
     fig, ax = plt.subplots(figsize=(12, 4))
     art = ax.scatter(frame.position[top, 0], frame.position[top, 1], c=speed, s=4,
@@ -70,7 +70,7 @@ def plan_view(run: Run, t: float, path: str, x_range=(0.0, 20.0)) -> str:
         ax.fill(outline[:, 0], outline[:, 1], color="0.4", zorder=3)
     ax.set(xlim=x_range, ylim=(0, run.scene.channel.width), aspect="equal", xlabel="x (m)",
            ylabel="y (m)",
-           title=f"{run.scene.scene.name}: free surface at {frame_label(t, frame.time)}")
+           title=f"{run.scene.info.name}: free surface at {frame_label(t, frame.time)}")
     fig.colorbar(art, ax=ax, label="speed (m/s)")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -89,7 +89,7 @@ def side_view(run: Run, t: float, path: str, x_range=(0.0, 20.0)) -> str:
     body = frame.kind == Kind.BODY
     ax.scatter(frame.position[body, 0], frame.position[body, 2], s=2, color="0.3")
     ax.set(xlim=x_range, ylim=(0, run.scene.channel.height), xlabel="x (m)", ylabel="z (m)",
-           title=f"{run.scene.scene.name}: side view at {frame_label(t, frame.time)}")
+           title=f"{run.scene.info.name}: side view at {frame_label(t, frame.time)}")
     fig.colorbar(art, ax=ax, label="speed (m/s)")
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
@@ -108,7 +108,7 @@ def body_history(run: Run, path: str) -> str:
         angle = 2 * np.degrees(np.arccos(np.clip(np.abs(b.orientation[:, 3]), 0, 1)))
         ax_d.plot(b.time, displacement, label=name)
         ax_r.plot(b.time, angle, label=name)
-    ax_d.set(ylabel="displacement (m)", title=f"{run.scene.scene.name}: blocks")
+    ax_d.set(ylabel="displacement (m)", title=f"{run.scene.info.name}: blocks")
     ax_r.set(xlabel="t (s)", ylabel="rotation (°)")
     ax_d.legend(loc="upper left")
     fig.savefig(path, dpi=120, bbox_inches="tight")

@@ -157,7 +157,7 @@ def _resume_point(out: str, scene: Scene | None, backend: str | None):
     if fixed:
         raise RunError(f"resuming {out} cannot change {', '.join(fixed)} (only scene.end_time "
                        "and output.* may change): start a new run instead")
-    if scene.scene.end_time <= snapshot["time"] + _eps(scene):
+    if scene.info.end_time <= snapshot["time"] + _eps(scene):
         raise RunError(f"{out} already reaches t = {snapshot['time']:.6g} s: nothing to resume "
                        f"(extend it with --set scene.end_time=T, T > {snapshot['time']:.6g})")
     snapshot["scene"] = scene
@@ -284,7 +284,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
     if snapshot is not None:
         sim.restore(snapshot)
     scene = sim.scene
-    end, dt, eps = scene.scene.end_time, scene.numerics.dt, _eps(scene)
+    end, dt, eps = scene.info.end_time, scene.numerics.dt, _eps(scene)
     resumed = snapshot is not None
     saved = snapshot["time"] if resumed else None
     ckpt = checkpoint_path(path) if path else None

@@ -9,12 +9,14 @@ changed from Python alone (``dataclasses.replace`` or :func:`override`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import math
 import pathlib
 from dataclasses import dataclass, field, fields
 
 import fluid
+import rigid
 
 try:
     import tomllib
@@ -46,18 +48,14 @@ NUMERIC_KEYS = tuple(f.name for f in fields(fluid.Settings)
 class Numerics:
     """[numerics]: the step ``dt`` (s), the uplift model of contact faces,
     ``fixed_block_forces`` (also compute the fluid wrench on fixed blocks, to
-    record the load they take), and any :class:`fluid.Settings` key (spacing, courant, pressure_source,
-    solver_tolerance, …) with its documented default."""
+    record the load they take), and in ``fluid`` the :class:`fluid.Settings`
+    keys the scene sets (spacing, courant, pressure_source, …), converted to
+    their types; :attr:`Scene.settings` is the resolved Settings."""
 
     dt: float = 0.005
     uplift: bool = True
     fixed_block_forces: bool = False
     fluid: dict = field(default_factory=dict)
-
-    @property
-    def spacing(self) -> float:
-        """l0 (m)."""
-        return self.fluid.get("spacing", fluid.Settings().spacing)
 
 
 @dataclass(frozen=True)
@@ -133,7 +131,7 @@ class OutputSpec:
 class Scene:
     """A whole scene; see DESIGN.md for the TOML form."""
 
-    scene: SceneInfo = SceneInfo()
+    info: SceneInfo = SceneInfo()
     numerics: Numerics = Numerics()
     fluid: FluidProps = FluidProps()
     channel: Channel = Channel()
@@ -146,14 +144,16 @@ class Scene:
 
     @property
     def dimension(self) -> int:
-        return self.scene.dimension
+        return self.info.dimension
 
     @property
     def dynamic_blocks(self) -> tuple[Block, ...]:
         return tuple(b for b in self.block if b.motion == "dynamic")
 
-    def fluid_settings(self) -> fluid.Settings:
-        """The :class:`fluid.Settings` of this scene."""
+    @functools.cached_property
+    def settings(self) -> fluid.Settings:
+        """The :class:`fluid.Settings` of this scene: [numerics] with [fluid]'s
+        physics and [scene]'s dimension, parsed once (validation builds it)."""
         return fluid.Settings(dimension=self.dimension, density=self.fluid.density,
                               viscosity=self.fluid.viscosity, gravity=self.fluid.gravity,
                               **self.numerics.fluid)
@@ -251,7 +251,7 @@ def scene_from_dict(data: dict, source: str = "") -> Scene:
         return tuple(_section(cls, item, f"{name}[{k}]") for k, item in enumerate(items))
 
     scene = Scene(
-        scene=_section(SceneInfo, data.get("scene", {}), "scene"),
+        info=_section(SceneInfo, data.get("scene", {}), "scene"),
         numerics=_numerics(data.get("numerics", {})),
         fluid=_section(FluidProps, data.get("fluid", {}), "fluid"),
         channel=_section(Channel, data.get("channel", {}), "channel"),
@@ -291,7 +291,7 @@ def _axes(scene):
     return (0, 2) if scene.dimension == 2 else (0, 1, 2)
 
 
-def block_bounds(block: Block, dimension: int):
+def block_bounds(block: Block):
     """(lo, hi) corners of a block (m)."""
     lo = [c - s / 2 for c, s in zip(block.center, block.size)]
     hi = [c + s / 2 for c, s in zip(block.center, block.size)]
@@ -300,22 +300,26 @@ def block_bounds(block: Block, dimension: int):
 
 def validate(scene: Scene) -> None:
     """Raise SceneError naming the first problem of the scene."""
-    if scene.scene.dimension not in (2, 3):
-        raise SceneError(f"scene.dimension: must be 2 or 3 (got {scene.scene.dimension})")
-    _positive(scene.scene.end_time, "scene.end_time")
+    from .build import block_spec  # build turns scenes into particles and boxes
+    if scene.info.dimension not in (2, 3):
+        raise SceneError(f"scene.dimension: must be 2 or 3 (got {scene.info.dimension})")
+    _positive(scene.info.end_time, "scene.end_time")
     _positive(scene.numerics.dt, "numerics.dt")
-    if scene.numerics.dt > scene.scene.end_time:
+    if scene.numerics.dt > scene.info.end_time:
         raise SceneError(f"numerics.dt: {scene.numerics.dt} s is longer than scene.end_time "
-                         f"{scene.scene.end_time} s")
+                         f"{scene.info.end_time} s")
     try:
-        settings = scene.fluid_settings()
+        settings = scene.settings
     except fluid.SettingError as err:
         table = "fluid" if err.name in ("density", "viscosity", "gravity") else "numerics"
         raise SceneError(f"{table}.{err.name}: {err.problem}") from None
     ch = scene.channel
     for name in ("length", "width", "height"):
         _positive(getattr(ch, name), f"channel.{name}")
-    _friction(ch.static_friction, ch.dynamic_friction, "channel")
+    try:
+        rigid.check_friction(ch.static_friction, ch.dynamic_friction)
+    except rigid.SpecError as err:
+        raise SceneError(f"channel.{err.field}: {err.problem}") from None
     size = (ch.length, ch.width, ch.height)
     axes = _axes(scene)
     eps = 1e-9
@@ -347,27 +351,28 @@ def validate(scene: Scene) -> None:
         if not 0 < len(b.name.encode()) <= 64:
             raise SceneError(f"{key}.name: must be 1 to 64 bytes long (got {b.name!r})")
         names.add(b.name)
+        try:
+            block_spec(scene, b)
+        except rigid.SpecError as err:
+            raise SceneError(f"{key}.{err.field}: {err.problem}") from None
         for a in axes:
-            _positive(b.size[a], f"{key}.size")
             if b.size[a] < 3 * settings.spacing - eps:
                 raise SceneError(f"{key}.size: {b.size[a]} m is fewer than 3 particles across "
                                  f"at spacing {settings.spacing} m")
-        _positive(b.density, f"{key}.density")
         if b.motion not in ("dynamic", "fixed"):
             raise SceneError(f"{key}.motion: must be 'dynamic' or 'fixed' (got {b.motion!r})")
-        _friction(b.static_friction, b.dynamic_friction, key)
-        lo, hi = block_bounds(b, scene.dimension)
+        lo, hi = block_bounds(b)
         for a in axes:
             if lo[a] < -eps or hi[a] > size[a] + eps:
                 raise SceneError(f"{key}.center: the block leaves the channel on axis "
                                  f"{'xyz'[a]}")
         for j, other in enumerate(scene.block[:k]):
-            olo, ohi = block_bounds(other, scene.dimension)
+            olo, ohi = block_bounds(other)
             if all(min(hi[a], ohi[a]) - max(lo[a], olo[a]) > eps for a in axes):
                 raise SceneError(f"{key}: overlaps block[{j}] ('{other.name}')")
     _check_water_particles(scene, settings.spacing)
-    if scene.rigid.backend not in ("pybullet", "reference"):
-        raise SceneError(f"rigid.backend: must be 'pybullet' or 'reference' "
+    if scene.rigid.backend not in rigid.BACKENDS:
+        raise SceneError(f"rigid.backend: must be one of {', '.join(rigid.BACKENDS)} "
                          f"(got {scene.rigid.backend!r})")
     if scene.rigid.substeps < 1:
         raise SceneError(f"rigid.substeps: must be >= 1 (got {scene.rigid.substeps})")
@@ -384,15 +389,6 @@ def _check_water_particles(scene: Scene, spacing: float) -> None:
         if water_count(scene, spacing, x_min, boxes=[w]) == 0:
             raise SceneError(f"water[{k}]: yields no fluid particle at spacing {spacing} m "
                              "(inside blocks, or upstream of inflow.x)")
-
-
-def _friction(mu_s, mu_d, key):
-    if mu_s < 0:
-        raise SceneError(f"{key}.static_friction: must be >= 0 (got {mu_s})")
-    if mu_d < 0:
-        raise SceneError(f"{key}.dynamic_friction: must be >= 0 (got {mu_d})")
-    if mu_d > mu_s:
-        raise SceneError(f"{key}.dynamic_friction: {mu_d} exceeds static_friction {mu_s}")
 
 
 # ---------------------------------------------------------------- overrides
@@ -436,15 +432,16 @@ def to_dict(scene: Scene) -> dict:
         if f.name == "source":
             continue
         value = getattr(scene, f.name)
+        table = "scene" if f.name == "info" else f.name
         if value is None:
             continue
         if f.name == "numerics":
-            out[f.name] = {"dt": value.dt, "uplift": value.uplift,
-                           "fixed_block_forces": value.fixed_block_forces, **value.fluid}
+            out[table] = {"dt": value.dt, "uplift": value.uplift,
+                          "fixed_block_forces": value.fixed_block_forces, **value.fluid}
         elif isinstance(value, tuple):
-            out[f.name] = [dataclasses.asdict(v) for v in value]
+            out[table] = [dataclasses.asdict(v) for v in value]
         else:
-            out[f.name] = dataclasses.asdict(value)
+            out[table] = dataclasses.asdict(value)
     for table in out.values():
         for item in (table if isinstance(table, list) else [table]):
             for k, v in list(item.items()):

@@ -19,9 +19,10 @@ import fluid
 from fluid import Kind
 from rigid.rotation import matrix as rotation_matrix
 
-from .build import block_center, block_size, face_geometry, face_index, fluid_system, rigid_world
+from .build import block_center, block_size, face_index, fluid_system, rigid_world
 from .plan import Plan, make_plan
 from .scene import Scene
+from .uplift import face_uplift
 
 
 #: unit-box corners in hexahedron (VTK) order
@@ -65,14 +66,13 @@ class Simulation:
         self.steps = 0
         self.blocks = list(scene.block)
         self.dynamic = [k for k, b in enumerate(self.blocks) if b.motion == "dynamic"]
-        self.settings = scene.fluid_settings()
         self.state = self.solver = None
-        if self.plan.has(f"fluid-{scene.dimension}d"):
-            self.state, self.solver = fluid_system(scene, self.settings)
+        if self.plan.fluid:
+            self.state, self.solver = fluid_system(scene)
         self.rigid = None
         self.handles = {}
-        if self.plan.has(f"rigid-{scene.rigid.backend}"):
-            self.rigid, self.handles = rigid_world(scene, self.plan.has("kinetic-friction"))
+        if self.plan.rigid:
+            self.rigid, self.handles = rigid_world(scene)
         n = len(self.blocks)
         centers = np.array([block_center(scene, b) for b in self.blocks]).reshape(n, 3)
         #: (B, 3) edge lengths (m); 1 m across in 2D
@@ -153,42 +153,18 @@ class Simulation:
                     f.dry_faces[k, face_index(f.rotation[k], normal)] = True
 
     def _add_uplift(self) -> None:
-        """Dry faces feel the water pressure around their edges (SPEC §3), spread
-        linearly across the face: p(u, v) = a + b u + c v fitted to the water
-        within 1.5 l0 of the face plane and 2 l0 of its outline, brought
-        hydrostatically to the plane. The mean gives the force −a A n̂; the
-        slopes give the moment of a pressure that is higher at the upstream edge."""
+        """Dry faces feel the water pressure around their edges (cosim.uplift)."""
         f = self.frames
         s = self.state
-        wet = np.flatnonzero(s.kind == Kind.FLUID)
-        wet_position = s.position[wet]
+        wet = s.kind == Kind.FLUID
+        position, pressure = s.position[wet], s.pressure[wet]
         gravity = np.asarray(self.scene.fluid.gravity)
-        rho = self.scene.fluid.density
-        l0 = self.settings.spacing
         for k in self.dynamic:
-            size = self.sizes[k]
-            rot = f.rotation[k]
             for face in np.flatnonzero(f.dry_faces[k]):
-                offset, normal, area = face_geometry(size, face)
-                centre = f.center[k] + rot @ offset
-                axis = face // 2
-                local = (wet_position - centre) @ rot
-                tangents = [a for a in range(3)
-                            if a != axis and (a != 1 or self.scene.dimension == 3)]
-                near = np.abs(local[:, axis]) < 1.5 * l0
-                for a in tangents:
-                    near &= np.abs(local[:, a]) < 0.5 * size[a] + 2.0 * l0
-                if not near.any():
-                    continue
-                rows = wet[near]
-                p = s.pressure[rows] + rho * (centre - s.position[rows]) @ gravity
-                mean, slopes = _linear_fit(local[near][:, tangents], p)
-                force = -max(mean, 0.0) * area * (rot @ normal)
-                torque = np.cross(centre - f.center[k], force)
-                for a, slope in zip(tangents, slopes):
-                    other = [b for b in range(3) if b not in (a, axis)][0]
-                    second = size[a] ** 3 * size[other] / 12.0  # ∫ u² dA over the face
-                    torque -= slope * second * np.cross(rot[:, a], rot @ normal)
+                force, torque = face_uplift(f.center[k], f.rotation[k], self.sizes[k], face,
+                                            position, pressure, gravity,
+                                            self.scene.fluid.density,
+                                            self.scene.settings.spacing, self.scene.dimension)
                 self.last_force[k] += force
                 self.last_torque[k] += torque
 
@@ -248,7 +224,7 @@ class Simulation:
         s = self.state
         pos = s.position[s.kind == Kind.FLUID]
         count = 0
-        margin = 0.5 * self.settings.spacing
+        margin = 0.5 * self.scene.settings.spacing
         for k in range(len(self.blocks)):
             half = 0.5 * self.sizes[k] - margin
             local = np.abs((pos - self.frames.center[k]) @ self.frames.rotation[k])
@@ -271,16 +247,3 @@ def _channel_box(scene: Scene, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarra
     if scene.dimension == 2:
         lo[:, 1], hi[:, 1] = -np.inf, np.inf
     return lo, hi
-
-
-def _linear_fit(uv: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
-    """Least-squares p ≈ a + Σ slope_i uv_i; slopes are 0 where the points do not
-    span an axis (fewer than four points, or all on one side)."""
-    m = uv.shape[1]
-    if p.size < 4 or m == 0:
-        return float(np.mean(p)), np.zeros(m)
-    design = np.column_stack([np.ones(p.size), uv])
-    coef, _, rank, _ = np.linalg.lstsq(design, p, rcond=None)
-    if rank < m + 1:
-        return float(np.mean(p)), np.zeros(m)
-    return float(coef[0]), coef[1:]

@@ -98,7 +98,7 @@ def mechanical_energy(sim) -> dict:
     out = {"fluid_kinetic": 0.0, "fluid_potential": 0.0, "blocks": 0.0}
     if state is not None:
         f = state.kind == Kind.FLUID
-        m = scene.fluid.density * sim.settings.spacing ** scene.dimension
+        m = scene.fluid.density * sim.scene.settings.spacing ** scene.dimension
         out["fluid_kinetic"] = 0.5 * m * float((state.velocity[f] ** 2).sum())
         out["fluid_potential"] = m * g * float(state.position[f, 2].sum())
     for k in sim.dynamic:
@@ -142,7 +142,7 @@ def drop_light_box(density: float = 300.0, dt: float = 0.002, substeps: int = 1,
     scene = replace(scene, numerics=replace(scene.numerics, dt=dt),
                     rigid=replace(scene.rigid, substeps=substeps))
     sim = Simulation(scene)
-    l0 = sim.settings.spacing
+    l0 = sim.scene.settings.spacing
     heights, draughts, peak = [], [], 0.0
     status = "stable"
     try:

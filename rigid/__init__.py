@@ -6,7 +6,9 @@ Knows nothing of :mod:`fluid` or :mod:`cosim`. ``pybullet`` is imported only by
 
 from .protocol import BACKENDS, FEATURES, RigidBackend, make_backend
 from .stack import ContactStack, contact_stack
-from .types import BoxSpec, Contact, pair_friction
+from .types import (BoxSpec, Contact, SpecError, check_friction, combine_friction,
+                    pair_friction)
 
 __all__ = ["BACKENDS", "FEATURES", "BoxSpec", "Contact", "ContactStack", "RigidBackend",
-           "contact_stack", "make_backend", "pair_friction"]
+           "SpecError", "check_friction", "combine_friction", "contact_stack", "make_backend",
+           "pair_friction"]

@@ -39,28 +39,25 @@ class PyBulletBackend:
         substeps: Bullet substeps per step.
         solver_iterations: constraint-solver iterations.
         slip_threshold: tangential speed (m/s) above which a pair slips.
-        cone_friction: Bullet's friction cone instead of its pyramid: isotropic,
-            but it lets a block creep under static load (see above).
-        kinetic_friction: apply the μs → μd correction; off when every pair has
-            μs = μd (then Bullet's Coulomb friction is exact already).
+
+    The μs → μd correction is applied to the pairs whose coefficients differ
+    and only to them: where μs = μd Bullet's Coulomb friction is exact already.
     """
 
     name = "pybullet"
     features = frozenset({"free", "floor", "contact", "state"})
 
     def __init__(self, gravity=(0.0, 0.0, -9.81), dt: float = 0.005, substeps: int = 1,
-                 solver_iterations: int = 200, slip_threshold: float = 1e-4,
-                 cone_friction: bool = False, kinetic_friction: bool = True):
+                 solver_iterations: int = 200, slip_threshold: float = 1e-4):
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.slip_threshold = float(slip_threshold)
-        self.kinetic_friction = bool(kinetic_friction)
         self._c = pybullet.connect(pybullet.DIRECT)
         pybullet.setGravity(*[float(g) for g in gravity], physicsClientId=self._c)
         pybullet.setPhysicsEngineParameter(
             fixedTimeStep=self.dt, numSubSteps=self.substeps,
             numSolverIterations=int(solver_iterations), solverResidualThreshold=0.0,
-            enableConeFriction=int(cone_friction), physicsClientId=self._c)
+            enableConeFriction=0, physicsClientId=self._c)
         self._specs: dict[int, BoxSpec] = {}
         self._names: dict[int, str] = {}
         self._wrench: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -138,8 +135,7 @@ class PyBulletBackend:
                                         pybullet.WORLD_FRAME, physicsClientId=self._c)
             pybullet.applyExternalTorque(body, -1, torque.tolist(), pybullet.WORLD_FRAME,
                                          physicsClientId=self._c)
-        corrections = self._kinetic_corrections() if self.kinetic_friction else []
-        for a, b, point, force_on_a in corrections:
+        for a, b, point, force_on_a in self._kinetic_corrections():
             for body, sign in ((a, 1.0), (b, -1.0)):
                 if not self._specs[body].fixed:
                     pybullet.applyExternalForce(body, -1, (sign * force_on_a).tolist(),

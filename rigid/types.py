@@ -8,13 +8,37 @@ from dataclasses import dataclass
 import numpy as np
 
 
+class SpecError(ValueError):
+    """An invalid box or friction value; ``field`` names it, ``problem`` says why."""
+
+    def __init__(self, field: str, problem: str):
+        self.field = field
+        self.problem = problem
+        super().__init__(f"'{field}' {problem}")
+
+
+def check_friction(static: float, dynamic: float) -> None:
+    """Coulomb coefficients must be finite, ≥ 0, and μd ≤ μs; SpecError otherwise."""
+    for name, value in (("static_friction", static), ("dynamic_friction", dynamic)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            raise SpecError(name, f"must be a finite number >= 0 (got {value!r})")
+    if dynamic > static:
+        raise SpecError("dynamic_friction", f"{dynamic} exceeds static_friction {static}")
+
+
+def combine_friction(a: tuple[float, float], b: tuple[float, float]) -> tuple[float, float]:
+    """(μs, μd) of a pair of surfaces with (μs, μd) ``a`` and ``b``: the
+    geometric means √(μ_A μ_B), so equal values give that value."""
+    return math.sqrt(a[0] * b[0]), math.sqrt(a[1] * b[1])
+
+
 def _finite_vector(name: str, value, length: int = 3) -> tuple[float, ...]:
     try:
         out = tuple(float(v) for v in value)
     except TypeError:
-        raise ValueError(f"'{name}' must be {length} numbers (got {value!r})") from None
+        raise SpecError(name, f"must be {length} numbers (got {value!r})") from None
     if len(out) != length or not all(math.isfinite(v) for v in out):
-        raise ValueError(f"'{name}' must be {length} finite numbers (got {value!r})")
+        raise SpecError(name, f"must be {length} finite numbers (got {value!r})")
     return out
 
 
@@ -47,24 +71,18 @@ class BoxSpec:
     def __post_init__(self) -> None:
         size = _finite_vector("size", self.size)
         if min(size) <= 0:
-            raise ValueError(f"'size' must be positive in every axis (got {self.size!r})")
+            raise SpecError("size", f"must be positive in every axis (got {self.size!r})")
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "center", _finite_vector("center", self.center))
         quat = _finite_vector("orientation", self.orientation, 4)
         if abs(math.sqrt(sum(q * q for q in quat)) - 1.0) > 1e-6:
-            raise ValueError(f"'orientation' must be a unit quaternion (got {self.orientation!r})")
+            raise SpecError("orientation", f"must be a unit quaternion (got {self.orientation!r})")
         object.__setattr__(self, "orientation", quat)
         if not (math.isfinite(self.density) and self.density > 0):
-            raise ValueError(f"'density' must be a finite number > 0 (got {self.density!r})")
+            raise SpecError("density", f"must be a finite number > 0 (got {self.density!r})")
         if self.mass is not None and not (math.isfinite(self.mass) and self.mass > 0):
-            raise ValueError(f"'mass' must be a finite number > 0 (got {self.mass!r})")
-        for name in ("static_friction", "dynamic_friction"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"'{name}' must be a finite number >= 0 (got {value!r})")
-        if self.dynamic_friction > self.static_friction:
-            raise ValueError(f"'dynamic_friction' ({self.dynamic_friction}) must not exceed "
-                             f"'static_friction' ({self.static_friction})")
+            raise SpecError("mass", f"must be a finite number > 0 (got {self.mass!r})")
+        check_friction(self.static_friction, self.dynamic_friction)
 
     @property
     def volume(self) -> float:
@@ -107,9 +125,9 @@ class Contact:
 
 
 def pair_friction(a: BoxSpec, b: BoxSpec) -> tuple[float, float]:
-    """(μs, μd) of a pair of surfaces: the geometric means."""
-    return (math.sqrt(a.static_friction * b.static_friction),
-            math.sqrt(a.dynamic_friction * b.dynamic_friction))
+    """(μs, μd) of a pair of boxes (:func:`combine_friction`)."""
+    return combine_friction((a.static_friction, a.dynamic_friction),
+                            (b.static_friction, b.dynamic_friction))
 
 
 def check_wrench(force, torque) -> tuple[np.ndarray, np.ndarray]:

@@ -149,4 +149,4 @@ def test_the_readme_python_example_runs_from_any_directory(tmp_path, record_prop
     seconds = time.perf_counter() - started
     record_property("seconds", round(seconds, 1))
     run = cosim.open_run(tmp_path / "case2.h5")
-    assert run.complete and run.scene.scene.end_time == 2.0
+    assert run.complete and run.scene.info.end_time == 2.0

@@ -117,7 +117,7 @@ def test_a_finished_run_extends_bit_identically(tmp_path, capsys):
     assert "already reaches t = 0.02 s" in capsys.readouterr().err
     assert main(["run", "--resume", out, "--set", "scene.end_time=0.04", "--quiet"]) == 0
     _same_run(direct, out)
-    assert cosim.open_run(out).scene.scene.end_time == 0.04
+    assert cosim.open_run(out).scene.info.end_time == 0.04
 
 
 def test_an_extension_killed_before_its_next_checkpoint_resumes(tmp_path):
@@ -421,7 +421,7 @@ def test_a_preset_with_a_scene_file_is_refused(tmp_path, capsys):
 
 def test_the_cases_work_from_any_directory(tmp_path):
     code = ("import cosim; s = cosim.case('case2', preset='quick'); "
-            "print(s.numerics.spacing, s.channel.length, s.output.path)")
+            "print(s.settings.spacing, s.channel.length, s.output.path)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=tmp_path).stdout.split()
     assert out == ["0.125", "16.0", "case2_quick.h5"]
@@ -457,8 +457,8 @@ def test_particle_counts_match_the_built_particles():
               cosim.case("case2", "quick", ["numerics.spacing=0.15", "inflow.x=0.33",
                                             "water.0.max=[16.0, 5.0, 0.15]"])]
     for scene in scenes:
-        settings = scene.fluid_settings()
-        state, _ = fluid_system(scene, settings)
+        settings = scene.settings
+        state, _ = fluid_system(scene)
         assert particle_counts(scene, settings) == (state.size,
                                                     int(np.sum(state.kind == Kind.FLUID)))
 

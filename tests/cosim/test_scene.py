@@ -57,7 +57,7 @@ def test_override_and_toml_round_trip(tmp_path):
     scene = scene_from_dict(base())
     changed = override(scene, ["numerics.spacing=0.125", "block.b1.density=500",
                                "scene.name=other"])
-    assert changed.numerics.spacing == 0.125 and changed.block[1].density == 500.0
+    assert changed.settings.spacing == 0.125 and changed.block[1].density == 500.0
     path = tmp_path / "s.toml"
     path.write_text(to_toml(changed))
     assert load_scene(path) == changed
@@ -74,7 +74,7 @@ def test_override_and_toml_round_trip(tmp_path):
 def test_cases_load_with_both_presets(case):
     paper = resolve(case, "paper")
     quick = resolve(case, "quick")
-    assert paper.numerics.spacing == 0.1 and paper.scene.end_time == 5.5
+    assert paper.settings.spacing == 0.1 and paper.info.end_time == 5.5
     assert quick.channel.length < paper.channel.length
     blocks = {"case1": 1, "case2": 1, "case3": 3, "case4": 6}[case]
     assert len(paper.block) == blocks
