@@ -1,4 +1,4 @@
-"""Turn a scene into particles and a rigid world (SPEC §1, §3)."""
+"""Turn a scene into particles and a rigid world (docs/cases.md, docs/method.md)."""
 
 from __future__ import annotations
 

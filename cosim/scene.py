@@ -1,4 +1,4 @@
-"""Scenes: the TOML contract of DESIGN.md as Python dataclasses, with validation.
+"""Scenes: the TOML contract of docs/scenes.md as Python dataclasses, with validation.
 
 A scene is validated as a whole before any particle is made; every problem
 raises :class:`SceneError` naming the key (``block[1].center``,
@@ -129,7 +129,7 @@ class OutputSpec:
 
 @dataclass(frozen=True)
 class Scene:
-    """A whole scene; see DESIGN.md for the TOML form."""
+    """A whole scene; see docs/scenes.md for the TOML form."""
 
     info: SceneInfo = SceneInfo()
     numerics: Numerics = Numerics()

@@ -1,4 +1,4 @@
-"""The coupling loop (SPEC §3): fluid step → block wrenches → rigid step → poses.
+"""The coupling loop (docs/method.md): fluid step → block wrenches → rigid step → poses.
 
 Each step of ``numerics.dt``: every dynamic block's particles are placed at its
 pose with its rigid velocity; the fluid advances (Courant substeps inside); the

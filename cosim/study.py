@@ -11,8 +11,9 @@ cheapest settings for 5 % and 1 %), a log–log PNG of error against cost and
 the raw rows as JSON.
 
 Cost is wall seconds per simulated second on the worker, with ``threads``
-Numba threads per task (1 by default: with 2 OpenMP threads on 2 cores, a dask
-worker's own threads slowed a small run 14× in our measurement); error is relative, against the problem's reference:
+Numba threads per task (1 by default: more threads beside a dask worker's own
+slow a small run many-fold, docs/accuracy_cost.md); error is relative, against
+the problem's reference:
 
 - ``dam_break``: the 2D surge front against Martin & Moyce (max over T ≥ 1);
 - ``still_water``: the time-mean bottom pressure against ρg(h − l0/2); the

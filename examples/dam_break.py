@@ -3,7 +3,7 @@
 A water column a wide and 2a high collapses in a tank 5a long. The surge front
 Z = x/a against T = t·√(2g/a) and the residual column height H = h/(2a)
 against τ = t·√(g/a) are compared with the experiment and with Koshizuka &
-Oka's MPS result (SPEC §5); the problem itself is :mod:`fluid.validation`.
+Oka's MPS result (docs/cases.md); the problem itself is :mod:`fluid.validation`.
 
     python examples/dam_break.py [--quick] [--resolution N] [--source mixed|standard]
 """

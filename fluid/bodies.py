@@ -2,7 +2,7 @@
 
 Body particles keep their body-frame position (``state.body_local``); the caller
 gives each body's pose and rigid velocity and :func:`place_bodies` moves its
-particles there. The pressure force on a body (Nakaza et al. 2010; SPEC §3) is
+particles there. The pressure force on a body (Nakaza et al. 2010; docs/method.md) is
 Σ f_i over its surface particles with f_i = −p_face A_i n̂_i. Surface particles
 sit half a spacing inside the faces, so p_face is extrapolated from the
 particle's pressure with a linearly exact (matrix-corrected) gradient of its

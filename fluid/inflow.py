@@ -6,7 +6,7 @@ prescribed hydrostatic pressure; the fluid downstream sees them as more water.
 A buffer particle that crosses x0 becomes FLUID, and each time the newest slab
 has moved one spacing a new lattice slab is added behind it, so the plane
 delivers depth × velocity × width per unit time (a tsunami bore's sustained
-supply; SPEC §1).
+supply; docs/cases.md).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Numba kernels of the MPS step that are not general operators: the explicit
 update, the collision model, free-surface detection, the pressure correction,
-and the domain check. Formulas: Koshizuka & Oka (1996), SPEC §2.
+and the domain check. Formulas: Koshizuka & Oka (1996), docs/method.md.
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ seconds, particles, steps), so that the tests, the examples and the
 accuracy–cost study (``cosim study``) share one definition of each problem:
 
 - :func:`run_dam_break`: the 2D dam break against Martin & Moyce (1952) and
-  Koshizuka & Oka (1996) (SPEC §5);
+  Koshizuka & Oka (1996) (docs/cases.md);
 - :func:`run_still_water`: hydrostatic bottom pressure ρgh and its noise;
 - :func:`run_submerged_box`: the pressure force on a fixed submerged box, ρgV.
 """

@@ -1,6 +1,6 @@
 """The PyBullet backend (the only module that imports pybullet).
 
-Facts it rests on (SPEC §4, measured on pybullet 3.2.7):
+Facts it rests on (pybullet 3.2.7; the measurements are in docs/rigid.md):
 - a pair's friction is the product of both bodies' ``lateralFriction``: every
   body gets √μs, so a pair gets √(μs_A μs_B), the geometric mean;
 - Bullet has one Coulomb coefficient: it runs with μs, and on every pair that
@@ -9,10 +9,8 @@ Facts it rests on (SPEC §4, measured on pybullet 3.2.7):
   step (N from the last step's contacts, the slip from the velocities at the
   step's start), which gives μd while sliding;
 - ``solverResidualThreshold=0``, 200 solver iterations and pyramid (not cone)
-  friction stop static creep: a block pushed at 0.99 μs·W creeps 0.09 mm in
-  2 s with cone friction and 4e-6 mm without; a block on a block 0.034 mm
-  with 100 iterations and 0.0002 mm with 200 (measured here);
-  damping is switched off; bodies use reduced (not maximal) coordinates;
+  friction stop static creep; damping is switched off; bodies use reduced
+  (not maximal) coordinates;
 - external forces are cleared after every ``stepSimulation``; ``normalForce``
   is the last substep's value, so it is multiplied by the substep count;
 - contact queries are unfiltered; ``contactNormalOnB`` points from B to A.
@@ -24,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 import tempfile
+
 import numpy as np
 import pybullet
 
@@ -155,7 +154,7 @@ class PyBulletBackend:
         (cx, cy, cz), _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=self._c)
         (vx, vy, vz), (wx, wy, wz) = pybullet.getBaseVelocity(body, physicsClientId=self._c)
         rx, ry, rz = point[0] - cx, point[1] - cy, point[2] - cz
-        # written out: np.cross costs ~40 µs a call, most of a step's overhead
+        # written out: np.cross dominated a step's overhead (docs/rigid.md)
         return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz,
                          vz + wx * ry - wy * rx])
 
@@ -212,7 +211,7 @@ class PyBulletBackend:
         """A picklable snapshot: Bullet's world as ``saveBullet`` bytes (contact caches
         included), the last contacts (for the kinetic correction) and held wrenches.
         Restoring it, in this or a fresh backend built the same way, replays
-        bit-identically (measured)."""
+        bit-identically (docs/rigid.md)."""
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "world.bullet")
             pybullet.saveBullet(path, physicsClientId=self._c)

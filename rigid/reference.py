@@ -137,7 +137,7 @@ class ReferenceBackend:
         support = self._support(body)
         contact = None
         if support is not None and accel[2] <= 0.0 and body.velocity[2] <= 0.0:
-            contact, accel = self._floor_contact(body, support, force, accel, h)
+            contact, accel = self._floor_contact(body, support, accel)
         else:
             rot = rotation.matrix(body.orientation)
             inertia = rot @ np.diag(body.spec.inertia) @ rot.T
@@ -154,7 +154,7 @@ class ReferenceBackend:
         body.orientation /= np.linalg.norm(body.orientation)
         return contact
 
-    def _floor_contact(self, body, support, force, accel, h):
+    def _floor_contact(self, body, support, accel):
         """Normal force and Coulomb friction of a box resting on ``support``."""
         m = body.spec.body_mass
         normal_force = -m * accel[2]

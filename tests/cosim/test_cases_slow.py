@@ -1,4 +1,4 @@
-"""Slow validations: each Case's quick preset end to end (SPEC §1, F1–F4).
+"""Slow validations: each Case's quick preset end to end (docs/cases.md, F1–F4).
 
 Run with ``pytest -m slow``; each Case takes a few minutes on 2 cores.
 """
@@ -116,7 +116,7 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
     fall at 3.05–4.12 s (2.0–3.0 s after the bore reaches the stacks at
     ≈ 1.1 s) and land 0.77–1.17 m in front of their upright bases (two runs,
     before and after BLAS went single-threaded: round-off moves the falls). With the
-    SPEC's 0.4 / 0.3 on every pair they stay on their bases (docs/scenes.md)."""
+    Cases' 0.4 / 0.3 on every pair they stay on their bases (docs/scenes.md)."""
     summary, run = run_quick("case4", tmp_path,
                              LOW_INTERFACE_FRICTION + ["scene.end_time=4.4", "channel.length=22.0",
                                                        "water.0.max=[22.0, 5.0, 0.125]"])

@@ -1,4 +1,4 @@
-"""Coupling invariants (SPEC §3): Archimedes, floating, resting loads with and
+"""Coupling invariants (docs/method.md): Archimedes, floating, resting loads with and
 without uplift, and the backend swap."""
 
 import numpy as np

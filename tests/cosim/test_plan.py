@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import pytest
+
 from cosim.cases import resolve
 from cosim.plan import make_plan
 from cosim.scene import scene_from_dict
@@ -46,3 +48,10 @@ def test_running_case1_never_imports_pybullet(tmp_path):
                          check=True, cwd=tmp_path)
     assert (tmp_path / "case1_quick.h5").exists()
     assert out.stdout.strip().splitlines()[-1] == "False"
+
+
+def test_a_stage_name_the_plan_does_not_have_is_an_error():
+    plan = make_plan(resolve("case1", "quick"))
+    assert plan.has("fixed-blocks") and plan.fluid and not plan.rigid
+    with pytest.raises(ValueError, match="no stage 'rigid-pybulet'"):
+        plan.has("rigid-pybulet")

@@ -1,4 +1,4 @@
-"""One conformance suite for every rigid backend that has the feature (SPEC §4)."""
+"""One conformance suite for every rigid backend that has the feature (docs/rigid.md)."""
 
 import math
 
