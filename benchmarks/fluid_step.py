@@ -48,9 +48,8 @@ def dam_break_scene(spacing: float, width: float = 0.5, **settings):
     """A column 0.5 × ``width`` × 1.0 m in a tank 2.0 × ``width`` m, walls 1.2 m high:
     (state, settings, domain)."""
     s = fluid.Settings(spacing=spacing, dimension=3, **settings)
-    walls, domain = fluid.tank((0, 0, 0), (2.0, width, 0), 1.2, spacing, 3, s.wall_layers,
-                               s.max_radius)
-    water = fluid.fill_box((0, 0, 0), (0.5, width, 1.0), spacing, 3)
+    walls, domain = fluid.tank((0, 0, 0), (2.0, width, 0), 1.2, s.lattice)
+    water = fluid.fill_box((0, 0, 0), (0.5, width, 1.0), s.lattice)
     return fluid.concatenate([water, walls]), s, domain
 
 

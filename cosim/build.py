@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 import fluid
@@ -46,98 +44,46 @@ def block_spec(scene: Scene, block) -> rigid.BoxSpec:
                          dynamic_friction=block.dynamic_friction)
 
 
-def water_particles(scene: Scene, spacing: float, x_min: float) -> fluid.ParticleState:
-    """The union of the [[water]] boxes on the lattice, later boxes setting the
-    velocity, less cells inside blocks or upstream of ``x_min``."""
-    dim = scene.dimension
-    cells: dict[tuple[int, int, int], np.ndarray] = {}
-    for box in scene.water:
-        pts = fluid.lattice_points(box.min, box.max, spacing, dim)
-        keys = np.floor(pts / spacing).astype(np.int64)
-        velocity = np.array(box.velocity, dtype=np.float64)
-        if dim == 2:
-            velocity[1] = 0.0
-        for key in map(tuple, keys):
-            cells[key] = velocity
-    if not cells:
-        return fluid.make_state(np.zeros((0, 3)), np.zeros(0, dtype=np.int8))
-    keys = np.array(list(cells.keys()))
-    pos = (keys + 0.5) * spacing
-    if dim == 2:
-        pos[:, 1] = 0.0
-    vel = np.array(list(cells.values()))
-    keep = pos[:, 0] >= x_min
+def _water(scene: Scene, boxes=None):
+    """(water boxes, holes, x_min) for fluid.fill_boxes: the [[water]] boxes
+    (or ``boxes``), the blocks, and the inflow plane (water starts there)."""
+    water = [fluid.WaterBox(b.min, b.max, b.velocity)
+             for b in (scene.water if boxes is None else boxes)]
+    holes = []
     for block in scene.block:
         lo = block_center(scene, block) - 0.5 * block_size(scene, block)
-        hi = lo + block_size(scene, block)
-        axes = [0, 2] if dim == 2 else [0, 1, 2]
-        keep &= ~np.all((pos[:, axes] > lo[axes]) & (pos[:, axes] < hi[axes]), axis=1)
-    return fluid.make_state(pos[keep], np.full(int(keep.sum()), Kind.FLUID),
-                            velocity=vel[keep])
+        holes.append((lo, lo + block_size(scene, block)))
+    x_min = scene.inflow.x if scene.inflow is not None else 0.0
+    return water, holes, x_min
 
 
-def _water_ranges(scene: Scene, box, spacing: float) -> list[tuple[int, int]]:
-    return fluid.lattice_indices(box.min, box.max, spacing, scene.dimension)
+def water_count(scene: Scene, boxes=None) -> int:
+    """How many FLUID particles the [[water]] boxes (or ``boxes``) give at the
+    scene's spacing, without making them."""
+    water, holes, x_min = _water(scene, boxes)
+    return fluid.fill_boxes_count(water, scene.settings.lattice, holes, x_min)
 
 
-def _block_ranges(scene: Scene, block, spacing: float) -> list[tuple[int, int]]:
-    """Index ranges of the cells whose centres lie strictly inside a block."""
-    lo = block_center(scene, block) - 0.5 * block_size(scene, block)
-    hi = lo + block_size(scene, block)
-    out = []
-    for axis in range(3):
-        if axis == 1 and scene.dimension == 2:
-            out.append((0, 0))
-        else:
-            out.append((math.floor(lo[axis] / spacing - 0.5) + 1,
-                        math.ceil(hi[axis] / spacing - 0.5) - 1))
-    return out
-
-
-def water_count(scene: Scene, spacing: float, x_min: float, boxes=None) -> int:
-    """How many particles :func:`water_particles` makes from ``boxes`` (default
-    all [[water]] boxes), without making them: the cells of their union, less
-    those in blocks or upstream of ``x_min``, counted on the breakpoints of
-    all the boxes (exact, and cheap at any spacing)."""
-    add = [_water_ranges(scene, b, spacing) for b in (scene.water if boxes is None else boxes)]
-    add = [r for r in add if all(last >= first for first, last in r)]
-    if not add:
-        return 0
-    first_x = math.ceil(x_min / spacing - 0.5 - 1e-9)
-    remove = [_block_ranges(scene, b, spacing) for b in scene.block]
-    big = 2 ** 62
-    remove.append([(-big, first_x - 1), (-big, big), (-big, big)])
-    cuts = [sorted({v for r in add + remove for v in (r[a][0], r[a][1] + 1)}) for a in range(3)]
-    lows = np.meshgrid(*[np.array(c[:-1], dtype=np.int64) for c in cuts], indexing="ij")
-    sizes = np.meshgrid(*[np.diff(np.array(c, dtype=np.int64)) for c in cuts], indexing="ij")
-
-    def inside(ranges):
-        return np.logical_and.reduce([(lows[a] >= ranges[a][0]) & (lows[a] <= ranges[a][1])
-                                      for a in range(3)])
-
-    wet = np.logical_or.reduce([inside(r) for r in add])
-    for r in remove:
-        wet &= ~inside(r)
-    return int((sizes[0] * sizes[1] * sizes[2])[wet].sum())
-
-
-def particle_counts(scene: Scene, settings: fluid.Settings) -> tuple[int, int]:
-    """(all particles, FLUID particles) that :func:`fluid_system` makes at t = 0."""
+def _tank_region(scene: Scene, inflow: fluid.Inflow | None):
+    """(lo, hi, open_ends) of the channel's fluid region: from the inflow
+    buffer's upstream end (or x = 0) to the end wall; no wall upstream of an
+    inflow."""
     ch = scene.channel
-    dim = scene.dimension
-    l0 = settings.spacing
-    x_lo, extra = 0.0, 0
+    x_lo = 0.0 if inflow is None else inflow.x - inflow.buffer_length(scene.settings.lattice)
+    width = ch.width if scene.dimension == 3 else 0.0
+    return (x_lo, 0.0, 0.0), (ch.length, width, 0.0), (inflow is not None, False)
+
+
+def particle_counts(scene: Scene) -> tuple[int, int]:
+    """(all particles, FLUID particles) that :func:`fluid_system` makes at t = 0."""
+    lattice = scene.settings.lattice
     inflow = make_inflow(scene)
-    if inflow is not None:
-        extra = inflow.buffer_count(l0, dim, settings.max_radius)
-        x_lo = scene.inflow.x - inflow.buffer_length(l0, settings.max_radius)
-    width = ch.width if dim == 3 else 0.0
-    walls = fluid.tank_count((x_lo, 0.0, 0.0), (ch.length, width, 0.0), ch.height, l0, dim,
-                             settings.wall_layers, settings.max_radius,
-                             open_ends=(inflow is not None, False))
-    water = water_count(scene, l0, scene.inflow.x if inflow else 0.0)
-    bodies = sum(fluid.solid_box_count(block_size(scene, b), l0, dim) for b in scene.block)
-    return water + extra + walls + bodies, water
+    lo, hi, open_ends = _tank_region(scene, inflow)
+    walls = fluid.tank_count(lo, hi, scene.channel.height, lattice, open_ends)
+    buffer = 0 if inflow is None else inflow.buffer_count(lattice)
+    water = water_count(scene)
+    bodies = sum(fluid.solid_box_count(block_size(scene, b), lattice) for b in scene.block)
+    return water + buffer + walls + bodies, water
 
 
 def make_inflow(scene: Scene) -> fluid.Inflow | None:
@@ -151,23 +97,17 @@ def make_inflow(scene: Scene) -> fluid.Inflow | None:
 def fluid_system(scene: Scene):
     """(state, solver) of the scene's fluid, blocks and channel."""
     settings = scene.settings
-    ch = scene.channel
-    dim = scene.dimension
-    l0 = settings.spacing
+    lattice = settings.lattice
     inflow = make_inflow(scene)
     parts = []
-    x_lo = 0.0
     if inflow is not None:
-        buffer, newest = fluid.initial_buffer(inflow, l0, dim, settings.max_radius)
-        x_lo = scene.inflow.x - inflow.buffer_length(l0, settings.max_radius)
+        buffer, newest = fluid.initial_buffer(inflow, lattice)
         parts.append(buffer)
-    width = ch.width if dim == 3 else 0.0
-    walls, domain = fluid.tank((x_lo, 0.0, 0.0), (ch.length, width, 0.0), ch.height, l0, dim,
-                               settings.wall_layers, settings.max_radius,
-                               open_ends=(inflow is not None, False))
-    water = water_particles(scene, l0, scene.inflow.x if inflow else 0.0)
-    bodies = [fluid.solid_box(block_center(scene, b), block_size(scene, b), l0, dim,
-                              settings.wall_layers, body_id=k)
+    lo, hi, open_ends = _tank_region(scene, inflow)
+    walls, domain = fluid.tank(lo, hi, scene.channel.height, lattice, open_ends)
+    water_boxes, holes, x_min = _water(scene)
+    water = fluid.fill_boxes(water_boxes, lattice, holes, x_min)
+    bodies = [fluid.solid_box(block_center(scene, b), block_size(scene, b), lattice, body_id=k)
               for k, b in enumerate(scene.block)]
     state = fluid.concatenate([p for p in [water, *parts, walls, *bodies] if p.size])
     if inflow is not None:

@@ -112,15 +112,16 @@ def counts(scene: Scene, spacing: float | None = None) -> tuple[tuple[int, int],
     its own spacing or at ``spacing`` (m). A dry scene has none."""
     if not scene.water and scene.inflow is None:
         return (0, 0), (0, 0)
-    settings = scene.settings
     if spacing is not None:
-        settings = dataclasses.replace(settings, spacing=spacing)
-    total, water = particle_counts(scene, settings)
+        scene = dataclasses.replace(scene, numerics=dataclasses.replace(
+            scene.numerics, fluid={**scene.numerics.fluid, "spacing": spacing}))
+    total, water = particle_counts(scene)
     inflow = make_inflow(scene)
     supply = 0
     if inflow is not None:
-        slabs = scene.info.end_time * inflow.velocity / settings.spacing
-        supply = int(round(slabs * inflow.slab_count(settings.spacing, scene.dimension)))
+        lattice = scene.settings.lattice
+        slabs = scene.info.end_time * inflow.velocity / lattice.spacing
+        supply = int(round(slabs * inflow.slab_count(lattice)))
     return (total, total + supply), (water, water + supply)
 
 

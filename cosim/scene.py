@@ -287,10 +287,6 @@ def _positive(value, key):
         raise SceneError(f"{key}: must be > 0 (got {value!r})")
 
 
-def _axes(scene):
-    return (0, 2) if scene.dimension == 2 else (0, 1, 2)
-
-
 def block_bounds(block: Block):
     """(lo, hi) corners of a block (m)."""
     lo = [c - s / 2 for c, s in zip(block.center, block.size)]
@@ -321,7 +317,7 @@ def validate(scene: Scene) -> None:
     except rigid.SpecError as err:
         raise SceneError(f"channel.{err.field}: {err.problem}") from None
     size = (ch.length, ch.width, ch.height)
-    axes = _axes(scene)
+    axes = settings.lattice.axes
     eps = 1e-9
     for k, w in enumerate(scene.water):
         for a in axes:
@@ -384,9 +380,8 @@ def _check_water_particles(scene: Scene, spacing: float) -> None:
     """Every [[water]] box must give particles once blocks (and the water upstream
     of an inflow plane) are taken out."""
     from .build import water_count
-    x_min = scene.inflow.x if scene.inflow is not None else 0.0
     for k, w in enumerate(scene.water):
-        if water_count(scene, spacing, x_min, boxes=[w]) == 0:
+        if water_count(scene, boxes=[w]) == 0:
             raise SceneError(f"water[{k}]: yields no fluid particle at spacing {spacing} m "
                              "(inside blocks, or upstream of inflow.x)")
 

@@ -225,13 +225,11 @@ class Simulation:
         pos = s.position[s.kind == Kind.FLUID]
         count = 0
         margin = 0.5 * self.scene.settings.spacing
+        axes = list(self.scene.settings.lattice.axes)
         for k in range(len(self.blocks)):
             half = 0.5 * self.sizes[k] - margin
             local = np.abs((pos - self.frames.center[k]) @ self.frames.rotation[k])
-            inside = np.all(local[:, [0, 2]] < half[[0, 2]], axis=1)
-            if self.scene.dimension == 3:
-                inside &= local[:, 1] < half[1]
-            count += int(inside.sum())
+            count += int(np.all(local[:, axes] < half[axes], axis=1).sum())
         return count
 
 

@@ -5,18 +5,19 @@ particles whose positions and velocities the caller sets (:func:`place_bodies`).
 """
 
 from .bodies import BodyFrames, body_wrenches, place_bodies
-from .geometry import (Domain, fill_box, lattice_count, lattice_indices, lattice_points,
-                       solid_box, solid_box_count, tank, tank_count)
+from .geometry import (Domain, WaterBox, fill_box, fill_boxes, fill_boxes_count, solid_box,
+                       solid_box_count, tank, tank_count)
 from .inflow import Inflow, initial_buffer
 from .kinds import Kind
+from .lattice import Lattice
 from .settings import SettingError, Settings
 from .solver import AdvanceInfo, PressureRoles, PressureSystem, Solver, StepInfo
 from .state import ParticleState, SimulationError, concatenate, make_state
 
 __all__ = [
-    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "ParticleState", "PressureRoles",
-    "PressureSystem", "SettingError", "Settings",
-    "SimulationError", "Solver", "StepInfo", "body_wrenches", "concatenate", "fill_box",
-    "initial_buffer", "lattice_count", "lattice_indices", "lattice_points", "make_state",
-    "place_bodies", "solid_box", "solid_box_count", "tank", "tank_count",
+    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "Lattice", "ParticleState",
+    "PressureRoles", "PressureSystem", "SettingError", "Settings", "SimulationError", "Solver",
+    "StepInfo", "WaterBox", "body_wrenches", "concatenate", "fill_box", "fill_boxes",
+    "fill_boxes_count", "initial_buffer", "make_state", "place_bodies", "solid_box",
+    "solid_box_count", "tank", "tank_count",
 ]

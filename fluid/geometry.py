@@ -1,10 +1,6 @@
-"""Particle geometry: fluid boxes, open-top tanks, solid boxes, and the domain.
-
-Every particle sits at a lattice-cell centre, (i + ½)·l0 from the origin, so
-that fluid, walls and bodies share one lattice: a 0.1 m film at l0 = 0.1 m is
-one layer, and wall particles lie outside the wall plane. In 2D the lattice is
-the x–z plane and every y is 0.
-"""
+"""Particle geometry on a :class:`fluid.Lattice`: water boxes, open-top tanks,
+solid boxes, and the domain; and how many particles each makes, without making
+them (so that a scene's cost is known before it is built)."""
 
 from __future__ import annotations
 
@@ -14,57 +10,77 @@ from dataclasses import dataclass
 import numpy as np
 
 from .kinds import Kind
+from .lattice import Lattice
 from .state import ParticleState, make_state
 
 
-def dummy_layers(max_radius: float) -> int:
-    """DUMMY layers behind the PPE layers so that a boundary particle has a full
-    neighbourhood: every lattice distance below r_e = ``max_radius``·l0."""
-    return max(int(math.ceil(max_radius)) - 1, 1)
+@dataclass(frozen=True)
+class WaterBox:
+    """A box of water: corners ``lo``, ``hi`` (m), all at ``velocity`` (m/s)."""
+
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
-def _axes(dimension: int) -> tuple[int, ...]:
-    return (0, 2) if dimension == 2 else (0, 1, 2)
-
-
-def lattice_indices(lo, hi, spacing: float, dimension: int) -> list[tuple[int, int]]:
-    """Per axis, the (first, last) cell index i whose centre (i + ½)·l0 lies in
-    [lo, hi] (m); last < first when none does; y is (0, 0) in 2D."""
-    out = []
-    for axis in range(3):
-        if axis == 1 and dimension == 2:
-            out.append((0, 0))
-            continue
-        out.append((math.ceil(lo[axis] / spacing - 0.5 - 1e-9),
-                    math.floor(hi[axis] / spacing - 0.5 + 1e-9)))
-    return out
-
-
-def lattice_count(lo, hi, spacing: float, dimension: int) -> int:
-    """How many points :func:`lattice_points` gives, without making them."""
-    return math.prod(max(last - first + 1, 0)
-                     for first, last in lattice_indices(lo, hi, spacing, dimension))
-
-
-def lattice_points(lo, hi, spacing: float, dimension: int) -> np.ndarray:
-    """Cell centres (i + ½)·l0 inside the box [lo, hi] (m); shape (M, 3)."""
-    ranges = []
-    for axis, (first, last) in enumerate(lattice_indices(lo, hi, spacing, dimension)):
-        if axis == 1 and dimension == 2:
-            ranges.append(np.zeros(1))
-        else:
-            ranges.append((np.arange(first, last + 1) + 0.5) * spacing)
-    grid = np.meshgrid(*ranges, indexing="ij")
-    return np.stack([g.ravel() for g in grid], axis=1)
-
-
-def fill_box(lo, hi, spacing: float, dimension: int, velocity=(0.0, 0.0, 0.0)) -> ParticleState:
+def fill_box(lo, hi, lattice: Lattice, velocity=(0.0, 0.0, 0.0)) -> ParticleState:
     """FLUID particles on the lattice cells inside [lo, hi], all with one velocity."""
-    pos = lattice_points(lo, hi, spacing, dimension)
-    vel = np.tile(np.asarray(velocity, dtype=np.float64), (pos.shape[0], 1))
-    if dimension == 2:
-        vel[:, 1] = 0.0
-    return make_state(pos, np.full(pos.shape[0], Kind.FLUID), velocity=vel)
+    return fill_boxes([WaterBox(lo, hi, velocity)], lattice)
+
+
+def fill_boxes(boxes, lattice: Lattice, holes=(), x_min: float = -math.inf) -> ParticleState:
+    """FLUID on the cells of the union of ``boxes`` (:class:`WaterBox`, later
+    boxes setting the velocity), less the cells whose centre lies strictly
+    inside a ``holes`` box ((lo, hi) pairs, m) or upstream of ``x_min`` (m).
+    Particles come in the order their cells first appear."""
+    l0 = lattice.spacing
+    cells: dict[tuple[int, int, int], np.ndarray] = {}
+    for box in boxes:
+        keys = np.floor(lattice.points(box.lo, box.hi) / l0).astype(np.int64)
+        velocity = np.array(box.velocity, dtype=np.float64)
+        if lattice.dimension == 2:
+            velocity[1] = 0.0
+        for key in map(tuple, keys):
+            cells[key] = velocity
+    if not cells:
+        return make_state(np.zeros((0, 3)), np.zeros(0, dtype=np.int8))
+    pos = (np.array(list(cells.keys())) + 0.5) * l0
+    if lattice.dimension == 2:
+        pos[:, 1] = 0.0
+    vel = np.array(list(cells.values()))
+    keep = pos[:, 0] >= x_min
+    axes = list(lattice.axes)
+    for lo, hi in holes:
+        lo, hi = np.asarray(lo), np.asarray(hi)
+        keep &= ~np.all((pos[:, axes] > lo[axes]) & (pos[:, axes] < hi[axes]), axis=1)
+    return make_state(pos[keep], np.full(int(keep.sum()), Kind.FLUID), velocity=vel[keep])
+
+
+def fill_boxes_count(boxes, lattice: Lattice, holes=(), x_min: float = -math.inf) -> int:
+    """How many particles :func:`fill_boxes` makes, without making them: the
+    cells of the union counted on the breakpoints of all the boxes (exact, and
+    cheap at any spacing)."""
+    add = [lattice.indices(b.lo, b.hi) for b in boxes]
+    add = [r for r in add if all(last >= first for first, last in r)]
+    if not add:
+        return 0
+    big = 2 ** 62
+    remove = [lattice.inside_indices(lo, hi) for lo, hi in holes]
+    if math.isfinite(x_min):
+        first_x = math.ceil(x_min / lattice.spacing - 0.5 - 1e-9)
+        remove.append([(-big, first_x - 1), (-big, big), (-big, big)])
+    cuts = [sorted({v for r in add + remove for v in (r[a][0], r[a][1] + 1)}) for a in range(3)]
+    lows = np.meshgrid(*[np.array(c[:-1], dtype=np.int64) for c in cuts], indexing="ij")
+    sizes = np.meshgrid(*[np.diff(np.array(c, dtype=np.int64)) for c in cuts], indexing="ij")
+
+    def inside(ranges):
+        return np.logical_and.reduce([(lows[a] >= ranges[a][0]) & (lows[a] <= ranges[a][1])
+                                      for a in range(3)])
+
+    wet = np.logical_or.reduce([inside(r) for r in add])
+    for r in remove:
+        wet &= ~inside(r)
+    return int((sizes[0] * sizes[1] * sizes[2])[wet].sum())
 
 
 @dataclass(frozen=True)
@@ -89,9 +105,9 @@ class Domain:
     dimension: int
 
 
-def _tank_box(lo, hi, wall_height, spacing, wall_layers, max_radius, open_ends):
+def _tank_box(lo, hi, wall_height, lattice: Lattice, open_ends):
     """The outer corners (m) of a tank's walls around the fluid region [lo, hi]."""
-    pad = (wall_layers + dummy_layers(max_radius)) * spacing
+    pad = lattice.wall_thickness
     outer_lo = np.asarray(lo, dtype=np.float64) - pad
     outer_hi = np.asarray(hi, dtype=np.float64) + pad
     outer_hi[2] = lo[2] + wall_height
@@ -102,32 +118,27 @@ def _tank_box(lo, hi, wall_height, spacing, wall_layers, max_radius, open_ends):
     return outer_lo, outer_hi
 
 
-def tank_count(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers: int,
-               max_radius: float, open_ends: tuple[bool, bool] = (False, False)) -> int:
+def tank_count(lo, hi, wall_height: float, lattice: Lattice,
+               open_ends: tuple[bool, bool] = (False, False)) -> int:
     """How many WALL and DUMMY particles :func:`tank` makes, without making them:
     the lattice of the outer box less that of the region inside the walls."""
-    outer_lo, outer_hi = _tank_box(lo, hi, wall_height, spacing, wall_layers, max_radius,
-                                   open_ends)
+    outer_lo, outer_hi = _tank_box(lo, hi, wall_height, lattice, open_ends)
     inner_lo = np.maximum(np.asarray(lo, dtype=np.float64), outer_lo)
     inner_hi = np.array([hi[0], hi[1], outer_hi[2]], dtype=np.float64)
     inner_hi = np.minimum(inner_hi, outer_hi)
-    return (lattice_count(outer_lo, outer_hi, spacing, dimension)
-            - lattice_count(inner_lo, inner_hi, spacing, dimension))
+    return lattice.count(outer_lo, outer_hi) - lattice.count(inner_lo, inner_hi)
 
 
-def tank(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers: int,
-         max_radius: float, open_ends: tuple[bool, bool] = (False, False)
-         ) -> tuple[ParticleState, Domain]:
+def tank(lo, hi, wall_height: float, lattice: Lattice,
+         open_ends: tuple[bool, bool] = (False, False)) -> tuple[ParticleState, Domain]:
     """An open-top tank around the fluid region [lo, hi] (floor at lo[2]).
 
     Args:
         lo, hi: the inner corners (m); hi[2] is ignored (the walls are
             ``wall_height`` tall above lo[2]).
         wall_height: wall height above the floor (m).
-        spacing: l0 (m).
-        dimension: 2 or 3.
-        wall_layers: WALL layers (PPE unknowns) next to the fluid.
-        max_radius: the largest r_e in l0; sets the DUMMY layers behind.
+        lattice: l0, the dimension, the WALL layers (PPE unknowns) next to
+            the fluid and the largest r_e (which sets the DUMMY layers behind).
         open_ends: whether the x_lo / x_hi ends have no end wall (inflow,
             outflow); the floor and side walls still span the region.
 
@@ -136,11 +147,11 @@ def tank(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers
     """
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
-    outer_lo, outer_hi = _tank_box(lo, hi, wall_height, spacing, wall_layers, max_radius,
-                                   open_ends)
-    pos = lattice_points(outer_lo, outer_hi, spacing, dimension)
+    spacing, dimension = lattice.spacing, lattice.dimension
+    outer_lo, outer_hi = _tank_box(lo, hi, wall_height, lattice, open_ends)
+    pos = lattice.points(outer_lo, outer_hi)
     layer = np.zeros(pos.shape[0], dtype=np.int64)
-    for axis in _axes(dimension):
+    for axis in lattice.axes:
         below = np.ceil((lo[axis] - pos[:, axis]) / spacing - 1e-9)
         layer = np.maximum(layer, below.astype(np.int64))
         if axis != 2:
@@ -148,27 +159,27 @@ def tank(lo, hi, wall_height: float, spacing: float, dimension: int, wall_layers
             layer = np.maximum(layer, above.astype(np.int64))
     keep = layer > 0
     pos = pos[keep]
-    kinds = np.where(layer[keep] <= wall_layers, Kind.WALL, Kind.DUMMY)
+    kinds = np.where(layer[keep] <= lattice.wall_layers, Kind.WALL, Kind.DUMMY)
     closed = (not open_ends[0], not open_ends[1], dimension == 3, dimension == 3, True)
     domain = Domain(tuple(lo), tuple(hi), float(lo[2] + wall_height), closed,
                     0.5 * spacing, dimension)
     return make_state(pos, kinds), domain
 
 
-def _box_counts(size, spacing: float, dimension: int) -> np.ndarray:
+def _box_counts(size, lattice: Lattice) -> np.ndarray:
     """Particles along each axis of a solid box: round(size_k / l0), at least 1."""
     counts = np.ones(3, dtype=np.int64)
-    for axis in _axes(dimension):
-        counts[axis] = max(int(round(size[axis] / spacing)), 1)
+    for axis in lattice.axes:
+        counts[axis] = max(int(round(size[axis] / lattice.spacing)), 1)
     return counts
 
 
-def solid_box_count(size, spacing: float, dimension: int) -> int:
+def solid_box_count(size, lattice: Lattice) -> int:
     """How many particles :func:`solid_box` makes for a box of ``size`` (m)."""
-    return int(np.prod(_box_counts(size, spacing, dimension)))
+    return int(np.prod(_box_counts(size, lattice)))
 
 
-def solid_box(center, size, spacing: float, dimension: int, wall_layers: int, body_id: int,
+def solid_box(center, size, lattice: Lattice, body_id: int,
               rotation: np.ndarray | None = None) -> ParticleState:
     """A rigid box as BODY surface layers around a DUMMY core.
 
@@ -185,8 +196,8 @@ def solid_box(center, size, spacing: float, dimension: int, wall_layers: int, bo
     center = np.asarray(center, dtype=np.float64)
     size = np.asarray(size, dtype=np.float64)
     rotation = np.eye(3) if rotation is None else np.asarray(rotation, dtype=np.float64)
-    axes = _axes(dimension)
-    counts = _box_counts(size, spacing, dimension)
+    axes = lattice.axes
+    counts = _box_counts(size, lattice)
     pitch = np.ones(3)
     for axis in axes:
         pitch[axis] = size[axis] / counts[axis]
@@ -202,7 +213,7 @@ def solid_box(center, size, spacing: float, dimension: int, wall_layers: int, bo
         face = np.prod([pitch[a] for a in axes if a != axis])
         area[idx[:, axis] == counts[axis] - 1, axis] += face
         area[idx[:, axis] == 0, axis] -= face
-    kinds = np.where(layer <= wall_layers, Kind.BODY, Kind.DUMMY)
+    kinds = np.where(layer <= lattice.wall_layers, Kind.BODY, Kind.DUMMY)
     position = center + local @ rotation.T
     return make_state(position, kinds, body_id=np.full(idx.shape[0], body_id),
                       body_local=local, body_area=area)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .geometry import lattice_count, lattice_points
+from .lattice import Lattice
 from .kinds import Kind
 from .state import ParticleState, make_state
 
@@ -45,69 +45,68 @@ class Inflow:
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"inflow '{name}' must be a finite number > 0 (got {value!r})")
 
-    def buffer_length(self, spacing: float, max_radius: float) -> float:
+    def buffer_length(self, lattice: Lattice) -> float:
         """Length of the buffer upstream of x0 (m): whole slabs covering r_e."""
-        return math.ceil(max_radius) * spacing
+        return math.ceil(lattice.max_radius) * lattice.spacing
 
     def _slab_box(self, spacing: float):
         """The corners of one slab's cross-section, on a lattice column (x = l0/2)."""
         x = 0.5 * spacing
         return (x, self.y_range[0], self.floor), (x, self.y_range[1], self.floor + self.depth)
 
-    def slab_count(self, spacing: float, dimension: int) -> int:
+    def slab_count(self, lattice: Lattice) -> int:
         """Particles in one slab; the plane adds velocity/l0 slabs per second."""
-        return lattice_count(*self._slab_box(spacing), spacing, dimension)
+        return lattice.count(*self._slab_box(lattice.spacing))
 
-    def buffer_count(self, spacing: float, dimension: int, max_radius: float) -> int:
+    def buffer_count(self, lattice: Lattice) -> int:
         """Particles in the buffer, as :func:`initial_buffer` makes it."""
-        return self.buffer_slabs(spacing, max_radius) * self.slab_count(spacing, dimension)
+        return self.buffer_slabs(lattice) * self.slab_count(lattice)
 
-    def buffer_slabs(self, spacing: float, max_radius: float) -> int:
+    def buffer_slabs(self, lattice: Lattice) -> int:
         """Slabs in the buffer: whole slabs covering r_e."""
-        return int(round(self.buffer_length(spacing, max_radius) / spacing))
+        return int(round(self.buffer_length(lattice) / lattice.spacing))
 
-    def slab(self, x: float, spacing: float, dimension: int) -> ParticleState:
+    def slab(self, x: float, lattice: Lattice) -> ParticleState:
         """One lattice slab of INFLOW particles at x (m), moving at the inflow velocity."""
-        pos = lattice_points(*self._slab_box(spacing), spacing, dimension)
+        pos = lattice.points(*self._slab_box(lattice.spacing))
         pos[:, 0] = x
         vel = np.zeros_like(pos)
         vel[:, 0] = self.velocity
         return make_state(pos, np.full(pos.shape[0], Kind.INFLOW), velocity=vel)
 
-    def first_slab_x(self, spacing: float, max_radius: float) -> float:
+    def first_slab_x(self, lattice: Lattice) -> float:
         """x (m) of the upstream-most slab position of the buffer."""
-        return self.x - self.buffer_length(spacing, max_radius) + 0.5 * spacing
+        return self.x - self.buffer_length(lattice) + 0.5 * lattice.spacing
 
     def pressure(self, z: np.ndarray, density: float, gravity: float) -> np.ndarray:
         """Hydrostatic pressure (Pa) at heights z (m); gravity is |g_z| (m/s²)."""
         return np.maximum(density * gravity * (self.floor + self.depth - z), 0.0)
 
 
-def initial_buffer(inflow: Inflow, spacing: float, dimension: int,
-                   max_radius: float) -> tuple[ParticleState, float]:
+def initial_buffer(inflow: Inflow, lattice: Lattice) -> tuple[ParticleState, float]:
     """The full buffer at t = 0 and the x of its newest (upstream-most) slab."""
-    x_first = inflow.first_slab_x(spacing, max_radius)
-    slabs = [inflow.slab(x_first + k * spacing, spacing, dimension)
-             for k in range(inflow.buffer_slabs(spacing, max_radius))]
+    x_first = inflow.first_slab_x(lattice)
+    slabs = [inflow.slab(x_first + k * lattice.spacing, lattice)
+             for k in range(inflow.buffer_slabs(lattice))]
     buffer = slabs[0]
     for s in slabs[1:]:
         buffer.append(s)
     return buffer, x_first
 
 
-def feed(inflow: Inflow, state: ParticleState, spacing: float, max_radius: float,
-         dimension: int) -> int:
+def feed(inflow: Inflow, state: ParticleState, lattice: Lattice) -> int:
     """Turn buffer particles past the plane into FLUID and add slabs behind the
     newest one as it moves on; returns the particles added."""
     crossed = (state.kind == Kind.INFLOW) & (state.position[:, 0] >= inflow.x)
     if crossed.any():
         state.kind[crossed] = Kind.FLUID
         state.neighbors = None  # a list's rows depend on the kinds
-    first = inflow.first_slab_x(spacing, max_radius)
+    spacing = lattice.spacing
+    first = inflow.first_slab_x(lattice)
     added = 0
     while state.inflow_last_x - spacing >= first - 1e-9 * spacing:
         state.inflow_last_x -= spacing
-        slab = inflow.slab(state.inflow_last_x, spacing, dimension)
+        slab = inflow.slab(state.inflow_last_x, lattice)
         state.append(slab)
         added += slab.size
     return added

@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .lattice import Lattice
+
 PRESSURE_SOURCES = ("standard", "mixed")
 PRECONDITIONERS = ("jacobi", "none")
 
@@ -98,6 +100,12 @@ class Settings:
     def max_radius(self) -> float:
         """The largest interaction radius, in units of l0."""
         return max(self.radius_density, self.laplacian_radius)
+
+    @property
+    def lattice(self) -> Lattice:
+        """The particle lattice of these settings (l0, dimension, wall layers,
+        the largest r_e)."""
+        return Lattice(self.spacing, self.dimension, self.wall_layers, self.max_radius)
 
     @property
     def relaxation(self) -> float:

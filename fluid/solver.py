@@ -192,6 +192,7 @@ class Solver:
     def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None):
         blas_on_one_thread()
         self.settings = settings
+        self.lattice = settings.lattice
         self.domain = domain
         self.inflow = inflow
         s = settings
@@ -273,8 +274,7 @@ class Solver:
             self.correct(state, dt)
         with clock("inflow"):
             if self.inflow is not None:
-                info.added = feed(self.inflow, state, self.settings.spacing,
-                                  self.settings.max_radius, self.settings.dimension)
+                info.added = feed(self.inflow, state, self.lattice)
         with clock("domain"):
             info.removed = self.check_domain(state)
         state.time += dt

@@ -46,9 +46,8 @@ def still_tank(dimension, spacing, depth, width, **settings):
     Returns (state, solver)."""
     s = Settings(spacing=spacing, dimension=dimension, **settings)
     hi = (width, width if dimension == 3 else 0.0, 0.0)
-    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, spacing, dimension, s.wall_layers,
-                         s.max_radius)
-    water = fill_box((0, 0, 0), (width, width, depth), spacing, dimension)
+    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, s.lattice)
+    water = fill_box((0, 0, 0), (width, width, depth), s.lattice)
     return concatenate([water, walls]), Solver(s, domain)
 
 
@@ -58,15 +57,14 @@ def submerged_box(dimension, spacing, depth, width, center, size, **settings):
     Returns (state, solver, frames)."""
     s = Settings(spacing=spacing, dimension=dimension, **settings)
     hi = (width, width if dimension == 3 else 0.0, 0.0)
-    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, spacing, dimension, s.wall_layers,
-                         s.max_radius)
-    water = fill_box((0, 0, 0), (width, width, depth), spacing, dimension)
+    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, s.lattice)
+    water = fill_box((0, 0, 0), (width, width, depth), s.lattice)
     lo = np.asarray(center) - 0.5 * np.asarray(size)
-    axes = [0, 1, 2] if dimension == 3 else [0, 2]
+    axes = list(s.lattice.axes)
     inside = ((water.position[:, axes] >= lo[axes])
               & (water.position[:, axes] <= (lo + size)[axes])).all(axis=1)
     water.take(np.flatnonzero(~inside))
-    box = solid_box(center, size, spacing, dimension, s.wall_layers, body_id=0)
+    box = solid_box(center, size, s.lattice, body_id=0)
     frames = BodyFrames.at_rest([center])
     return concatenate([water, walls, box]), Solver(s, domain), frames
 
@@ -76,9 +74,8 @@ def dam_break_setup(resolution: int = 40, width: float = 0.25, **settings):
     ``width`` long, ``resolution`` particles across: (state, solver)."""
     spacing = width / resolution
     s = Settings(spacing=spacing, dimension=2, **settings)
-    walls, domain = tank((0, 0, 0), (5 * width, 0, 0), 2.5 * width, spacing, 2,
-                         s.wall_layers, s.max_radius)
-    water = fill_box((0, 0, 0), (width, 0, 2 * width), spacing, 2)
+    walls, domain = tank((0, 0, 0), (5 * width, 0, 0), 2.5 * width, s.lattice)
+    water = fill_box((0, 0, 0), (width, 0, 2 * width), s.lattice)
     return concatenate([water, walls]), Solver(s, domain)
 
 

@@ -457,10 +457,8 @@ def test_particle_counts_match_the_built_particles():
               cosim.case("case2", "quick", ["numerics.spacing=0.15", "inflow.x=0.33",
                                             "water.0.max=[16.0, 5.0, 0.15]"])]
     for scene in scenes:
-        settings = scene.settings
         state, _ = fluid_system(scene)
-        assert particle_counts(scene, settings) == (state.size,
-                                                    int(np.sum(state.kind == Kind.FLUID)))
+        assert particle_counts(scene) == (state.size, int(np.sum(state.kind == Kind.FLUID)))
 
 
 # ------------------------------------------------------------------- ParaView

@@ -108,7 +108,7 @@ def test_submerged_fixed_box_feels_archimedes_2d():
 
 def test_uniform_pressure_gives_no_net_force_and_rigid_placement():
     s = fluid.Settings(spacing=0.1, dimension=3)
-    box = fluid.solid_box((1.0, 1.0, 1.0), (0.5, 0.7, 0.3), 0.1, 3, s.wall_layers, body_id=0)
+    box = fluid.solid_box((1.0, 1.0, 1.0), (0.5, 0.7, 0.3), s.lattice, body_id=0)
     assert np.allclose(box.body_area.sum(axis=0), 0.0)
     total = np.abs(box.body_area).sum(axis=0)
     assert np.allclose(total, 2 * np.array([0.7 * 0.3, 0.5 * 0.3, 0.5 * 0.7]))
@@ -167,11 +167,11 @@ def test_inflow_delivers_depth_times_velocity():
     spacing, depth, speed = 0.05, 0.3, 1.0
     s = fluid.Settings(spacing=spacing, dimension=2)
     inflow = fluid.Inflow(x=0.0, depth=depth, velocity=speed)
-    buffer, newest = fluid.initial_buffer(inflow, spacing, 2, s.max_radius)
-    upstream = inflow.buffer_length(spacing, s.max_radius)
-    walls, domain = fluid.tank((-upstream, 0, 0), (3.0, 0, 0), 0.8, spacing, 2, s.wall_layers,
-                               s.max_radius, open_ends=(True, True))
-    water = fluid.fill_box((0, 0, 0), (3.0, 0, depth), spacing, 2, velocity=(speed, 0, 0))
+    buffer, newest = fluid.initial_buffer(inflow, s.lattice)
+    upstream = inflow.buffer_length(s.lattice)
+    walls, domain = fluid.tank((-upstream, 0, 0), (3.0, 0, 0), 0.8, s.lattice,
+                               open_ends=(True, True))
+    water = fluid.fill_box((0, 0, 0), (3.0, 0, depth), s.lattice, velocity=(speed, 0, 0))
     state = fluid.concatenate([water, buffer, walls])
     state.inflow_last_x = newest
     solver = fluid.Solver(s, domain, inflow=inflow)

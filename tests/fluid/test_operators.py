@@ -17,8 +17,9 @@ ONLY_FLUID = kind_mask(Kind.FLUID)
 def lattice(dimension):
     """A fluid block and the indices of its particles a full r_e inside."""
     cells = 30 if dimension == 2 else 13
-    state = fluid.fill_box((0, 0, 0), (cells * SPACING,) * 3, SPACING, dimension)
-    axes = [0, 2] if dimension == 2 else [0, 1, 2]
+    grid = fluid.Settings(spacing=SPACING, dimension=dimension).lattice
+    state = fluid.fill_box((0, 0, 0), (cells * SPACING,) * 3, grid)
+    axes = list(grid.axes)
     centre = state.position.mean(axis=0)
     margin = cells * SPACING / 2 - 3.2 * SPACING
     inner = np.flatnonzero(np.all(np.abs(state.position - centre)[:, axes] < margin, axis=1))

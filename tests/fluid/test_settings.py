@@ -37,7 +37,7 @@ def test_defaults_are_valid_and_resolved():
 
 def test_non_positive_step_is_rejected():
     s = fluid.Settings(spacing=0.1, dimension=2)
-    walls, domain = fluid.tank((0, 0, 0), (1, 0, 0), 1.0, 0.1, 2, s.wall_layers, s.max_radius)
+    walls, domain = fluid.tank((0, 0, 0), (1, 0, 0), 1.0, s.lattice)
     solver = fluid.Solver(s, domain)
     with pytest.raises(ValueError, match="dt"):
         solver.advance(walls, 0.0)
