@@ -105,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    previous_hook = sys.unraisablehook
     if not args.debug:
         sys.unraisablehook = _quiet_h5py_cleanup
     try:
@@ -119,6 +120,10 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"cosim: error: {_one_line(err)}", file=sys.stderr)
         return 2
+    finally:
+        import gc
+        gc.collect()  # h5py objects a failed write left behind complain here, not later
+        sys.unraisablehook = previous_hook
 
 
 def _quiet_h5py_cleanup(unraisable) -> None:
