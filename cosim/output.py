@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import contextlib
 import dataclasses
 import errno
 import functools
@@ -144,34 +145,42 @@ class RunWriter:
     def _rebuild(self, t: float) -> None:
         """Copy the frames, steps and contacts up to ``t`` (s) into a new file,
         which replaces the old one."""
-        eps = 1e-9
         tmp = f"{self.path}.resume.tmp"
-        with h5py.File(self.path, "r") as old:
-            new = _new_file(tmp, self.body_names)
-            for key, value in old.attrs.items():
-                new.attrs[key] = value
-            for key in sorted(old["frames"]):
-                time = float(old["frames"][key].attrs["time"])
-                if time <= t + eps:
-                    old.copy(old["frames"][key], new["frames"], name=key)
-                    self._xdmf.append(XdmfFrame(key, time,
-                                                old["frames"][key]["kind"].shape[0]))
-            for name in self.body_names:
-                g = old["bodies"][name]
-                keep = int(np.count_nonzero(g["time"][()] <= t + eps))
-                for field in g:
-                    _extend(new["bodies"][name][field], g[field][:keep])
-            c = old["contacts"]
-            steps = int(np.count_nonzero(c["time"][()] <= t + eps))
-            _extend(new["contacts"]["time"], c["time"][:steps])
-            _extend(new["contacts"]["offset"], c["offset"][1:steps + 1])
-            total = int(c["offset"][steps])
-            for name, _, _ in CONTACT_FIELDS:
-                _extend(new["contacts"][name], c[name][:total])
-            new.flush()
-            new.close()
-        os.replace(tmp, self.path)
+        try:
+            with h5py.File(self.path, "r") as old, _new_file(tmp, self.body_names) as new:
+                self._copy_until(old, new, t + 1e-9)
+            os.replace(tmp, self.path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.remove(tmp)
+            raise
         self.file = h5py.File(self.path, "a")
+
+    def _copy_until(self, old: h5py.File, new: h5py.File, t: float) -> None:
+        """Copy attributes, frames, steps and contacts up to ``t`` (s); a frame
+        that cannot be read (a write cut short) is left behind."""
+        for key, value in old.attrs.items():
+            new.attrs[key] = value
+        for key in sorted(old["frames"]):
+            try:
+                time = float(old["frames"][key].attrs["time"])
+            except (KeyError, OSError, RuntimeError):
+                continue
+            if time <= t:
+                old.copy(old["frames"][key], new["frames"], name=key)
+                self._xdmf.append(XdmfFrame(key, time, old["frames"][key]["kind"].shape[0]))
+        for name in self.body_names:
+            g = old["bodies"][name]
+            keep = int(np.count_nonzero(g["time"][()] <= t))
+            for field in g:
+                _extend(new["bodies"][name][field], g[field][:keep])
+        c = old["contacts"]
+        steps = int(np.count_nonzero(c["time"][()] <= t))
+        _extend(new["contacts"]["time"], c["time"][:steps])
+        _extend(new["contacts"]["offset"], c["offset"][1:steps + 1])
+        total = int(c["offset"][steps])
+        for name, _, _ in CONTACT_FIELDS:
+            _extend(new["contacts"][name], c[name][:total])
 
     def reserve(self, nbytes: float) -> None:
         """Raise OSError(ENOSPC) unless the file's disk has ``nbytes`` plus a
@@ -189,7 +198,7 @@ class RunWriter:
             corners: (B, 8, 3) each block's box corners (m), hexahedron order.
             force: (B, 3) each block's fluid force (N).
         """
-        key = f"{len(self._xdmf):06d}"
+        key = f"{int(self._xdmf[-1].key) + 1 if self._xdmf else 0:06d}"
         g = self.file["frames"].create_group(key)
         g.attrs["time"] = time
         for name in FRAME_FIELDS:
