@@ -1,8 +1,12 @@
 """Case 4 at the paper preset (l0 = 0.1 m, 41 m channel, 5.5 s) on this machine.
 
 Prints wall time, particles over time, fluid substeps and the share of time in
-coupling + rigid (target ≤ 5 %), and writes ``benchmarks/results/case4_paper.json``.
-The run's HDF5 output goes to a temporary file, as a user's run would write it.
+coupling + rigid (target ≤ 5 %), and a profile: seconds per step by stage
+(the fluid's stages, coupling, rigid), CG iterations, and the particles and
+neighbour-list entries of each kind, over three windows of the run (before the
+bore reaches the blocks, after the impact, near the end). Writes
+``benchmarks/results/case4_paper.json``. The run's HDF5 output goes to a
+temporary file, as a user's run would write it.
 
     python benchmarks/case4_paper.py [--preset paper] [--end-time 5.5]
 """
@@ -12,13 +16,48 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
+import statistics
 import tempfile
 import time
 
+import numpy as np
+
 import cosim
-from cosim.cases import resolve
+from fluid import Kind
 
 OUT = os.path.join(os.path.dirname(__file__), "results", "case4_paper.json")
+#: (label, start, end) of the profile windows, simulated seconds
+WINDOWS = (("start", 0.0, 0.8), ("after impact", 1.2, 2.2), ("end", 4.5, 5.5))
+
+
+def kind_counts(state) -> dict:
+    """Particles and neighbour-list entries of each kind."""
+    out = {}
+    rows = np.diff(state.neighbors.start) if state.neighbors is not None else None
+    for kind in Kind:
+        mine = state.kind == kind
+        out[kind.name] = {"particles": int(mine.sum()),
+                          "list_entries": int(rows[mine].sum()) if rows is not None else 0}
+    return out
+
+
+def profile_table(rows: list[dict], windows=WINDOWS) -> str:
+    """Median seconds per step by stage in each window, as a Markdown table."""
+    stages = list(dict.fromkeys(k for r in rows for k in r["seconds"]))
+    lines = ["| window | steps | particles | " + " | ".join(stages) + " | s/step | CG it |",
+             "|---" * (len(stages) + 5) + "|"]
+    for label, lo, hi in windows:
+        chosen = [r for r in rows if lo <= r["time"] < hi]
+        if not chosen:
+            continue
+        med = {s: statistics.median(r["seconds"].get(s, 0.0) for r in chosen) for s in stages}
+        total = statistics.median(sum(r["seconds"].values()) for r in chosen)
+        lines.append(f"| {label} ({lo}–{hi} s) | {len(chosen)} | "
+                     f"{int(statistics.median(r['particles'] for r in chosen)):,} | "
+                     + " | ".join(f"{med[s]:.3f}" for s in stages)
+                     + f" | {total:.3f} | {statistics.median(r['cg_iterations'] for r in chosen):.0f} |")
+    return "\n".join(lines)
 
 
 def main() -> None:
@@ -26,31 +65,36 @@ def main() -> None:
     parser.add_argument("--preset", default="paper")
     parser.add_argument("--end-time", type=float, default=None)
     args = parser.parse_args()
-    scene = resolve("case4", args.preset)
-    rows = []
+    changes = [f"scene.end_time={args.end_time}"] if args.end_time else []
+    scene = cosim.case("case4", args.preset, changes)
+    rows, kinds = [], []
     started = time.perf_counter()
 
     def record(sim, report):
+        rows.append({"time": report.time, "particles": report.particles,
+                     "substeps": report.substeps, "cg_iterations": report.iterations,
+                     "seconds": report.seconds})
         if sim.steps % 20 == 0:
-            rows.append({"time": report.time, "particles": report.particles,
-                         "wall": time.perf_counter() - started, "substeps": report.substeps,
-                         "cg_iterations": report.iterations,
-                         "blocks": {k: r.position.round(4).tolist()
-                                    for k, r in report.blocks.items()}})
+            kinds.append({"time": report.time, **kind_counts(sim.state)})
             print(f"t = {report.time:5.2f} s  particles {report.particles:7d}  "
-                  f"wall {rows[-1]['wall']:7.1f} s  substeps {report.substeps}", flush=True)
+                  f"wall {time.perf_counter() - started:7.1f} s  substeps {report.substeps}  "
+                  f"CG {report.iterations}", flush=True)
 
     with tempfile.TemporaryDirectory() as tmp:
         summary = cosim.run(scene, out=os.path.join(tmp, "case4.h5"), progress=False,
-                            end_time=args.end_time, callback=record)
+                            callback=record)
     share = summary.coupling_seconds / summary.wall_seconds
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     print(f"{summary.steps} steps to {summary.time:.2f} s: {summary.wall_seconds:.0f} s wall "
           f"({summary.wall_seconds / 60:.1f} min), {summary.particles} particles at the end, "
-          f"coupling + rigid {share:.2%}, fluid inside blocks {summary.inside_blocks}")
+          f"coupling + rigid {share:.2%}, fluid inside blocks {summary.inside_blocks}, "
+          f"peak memory {peak / 2 ** 20:.0f} MB")
+    print(profile_table(rows))
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
     with open(OUT, "w") as fh:
         json.dump({"preset": args.preset, "wall_seconds": summary.wall_seconds,
-                   "coupling_share": share, "steps": summary.steps, "rows": rows}, fh, indent=1)
+                   "coupling_share": share, "steps": summary.steps, "peak_bytes": peak,
+                   "rows": rows, "kinds": kinds}, fh, indent=1)
 
 
 if __name__ == "__main__":

@@ -52,6 +52,9 @@ class StepReport:
     iterations: int
     particles: int
     blocks: dict = field(default_factory=dict)
+    #: wall seconds of this step: the fluid's stages (fluid.solver.STAGES,
+    #: summed over the substeps), "coupling" and "rigid"
+    seconds: dict = field(default_factory=dict)
 
 
 class Simulation:
@@ -98,20 +101,24 @@ class Simulation:
         """
         dt = self.scene.numerics.dt if dt is None else dt
         substeps = iterations = 0
+        seconds = {"coupling": 0.0, "rigid": 0.0}
         if self.solver is not None:
             started = time.perf_counter()
             if self.dynamic:
                 fluid.place_bodies(self.state, self.frames)
-            self.coupling_seconds += time.perf_counter() - started
+            seconds["coupling"] += time.perf_counter() - started
             info = self.solver.advance(self.state, dt, self.frames, stop=stop)
             dt = info.dt
             substeps = info.substeps
             iterations = sum(s.iterations for s in info.steps)
+            for s in info.steps:
+                for stage, value in s.seconds.items():
+                    seconds[stage] = seconds.get(stage, 0.0) + value
             self.last_force, self.last_torque = info.force, info.torque
             if self.plan.has("uplift"):
                 started = time.perf_counter()
                 self._add_uplift()
-                self.coupling_seconds += time.perf_counter() - started
+                seconds["coupling"] += time.perf_counter() - started
         if self.rigid is not None:
             started = time.perf_counter()
             for k in self.dynamic:
@@ -119,11 +126,13 @@ class Simulation:
                                         self.last_torque[k])
             self.rigid.step(dt)
             self._read_poses()
-            self.coupling_seconds += time.perf_counter() - started
+            seconds["rigid"] += time.perf_counter() - started
+        self.coupling_seconds += seconds["coupling"] + seconds["rigid"]
         self.time += dt
         self.steps += 1
         return StepReport(self.time, dt, substeps, iterations,
-                          0 if self.state is None else self.state.size, self.records())
+                          0 if self.state is None else self.state.size, self.records(),
+                          seconds)
 
     def _read_poses(self) -> None:
         """Block poses and velocities from the rigid world; dry faces from its contacts."""
