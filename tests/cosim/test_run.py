@@ -185,3 +185,19 @@ def test_dry_scene_runs_without_a_fluid_solver(tmp_path):
     assert summary.simulation.solver is None and summary.particles == 0
     assert summary.simulation.records()["b0"].position[2] == pytest.approx(0.25, abs=1e-3)
     assert cosim.open_run(summary.path).body("b0").time.size == 100
+
+
+def test_a_step_reports_its_wall_time_by_stage():
+    import time
+
+    from cosim.simulation import Simulation
+    from fluid.solver import STAGES
+    sim = Simulation(tank_with_block(0.5, 0.25, end_time=0.1))
+    sim.step()
+    started = time.perf_counter()
+    report = sim.step()
+    wall = time.perf_counter() - started
+    assert set(report.seconds) == {*STAGES, "coupling", "rigid"}
+    assert all(v >= 0 for v in report.seconds.values())
+    assert report.seconds["solve"] > 0 and report.seconds["rigid"] > 0
+    assert sum(report.seconds.values()) <= wall
