@@ -31,14 +31,20 @@ OUT = os.path.join(os.path.dirname(__file__), "results", "case4_paper.json")
 WINDOWS = (("start", 0.0, 0.8), ("after impact", 1.2, 2.2), ("end", 4.5, 5.5))
 
 
-def kind_counts(state) -> dict:
-    """Particles and neighbour-list entries of each kind."""
-    out = {}
-    rows = np.diff(state.neighbors.start) if state.neighbors is not None else None
+def kind_counts(sim) -> dict:
+    """Particles and neighbour-list entries of each kind, and whether the step
+    ended with its list dropped (the inflow, or removed particles, drop it).
+    A dropped list is counted on a copy, so the run itself is untouched."""
+    state = sim.state
+    dropped = state.neighbors is None
+    if dropped:
+        state = state.copy()
+        sim.solver.update_neighbors(state, reorder=False)
+    rows = np.diff(state.neighbors.start)
+    out = {"list_dropped": dropped}
     for kind in Kind:
         mine = state.kind == kind
-        out[kind.name] = {"particles": int(mine.sum()),
-                          "list_entries": int(rows[mine].sum()) if rows is not None else 0}
+        out[kind.name] = {"particles": int(mine.sum()), "list_entries": int(rows[mine].sum())}
     return out
 
 
@@ -75,7 +81,7 @@ def main() -> None:
                      "substeps": report.substeps, "cg_iterations": report.iterations,
                      "seconds": report.seconds})
         if sim.steps % 20 == 0:
-            kinds.append({"time": report.time, **kind_counts(sim.state)})
+            kinds.append({"time": report.time, **kind_counts(sim)})
             print(f"t = {report.time:5.2f} s  particles {report.particles:7d}  "
                   f"wall {time.perf_counter() - started:7.1f} s  substeps {report.substeps}  "
                   f"CG {report.iterations}", flush=True)
