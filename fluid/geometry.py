@@ -34,20 +34,26 @@ def fill_boxes(boxes, lattice: Lattice, holes=(), x_min: float = -math.inf) -> P
     inside a ``holes`` box ((lo, hi) pairs, m) or upstream of ``x_min`` (m).
     Particles come in the order their cells first appear."""
     l0 = lattice.spacing
-    cells: dict[tuple[int, int, int], np.ndarray] = {}
+    keys, velocities = [], []
     for box in boxes:
-        keys = np.floor(lattice.points(box.lo, box.hi) / l0).astype(np.int64)
+        cells = np.floor(lattice.points(box.lo, box.hi) / l0).astype(np.int64)
         velocity = np.array(box.velocity, dtype=np.float64)
         if lattice.dimension == 2:
             velocity[1] = 0.0
-        for key in map(tuple, keys):
-            cells[key] = velocity
-    if not cells:
+        keys.append(cells)
+        velocities.append(np.tile(velocity, (cells.shape[0], 1)))
+    keys = np.concatenate(keys) if keys else np.zeros((0, 3), dtype=np.int64)
+    if not keys.size:
         return make_state(np.zeros((0, 3)), np.zeros(0, dtype=np.int8))
-    pos = (np.array(list(cells.keys())) + 0.5) * l0
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    last = np.zeros(first.size, dtype=np.int64)
+    np.maximum.at(last, inverse, np.arange(keys.shape[0]))
+    order = np.argsort(first, kind="stable")  # cells in the order they first appear
+    pos = (keys[first[order]] + 0.5) * l0
     if lattice.dimension == 2:
         pos[:, 1] = 0.0
-    vel = np.array(list(cells.values()))
+    vel = np.concatenate(velocities)[last[order]]  # the last box over a cell sets it
     keep = pos[:, 0] >= x_min
     axes = list(lattice.axes)
     for lo, hi in holes:

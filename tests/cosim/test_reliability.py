@@ -265,7 +265,8 @@ def test_a_real_full_disk_leaves_every_frame_readable(tmp_path, capsys):
     disk = tmp_path / "small"
     with _mounted_tmpfs(disk, "size=2m") as mounted:
         if not mounted:
-            pytest.skip("mounting a tmpfs needs root")
+            pytest.skip("mounting a small tmpfs needs root (CI runs as root); the "
+                        "injected-ENOSPC test above covers this path for every user")
         scene = cosim.override(tank_with_block(0.5, 0.25, end_time=2.0),
                                ["output.every=0.01", "output.checkpoint_every=0.1"])
         out = str(disk / "full.h5")
