@@ -86,9 +86,11 @@ class Row:
 # ------------------------------------------------------------------- problems
 def _dam_break(resolution=20, courant=0.2, **settings) -> dict:
     out = run_dam_break(resolution, courant=courant, step_courant=courant, **settings)
-    return {"error": float(out["mm_error"].max()), "particles": out["particles"],
+    return {"error": float(out["mm_offset_error"].max()), "particles": out["particles"],
             "seconds": out["seconds"], "simulated": out["simulated"],
-            "extra": {"vs K&O": float(out["ko_error"].max())}}
+            "extra": {"speed": float(out["speed_error"]),
+                      "vs K&O MPS": float(out["ko_mps_error"].max()),
+                      "vs M&M unshifted": float(out["mm_error"].max())}}
 
 
 def _still_water(spacing=0.05, dt=0.002, **settings) -> dict:

@@ -2,8 +2,10 @@
 
 A water column a wide and 2a high collapses in a tank 5a long. The surge front
 Z = x/a against T = t·√(2g/a) and the residual column height H = h/(2a)
-against τ = t·√(g/a) are compared with the experiment and with Koshizuka &
-Oka's MPS result (docs/cases.md); the problem itself is :mod:`fluid.validation`.
+against τ = t·√(g/a) are compared with Martin & Moyce's experiment (the
+simulation read ΔT = 0.25 earlier: the experiment's gate takes time to clear),
+its late front speed, and Koshizuka & Oka's MPS computation (docs/cases.md);
+the problem itself is :mod:`fluid.validation`.
 
     python examples/dam_break.py [--quick] [--resolution N] [--source mixed|standard]
 """
@@ -14,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from fluid.validation import KO_FRONT, MM_FRONT, run_dam_break
+from fluid.validation import KO_MPS, MM_FRONT, RELEASE_OFFSET, run_dam_break
 
 
 def main() -> None:
@@ -27,16 +29,20 @@ def main() -> None:
     out = run_dam_break(resolution, pressure_source=args.source)
     print(f"2D dam break, a/l0 = {resolution}: {out['particles']} particles "
           f"({out['fluid']} fluid), {out['steps']} steps in {out['seconds']:.1f} s")
-    print("front  T     Z(MPS)  Z(K&O)  Z(M&M)")
+    print(f"front  T     Z(here)  Z(here, T−{RELEASE_OFFSET})  Z(M&M)  Z(K&O MPS)")
     for T_ref, Z_ref in MM_FRONT:
-        ko = np.interp(T_ref, KO_FRONT[:, 0], KO_FRONT[:, 1])
-        print(f"      {T_ref:4.2f}  {np.interp(T_ref, out['T'], out['Z']):6.3f}  {ko:6.3f}  "
-              f"{Z_ref:6.3f}")
+        ko = np.interp(T_ref, KO_MPS[:, 0], KO_MPS[:, 1])
+        print(f"      {T_ref:4.2f}  {np.interp(T_ref, out['T'], out['Z']):7.3f}  "
+              f"{np.interp(T_ref - RELEASE_OFFSET, out['T'], out['Z']):17.3f}  {Z_ref:6.3f}  "
+              f"{ko:10.3f}")
     print("column tau   H(MPS)  H(M&M)")
     for tau_ref, H_ref in out["height_points"]:
         print(f"      {tau_ref:4.2f}  {np.interp(tau_ref, out['tau'], out['H']):6.3f}  {H_ref:6.3f}")
-    print(f"max error: front vs K&O {out['ko_error'].max():.1%}, vs M&M (T ≥ 1) "
-          f"{out['mm_error'].max():.1%}, column height {out['height_error'].max():.1%}")
+    print(f"front vs M&M at T − {RELEASE_OFFSET} (T ≥ 1): {out['mm_offset_error'].max():.1%} "
+          f"(criterion 5 %); late front speed {out['speed_error']:+.1%} (5 %); "
+          f"vs K&O's MPS computation {out['ko_mps_error'].max():.1%} (5 % at a/l0 = 40)")
+    print(f"unshifted (reported): vs M&M {out['mm_error'].max():.1%}, vs K&O's experiment "
+          f"{out['ko_experiment_error'].max():.1%}; column height {out['height_error'].max():.1%}")
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Cell-linked neighbour search (O(N), Numba, parallel) and a Verlet list.
 
-Particles are binned into cubic cells of the list radius, counting-sorted by
+Particles are binned into cubic cells of half the list radius, counting-sorted by
 cell (so that neighbours lie close in memory), and each particle that needs
 neighbours gets a CSR row of all particles within the list radius
 ``r_list = r_e,max + skin``. Kernels compute actual distances and skip pairs
@@ -8,8 +8,12 @@ beyond their own r_e, so one list serves every operator until some particle has
 moved half the skin.
 
 Rows are built only where they are used: DUMMY particles never need their own
-neighbours, and WALL/BODY particles need them only when fluid is nearby (a
-boundary particle with no fluid within reach is left out of the pressure solve).
+neighbours, and WALL/BODY particles need them only when FLUID or INFLOW lies in
+their cell of edge r_list or one of its 26 neighbours. That test is made on
+cells of the list radius, not on the finer scan cells, because a row decides a
+boundary particle's role in the PPE (:func:`fluid.kernels.classify`: without
+one it imposes p = 0, with one and no fluid within r_e it is left out): the
+physics must not depend on how the search is binned.
 """
 
 from __future__ import annotations
@@ -27,27 +31,37 @@ DUMMY = np.int8(Kind.DUMMY)
 BODY = np.int8(Kind.BODY)
 INFLOW = np.int8(Kind.INFLOW)
 
+#: cells per list radius of the binning: a particle scans (2·2 + 1)³ cells of
+#: r/2, a volume of 15.6 r³ instead of the 27 r³ of cells of edge r
+CELLS_PER_RADIUS = 2
+
 
 @dataclass
 class CellGrid:
-    """Particles binned into cubic cells.
+    """Particles binned into cubic cells of half the list radius.
 
     Attributes:
         origin: lower corner of the grid (m), shape (3,).
-        size: cell edge (m).
+        radius: the list radius (m) the grid serves.
+        size: cell edge (m), ``radius / CELLS_PER_RADIUS``.
         dims: cells per axis, shape (3,), int64.
         cell_start: CSR offsets of particles per cell, shape (C + 1,); the
             particles of cell c are ``order[cell_start[c]:cell_start[c + 1]]``.
         order: particle indices sorted by cell, shape (N,).
-        fluid_count: FLUID and INFLOW particles per cell, shape (C,).
+        coarse_dims: cells of edge ``radius`` per axis, shape (3,), int64.
+        fluid_near: (C_coarse,) bool, whether a FLUID or INFLOW particle lies
+            in the coarse cell or one of its 26 neighbours: the boundary
+            particles of such a cell get their own neighbour row.
     """
 
     origin: np.ndarray
+    radius: float
     size: float
     dims: np.ndarray
     cell_start: np.ndarray
     order: np.ndarray
-    fluid_count: np.ndarray
+    coarse_dims: np.ndarray
+    fluid_near: np.ndarray
 
 
 @dataclass
@@ -78,15 +92,12 @@ def _cell_coords(position, origin, size, dims):
 
 
 @njit(cache=True)
-def _counting_sort(cell, n_cells, kind):
-    """Stable counting sort of particles by cell; also counts fluid per cell."""
+def _counting_sort(cell, n_cells):
+    """Stable counting sort of particles by cell: (cell_start, order)."""
     n = cell.shape[0]
     count = np.zeros(n_cells + 1, dtype=np.int64)
-    fluid = np.zeros(n_cells, dtype=np.int32)
     for i in range(n):
         count[cell[i] + 1] += 1
-        if kind[i] == FLUID or kind[i] == INFLOW:
-            fluid[cell[i]] += 1
     for c in range(n_cells):
         count[c + 1] += count[c]
     fill = count[:-1].copy()
@@ -95,46 +106,80 @@ def _counting_sort(cell, n_cells, kind):
         c = cell[i]
         order[fill[c]] = i
         fill[c] += 1
-    return count, order, fluid
+    return count, order
 
 
-def bin_particles(position: np.ndarray, kind: np.ndarray, cell_size: float) -> CellGrid:
-    """Bin particles (N, 3) into cells of edge ``cell_size`` (m)."""
-    lo = position.min(axis=0) - 1e-9
-    hi = position.max(axis=0) + 1e-9
-    dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
-    cell = _cell_coords(position, lo, cell_size, dims)
-    n_cells = int(np.prod(dims))
-    cell_start, order, fluid = _counting_sort(cell, n_cells, kind)
-    return CellGrid(lo, cell_size, dims, cell_start, order, fluid)
+@njit(cache=True)
+def _fluid_near(cell, kind, dims):
+    """Whether each cell or one of its 26 neighbours holds FLUID or INFLOW."""
+    n_cells = dims[0] * dims[1] * dims[2]
+    wet = np.zeros(n_cells, dtype=np.bool_)
+    for i in range(cell.shape[0]):
+        if kind[i] == FLUID or kind[i] == INFLOW:
+            wet[cell[i]] = True
+    near = np.zeros(n_cells, dtype=np.bool_)
+    for cx in range(dims[0]):
+        for cy in range(dims[1]):
+            for cz in range(dims[2]):
+                if not wet[(cx * dims[1] + cy) * dims[2] + cz]:
+                    continue
+                for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+                    for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+                        for az in range(max(cz - 1, 0), min(cz + 2, dims[2])):
+                            near[(ax * dims[1] + ay) * dims[2] + az] = True
+    return near
+
+
+@njit(cache=True)
+def _bounds(position):
+    """(lower, upper) corner of the particles' bounding box, each (3,)."""
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i in range(position.shape[0]):
+        for a in range(3):
+            lo[a] = min(lo[a], position[i, a])
+            hi[a] = max(hi[a], position[i, a])
+    return lo, hi
+
+
+def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float) -> CellGrid:
+    """Bin particles (N, 3) for a neighbour list of ``radius`` (m)."""
+    lo, hi = _bounds(position)
+    lo -= 1e-9
+    hi += 1e-9
+    size = radius / CELLS_PER_RADIUS
+    dims = np.maximum(np.ceil((hi - lo) / size).astype(np.int64), 1)
+    cell_start, order = _counting_sort(_cell_coords(position, lo, size, dims), int(np.prod(dims)))
+    coarse_dims = np.maximum(np.ceil((hi - lo) / radius).astype(np.int64), 1)
+    near = _fluid_near(_cell_coords(position, lo, radius, coarse_dims), kind, coarse_dims)
+    return CellGrid(lo, radius, size, dims, cell_start, order, coarse_dims, near)
 
 
 @njit(cache=True, inline="always")
-def _needs_row(i, kind, cx, cy, cz, dims, fluid_count):
+def _needs_row(i, kind, position, origin, radius, coarse_dims, fluid_near):
     """Whether particle i needs its own neighbours (see module docstring)."""
     k = kind[i]
     if k == DUMMY or k == INFLOW:
         return False
     if k == FLUID:
         return True
-    for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
-        for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
-            for az in range(max(cz - 1, 0), min(cz + 2, dims[2])):
-                if fluid_count[(ax * dims[1] + ay) * dims[2] + az] > 0:
-                    return True
-    return False
+    cx = min(max(int((position[i, 0] - origin[0]) / radius), 0), coarse_dims[0] - 1)
+    cy = min(max(int((position[i, 1] - origin[1]) / radius), 0), coarse_dims[1] - 1)
+    cz = min(max(int((position[i, 2] - origin[2]) / radius), 0), coarse_dims[2] - 1)
+    return fluid_near[(cx * coarse_dims[1] + cy) * coarse_dims[2] + cz]
 
 
 @njit(cache=True, parallel=True)
-def _scan_cells(position, kind, origin, size, dims, cell_start, order, fluid_count,
-                radius2, start, index, fill):
+def _scan_cells(position, kind, origin, size, dims, cell_start, order, radius,
+                coarse_dims, fluid_near, reach, start, index, fill):
     """Count (fill=False) or write (fill=True) the neighbours of every particle."""
     n = position.shape[0]
+    radius2 = radius * radius
     for i in prange(n):
         cx = min(max(int((position[i, 0] - origin[0]) / size), 0), dims[0] - 1)
         cy = min(max(int((position[i, 1] - origin[1]) / size), 0), dims[1] - 1)
         cz = min(max(int((position[i, 2] - origin[2]) / size), 0), dims[2] - 1)
-        if not _needs_row(i, kind, cx, cy, cz, dims, fluid_count):
+        if not _needs_row(i, kind, position, origin, radius, coarse_dims, fluid_near):
             if not fill:
                 start[i + 1] = 0
             continue
@@ -142,11 +187,11 @@ def _scan_cells(position, kind, origin, size, dims, cell_start, order, fluid_cou
         yi = position[i, 1]
         zi = position[i, 2]
         m = start[i] if fill else 0
-        for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
-            for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+        for ax in range(max(cx - reach, 0), min(cx + reach + 1, dims[0])):
+            for ay in range(max(cy - reach, 0), min(cy + reach + 1, dims[1])):
                 base = (ax * dims[1] + ay) * dims[2]
-                c0 = base + max(cz - 1, 0)
-                c1 = base + min(cz + 2, dims[2])
+                c0 = base + max(cz - reach, 0)
+                c1 = base + min(cz + reach + 1, dims[2])
                 for s in range(cell_start[c0], cell_start[c1]):
                     j = order[s]
                     if j == i:
@@ -170,16 +215,16 @@ def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
         position: (N, 3) positions (m).
         kind: (N,) int8 :class:`fluid.Kind` values.
         radius: list radius (m).
-        grid: a binning of these positions with cell size ≥ radius; made here
-            when not given.
+        grid: a binning of these positions for this radius
+            (:func:`bin_particles`); made here when not given.
     """
-    if grid is None or grid.size < radius:
+    if grid is None or grid.radius != radius:
         grid = bin_particles(position, kind, radius)
     n = position.shape[0]
     start = np.zeros(n + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int32)
     args = (position, kind, grid.origin, grid.size, grid.dims, grid.cell_start, grid.order,
-            grid.fluid_count, radius * radius)
+            radius, grid.coarse_dims, grid.fluid_near, CELLS_PER_RADIUS)
     _scan_cells(*args, start, dummy, False)
     np.cumsum(start, out=start)
     index = np.empty(start[-1], dtype=np.int32)

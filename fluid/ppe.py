@@ -21,6 +21,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.sparse
+import scipy.sparse.linalg
 from numba import njit, prange
 
 from .operators import offset, weight
@@ -190,3 +192,260 @@ def pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter):
         rz = rz_new
         it += 1
     return it, math.sqrt(rr) / bnorm
+
+
+# --------------------------------------------------------------------- deflation
+@njit(cache=True)
+def _number_cells(position, particle, origin, cell, dims):
+    """Subdomain of each row: its cell of the grid ``dims`` (edge ``cell``, m),
+    numbered in order of first appearance."""
+    number = np.full(dims[0] * dims[1] * dims[2], -1, dtype=np.int32)
+    agg = np.empty(particle.shape[0], dtype=np.int32)
+    count = 0
+    for q in range(particle.shape[0]):
+        i = particle[q]
+        cx = min(int((position[i, 0] - origin[0]) / cell), dims[0] - 1)
+        cy = min(int((position[i, 1] - origin[1]) / cell), dims[1] - 1)
+        cz = min(int((position[i, 2] - origin[2]) / cell), dims[2] - 1)
+        c = (cx * dims[1] + cy) * dims[2] + cz
+        if number[c] < 0:
+            number[c] = count
+            count += 1
+        agg[q] = number[c]
+    return agg
+
+
+def aggregate_rows(position: np.ndarray, particle: np.ndarray, cell: float) -> np.ndarray:
+    """Group the PPE rows into subdomains: the cubic cells of edge ``cell`` (m).
+
+    Args:
+        position: (N, 3) particle positions (m).
+        particle: (M,) particle index of each row.
+
+    Returns:
+        (M,) int32 subdomain of each row, numbered 0..k−1 with no empty one.
+    """
+    if particle.size == 0:
+        return np.zeros(0, dtype=np.int32)
+    rows = position[particle]
+    origin, top = rows.min(axis=0), rows.max(axis=0)
+    if not (np.isfinite(origin).all() and np.isfinite(top).all()):
+        # one subdomain: the solve goes on and the domain check names the particle
+        return np.zeros(particle.size, dtype=np.int32)
+    dims = np.floor((top - origin) / cell).astype(np.int64) + 1
+    return _number_cells(position, particle, origin, cell, dims)
+
+
+@njit(cache=True, parallel=True)
+def _coarse_rows(indptr, cols, vals, agg, w_cols, w_vals, w_len):
+    """W = A Z, padded to A's pattern: row q holds, in its first ``w_len[q]``
+    slots of A's row, the sum of A_qj over each subdomain c it touches."""
+    for q in prange(indptr.shape[0] - 1):
+        base = indptr[q]
+        m = 0
+        for k in range(indptr[q], indptr[q + 1]):
+            c = agg[cols[k]]
+            s = 0
+            while s < m and w_cols[base + s] != c:
+                s += 1
+            if s == m:
+                w_cols[base + m] = c
+                w_vals[base + m] = 0.0
+                m += 1
+            w_vals[base + s] += vals[k]
+        w_len[q] = m
+
+
+@njit(cache=True)
+def _transpose(indptr, w_cols, w_vals, w_len, k):
+    """Wᵀ in CSR (k rows) from the padded W."""
+    m = indptr.shape[0] - 1
+    t_ptr = np.zeros(k + 1, dtype=np.int64)
+    for q in range(m):
+        for s in range(indptr[q], indptr[q] + w_len[q]):
+            t_ptr[w_cols[s] + 1] += 1
+    for c in range(k):
+        t_ptr[c + 1] += t_ptr[c]
+    fill = t_ptr[:-1].copy()
+    t_cols = np.empty(t_ptr[-1], dtype=np.int32)
+    t_vals = np.empty(t_ptr[-1])
+    for q in range(m):
+        for s in range(indptr[q], indptr[q] + w_len[q]):
+            c = w_cols[s]
+            t_cols[fill[c]] = q
+            t_vals[fill[c]] = w_vals[s]
+            fill[c] += 1
+    return t_ptr, t_cols, t_vals
+
+
+@njit(cache=True)
+def _coarse_matrix(t_ptr, t_cols, t_vals, agg, k):
+    """E = Zᵀ A Z = Wᵀ Z as COO triplets (duplicates summed per row)."""
+    rows = np.empty(t_cols.shape[0], dtype=np.int32)
+    cols = np.empty(t_cols.shape[0], dtype=np.int32)
+    vals = np.empty(t_cols.shape[0])
+    n = 0
+    for c in range(k):
+        first = n
+        for s in range(t_ptr[c], t_ptr[c + 1]):
+            d = agg[t_cols[s]]
+            e = first
+            while e < n and cols[e] != d:
+                e += 1
+            if e == n:
+                rows[n] = c
+                cols[n] = d
+                vals[n] = 0.0
+                n += 1
+            vals[e] += t_vals[s]
+    return rows[:n], cols[:n], vals[:n]
+
+
+@njit(cache=True)
+def _coarse_solve(l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c, g, y):
+    """E⁻¹ g from SuperLU's factors Pr E Pc = L U (CSC; L unit lower)."""
+    k = g.shape[0]
+    for i in range(k):
+        y[perm_r[i]] = g[i]
+    for j in range(k):
+        yj = y[j]
+        for s in range(l_ptr[j], l_ptr[j + 1]):
+            i = l_idx[s]
+            if i > j:
+                y[i] -= l_val[s] * yj
+    for j in range(k - 1, -1, -1):
+        diag = 0.0
+        for s in range(u_ptr[j], u_ptr[j + 1]):
+            if u_idx[s] == j:
+                diag = u_val[s]
+        y[j] /= diag
+        yj = y[j]
+        for s in range(u_ptr[j], u_ptr[j + 1]):
+            i = u_idx[s]
+            if i < j:
+                y[i] -= u_val[s] * yj
+    out = np.empty(k)
+    for i in range(k):
+        out[i] = y[perm_c[i]]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _csr_apply(indptr, cols, vals, x, y):
+    """y = A x for a CSR matrix of any shape."""
+    for q in prange(indptr.shape[0] - 1):
+        acc = 0.0
+        for k in range(indptr[q], indptr[q + 1]):
+            acc += vals[k] * x[cols[k]]
+        y[q] = acc
+
+
+@njit(cache=True)
+def _restrict(agg, r, k):
+    """Zᵀ r: the (k,) sums of r over each subdomain."""
+    g = np.zeros(k)
+    for q in range(r.shape[0]):
+        g[agg[q]] += r[q]
+    return g
+
+
+@njit(cache=True, parallel=True)
+def _prolong_add(x, e, agg, scale):
+    """x += scale · Z e."""
+    for q in prange(x.shape[0]):
+        x[q] += scale * e[agg[q]]
+
+
+@njit(cache=True, parallel=True)
+def _deflated_direction(p, z, beta, e, agg):
+    """p = β p + z − Z e."""
+    for q in prange(p.shape[0]):
+        p[q] = beta * p[q] + z[q] - e[agg[q]]
+
+
+class Deflation:
+    """The coarse space of deflated CG: one constant per subdomain.
+
+    With Z the (M, k) indicator of the subdomains, E = Zᵀ A Z (k, k) is
+    factorised once per system (SuperLU); the solve then removes the k
+    smoothest error components exactly every iteration, so that CG only sees
+    what varies inside a subdomain. With subdomains of a fixed size in l0 the
+    iterations no longer grow with refinement (docs/fluid.md).
+
+    Args:
+        indptr, cols, vals: A in CSR (M rows).
+        agg: (M,) int32 subdomain of each row (:func:`aggregate_rows`).
+    """
+
+    def __init__(self, indptr, cols, vals, agg):
+        m = indptr.shape[0] - 1
+        self.agg = agg
+        self.k = int(agg.max()) + 1 if m else 0
+        w_cols = np.empty_like(cols)
+        w_vals = np.empty_like(vals)
+        w_len = np.empty(m, dtype=np.int64)
+        _coarse_rows(indptr, cols, vals, agg, w_cols, w_vals, w_len)
+        #: Wᵀ = (A Z)ᵀ in CSR: Zᵀ A z in one pass over z
+        self.wt = _transpose(indptr, w_cols, w_vals, w_len, self.k)
+        rows, ccols, cvals = _coarse_matrix(*self.wt, agg, self.k)
+        coarse = scipy.sparse.csc_matrix((cvals, (rows, ccols)), shape=(self.k, self.k))
+        # E is symmetric positive definite: no pivoting, a symmetric ordering
+        lu = scipy.sparse.linalg.splu(coarse, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                      options={"SymmetricMode": True})
+        low, up = lu.L.tocsc(), lu.U.tocsc()
+        #: the factors for :func:`_coarse_solve`
+        self.factors = (low.indptr, low.indices, low.data, up.indptr, up.indices, up.data,
+                        lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
+
+    def solve(self, g: np.ndarray) -> np.ndarray:
+        """E⁻¹ g, shape (k,)."""
+        return _coarse_solve(*self.factors, g, np.empty(self.k))
+
+
+@njit(cache=True)
+def _deflated_pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter, agg, k, t_ptr, t_cols,
+                  t_vals, l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c):
+    n = b.shape[0]
+    bnorm = math.sqrt(np.dot(b, b))
+    if n == 0 or bnorm == 0.0:
+        x[:] = 0.0
+        return 0, 0.0
+    factors = (l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c)
+    y = np.empty(k)
+    g = np.empty(k)
+    q = np.empty(n)
+    _spmv_dot(indptr, cols, vals, x, q)
+    _prolong_add(x, _coarse_solve(*factors, _restrict(agg, b - q, k), y), agg, 1.0)
+    _spmv_dot(indptr, cols, vals, x, q)
+    r = b - q
+    z = inv_diag * r
+    p = z.copy()
+    _csr_apply(t_ptr, t_cols, t_vals, z, g)
+    _prolong_add(p, _coarse_solve(*factors, g, y), agg, -1.0)
+    rz = np.dot(r, z)
+    rr = np.dot(r, r)
+    it = 0
+    while math.sqrt(rr) > tol * bnorm and it < max_iter:
+        alpha = rz / _spmv_dot(indptr, cols, vals, p, q)
+        rz_new, rr = _update(x, r, z, p, q, alpha, inv_diag)
+        _csr_apply(t_ptr, t_cols, t_vals, z, g)
+        _deflated_direction(p, z, rz_new / rz, _coarse_solve(*factors, g, y), agg)
+        rz = rz_new
+        it += 1
+    return it, math.sqrt(rr) / bnorm
+
+
+def deflated_pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter, deflation: Deflation):
+    """Deflated Jacobi-PCG (Saad, Yeung, Erhel & Guyomarc'h 2000), in place on
+    the warm start x; the same arguments and stopping rule as :func:`pcg`.
+
+    The start is corrected so that its residual has no component in the
+    coarse space; every search direction is then kept A-orthogonal to it, and
+    r stays the true residual b − A x.
+
+    Returns:
+        (iterations, relative residual ‖r‖₂/‖b‖₂).
+    """
+    d = deflation
+    return _deflated_pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter, d.agg, d.k,
+                         *d.wt, *d.factors)

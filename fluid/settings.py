@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from .lattice import Lattice
 
 PRESSURE_SOURCES = ("standard", "mixed")
-PRECONDITIONERS = ("jacobi", "none")
+PRECONDITIONERS = ("deflation", "jacobi", "none")
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,10 @@ class Settings:
         compressibility: κ on the PPE diagonal (1/Pa); water: 0.45e-9.
         solver_tolerance: PCG stops at ‖r‖₂ ≤ tol·‖b‖₂.
         max_iterations: PCG iteration cap per solve.
-        preconditioner: ``"jacobi"`` or ``"none"``.
+        preconditioner: ``"deflation"`` (Jacobi-PCG deflated by one constant
+            per cubic subdomain of ``deflation_cell``: iterations that do not
+            grow with refinement), ``"jacobi"`` or ``"none"`` (plain CG).
+        deflation_cell: edge of the deflation subdomains, in l0.
         clamp_negative_pressure: set p < 0 to 0 after each solve.
         collision: apply the short-range collision model.
         collision_distance: pairs closer than this (in l0) collide.
@@ -76,7 +79,8 @@ class Settings:
     compressibility: float = 0.45e-9
     solver_tolerance: float = 1e-6
     max_iterations: int = 2000
-    preconditioner: str = "jacobi"
+    preconditioner: str = "deflation"
+    deflation_cell: float = 6.0
     clamp_negative_pressure: bool = True
     collision: bool = True
     collision_distance: float = 0.85
@@ -173,6 +177,7 @@ def _validate(s: Settings) -> None:
              "must be a positive integer", s.max_iterations)
     _require(s.preconditioner in PRECONDITIONERS, "preconditioner",
              f"must be one of {PRECONDITIONERS}", s.preconditioner)
+    _finite_positive(s, "deflation_cell")
     _require(s.collision_distance < 1.0, "collision_distance", "must be below 1 (in l0)",
              s.collision_distance)
     _require(0.0 <= s.restitution <= 1.0, "restitution", "must lie in [0, 1]", s.restitution)

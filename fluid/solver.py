@@ -45,7 +45,7 @@ from .kinds import ALL_KINDS, PRESSURE_KINDS, Kind
 from .neighbors import bin_particles, max_displacement, neighbor_list
 from .operators import (divergence, gradient, laplacian, lattice_constants, local_minimum,
                         number_density)
-from .ppe import assemble, pcg
+from .ppe import Deflation, aggregate_rows, assemble, deflated_pcg, pcg
 from .settings import Settings
 from .state import ParticleState, SimulationError
 
@@ -385,9 +385,14 @@ class Solver:
         s = self.settings
         x = np.ascontiguousarray(state.pressure[system.unknowns])
         diag = system.diagonal
-        inv = 1.0 / diag if s.preconditioner == "jacobi" else np.ones_like(diag)
-        it, res = pcg(system.indptr, system.cols, system.vals, system.source, inv, x,
-                      s.solver_tolerance, s.max_iterations)
+        inv = np.ones_like(diag) if s.preconditioner == "none" else 1.0 / diag
+        matrix = (system.indptr, system.cols, system.vals)
+        if s.preconditioner == "deflation":
+            agg = aggregate_rows(state.position, system.unknowns, s.deflation_cell * s.spacing)
+            it, res = deflated_pcg(*matrix, system.source, inv, x, s.solver_tolerance,
+                                   s.max_iterations, Deflation(*matrix, agg))
+        else:
+            it, res = pcg(*matrix, system.source, inv, x, s.solver_tolerance, s.max_iterations)
         info.iterations, info.residual = int(it), float(res)
         info.converged = res <= s.solver_tolerance
         p = system.known

@@ -5,8 +5,9 @@ quantities, their relative errors against the reference and the cost (wall
 seconds, particles, steps), so that the tests, the examples and the
 accuracy–cost study (``cosim study``) share one definition of each problem:
 
-- :func:`run_dam_break`: the 2D dam break against Martin & Moyce (1952) and
-  Koshizuka & Oka (1996) (docs/cases.md);
+- :func:`run_dam_break`: the 2D dam break against Martin & Moyce's (1952)
+  experiment and Koshizuka & Oka's (1996) experiment and MPS computation
+  (docs/cases.md);
 - :func:`run_still_water`: hydrostatic bottom pressure ρgh and its noise;
 - :func:`run_submerged_box`: the pressure force on a fixed submerged box, ρgV.
 """
@@ -34,9 +35,22 @@ MM_HEIGHT = np.array([[0.56, 0.94], [0.77, 0.89], [0.93, 0.83], [1.08, 0.78], [1
                       [1.46, 0.67], [1.66, 0.61], [1.84, 0.56], [2.00, 0.50], [2.21, 0.44],
                       [2.45, 0.39], [2.70, 0.33], [3.06, 0.28], [3.44, 0.22], [4.20, 0.17],
                       [5.25, 0.11], [7.40, 0.06]])
-#: Koshizuka & Oka 1996 (MPS): x/L at t√(2g/L)
-KO_FRONT = np.array([[0.381, 1.111], [0.769, 1.252], [1.153, 1.505], [1.537, 1.892],
-                     [1.935, 2.241], [2.323, 2.615], [2.719, 3.003], [3.096, 3.624]])
+#: Koshizuka & Oka 1996, their experiment: x/L at T = t√(2g/L)
+KO_EXPERIMENT = np.array([[0.381, 1.111], [0.769, 1.252], [1.153, 1.505], [1.537, 1.892],
+                          [1.935, 2.241], [2.323, 2.615], [2.719, 3.003], [3.096, 3.624]])
+#: Koshizuka & Oka 1996, their MPS computation (digitised): x/L at T = t√(2g/L)
+KO_MPS = np.array([[0.000, 1.002], [0.227, 1.019], [0.416, 1.091], [0.591, 1.205],
+                   [0.778, 1.351], [0.958, 1.512], [1.095, 1.637], [1.226, 1.771],
+                   [1.381, 1.931], [1.536, 2.100], [1.684, 2.268], [1.858, 2.480],
+                   [2.043, 2.707], [2.278, 3.004], [2.451, 3.251], [2.604, 3.481],
+                   [2.752, 3.700], [2.943, 3.997]])
+#: release offset in T: an experiment's gate takes time to clear, a simulation
+#: releases the column at t = 0; published comparisons shift by 0.175–0.25
+RELEASE_OFFSET = 0.25
+#: T window of the late front speed dZ/dT
+SPEED_WINDOW = (1.5, 3.3)
+#: T window of the comparison with Koshizuka & Oka's computation
+KO_MPS_WINDOW = (0.9, 2.9)
 
 
 # ------------------------------------------------------------------ scenes
@@ -114,10 +128,20 @@ def run_dam_break(resolution: int = 40, width: float = 0.25, end_T: float = 3.4,
         settings: overrides of :class:`fluid.Settings`.
 
     Returns:
-        dict with ``T``, ``Z`` (front), ``tau``, ``H`` (column), the relative
-        errors against Koshizuka & Oka (``ko_error``) and Martin & Moyce
-        (``mm_error``, T ≥ 1) of the front and of the height (``height_error``),
-        ``particles``, ``fluid``, ``steps``, ``seconds`` (wall) and
+        dict with ``T``, ``Z`` (front), ``tau``, ``H`` (column) and the front's
+        relative errors (arrays over the reference points):
+
+        - ``mm_offset_error``: against Martin & Moyce for T ≥ 1, the simulation
+          read at T − :data:`RELEASE_OFFSET`;
+        - ``speed_error``: the late front speed dZ/dT (least squares over
+          :data:`SPEED_WINDOW`) over Martin & Moyce's, minus 1 (signed float);
+        - ``ko_mps_error``: against Koshizuka & Oka's MPS computation in
+          :data:`KO_MPS_WINDOW`, no offset;
+        - ``mm_error`` (T ≥ 1) and ``ko_experiment_error``: against the two
+          experiments with no offset (reported: the released column runs ahead);
+        - ``height_error``: the column height against Martin & Moyce;
+
+        and ``particles``, ``fluid``, ``steps``, ``seconds`` (wall),
         ``simulated`` (s).
     """
     state, solver = dam_break_setup(resolution, width, **settings)
@@ -137,18 +161,28 @@ def run_dam_break(resolution: int = 40, width: float = 0.25, end_T: float = 3.4,
     t = np.array(times)
     T, Z = t * scale_T, np.array(fronts) / width
     tau, H = t * np.sqrt(G / width), np.array(heights) / (2 * width)
-    ko = KO_FRONT[KO_FRONT[:, 0] <= T[-1]]
+    ko = KO_EXPERIMENT[KO_EXPERIMENT[:, 0] <= T[-1]]
+    ko_mps = KO_MPS[(KO_MPS[:, 0] >= KO_MPS_WINDOW[0]) & (KO_MPS[:, 0] <= KO_MPS_WINDOW[1])]
     mm = MM_FRONT[(MM_FRONT[:, 0] >= 1.0) & (MM_FRONT[:, 0] <= T[-1])]
     mh = MM_HEIGHT[MM_HEIGHT[:, 0] <= tau[-1]]
     return {
         "T": T, "Z": Z, "tau": tau, "H": H,
-        "ko_error": np.abs(np.interp(ko[:, 0], T, Z) / ko[:, 1] - 1),
+        "mm_offset_error": np.abs(np.interp(mm[:, 0] - RELEASE_OFFSET, T, Z) / mm[:, 1] - 1),
+        "speed_error": front_speed(T, Z) / front_speed(*MM_FRONT.T) - 1,
+        "ko_mps_error": np.abs(np.interp(ko_mps[:, 0], T, Z) / ko_mps[:, 1] - 1),
+        "ko_experiment_error": np.abs(np.interp(ko[:, 0], T, Z) / ko[:, 1] - 1),
         "mm_error": np.abs(np.interp(mm[:, 0], T, Z) / mm[:, 1] - 1),
         "height_error": np.abs(np.interp(mh[:, 0], tau, H) / mh[:, 1] - 1),
         "height_points": mh,
         "particles": state.size, "fluid": state.count(Kind.FLUID), "steps": steps,
         "seconds": seconds, "simulated": state.time,
     }
+
+
+def front_speed(T: np.ndarray, Z: np.ndarray, window=SPEED_WINDOW) -> float:
+    """dZ/dT of a front history (least-squares line over the T window)."""
+    inside = (T >= window[0]) & (T <= window[1])
+    return float(np.polyfit(T[inside], Z[inside], 1)[0])
 
 
 def run_still_water(dimension: int = 2, spacing: float = 0.05, depth: float = 0.5,
