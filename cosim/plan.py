@@ -81,6 +81,11 @@ def make_plan(scene: Scene) -> Plan:
         Stage("viscosity", wet and scene.fluid.viscosity > 0,
               f"μ = {scene.fluid.viscosity} Pa·s" if scene.fluid.viscosity > 0
               else "viscosity is 0: no viscous term"),
+        Stage("dormancy", wet and scene.settings.dormancy,
+              (f"still water farther than {scene.settings.dormancy_margin * scene.settings.spacing:g}"
+               f" m from fluid faster than {scene.settings.dormancy_speed:g} m/s or the inflow "
+               f"sleeps from t = {scene.settings.dormancy_after:g} s until that comes near")
+              if scene.settings.dormancy else "numerics.dormancy = false: all water is simulated"),
         Stage("inflow", scene.inflow is not None,
               (f"x = {scene.inflow.x} m keeps receiving {scene.inflow.depth} m at "
                f"{scene.inflow.velocity} m/s") if scene.inflow else "no [inflow] table"),

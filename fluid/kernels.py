@@ -15,10 +15,10 @@ from .operators import offset
 
 
 @njit(cache=True, parallel=True)
-def move_fluid(position, velocity, kind, dt):
-    """r += Δt u for FLUID and INFLOW particles."""
+def move_fluid(position, velocity, kind, awake, dt):
+    """r += Δt u for awake FLUID and INFLOW particles."""
     for i in prange(position.shape[0]):
-        if kind[i] == FLUID or kind[i] == INFLOW:
+        if awake[i] and (kind[i] == FLUID or kind[i] == INFLOW):
             for a in range(3):
                 position[i, a] += dt * velocity[i, a]
 
@@ -109,8 +109,8 @@ def _feels_fluid(position, start, index, kind, i, re_lap):
 
 
 @njit(cache=True, parallel=True)
-def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, asymmetry_n0,
-             unknown, surface, imposed):
+def classify(position, start, index, kind, awake, n_star, beta_n0, re_n, re_lap,
+             asymmetry_n0, unknown, surface, imposed):
     """Which particles are pressure unknowns, which FLUID lies on the surface, and
     which particles impose their known pressure on their unknown neighbours.
 
@@ -120,11 +120,15 @@ def classify(position, start, index, kind, n_star, beta_n0, re_n, re_lap, asymme
     (a boundary particle no fluid can feel is left out); below β n0, or without
     a neighbour list of its own, it is dry and imposes p = 0. INFLOW imposes its
     hydrostatic pressure. Everything else (DUMMY, and dense boundary particles
-    out of the fluid's reach) is left out of the PPE.
+    out of the fluid's reach) is left out of the PPE. A dormant FLUID or WALL
+    particle imposes its frozen pressure and keeps its surface flag.
     """
     for i in prange(position.shape[0]):
         k = kind[i]
         unknown[i] = False
+        if not awake[i] and k != DUMMY:
+            imposed[i] = True
+            continue
         surface[i] = False
         imposed[i] = k == INFLOW
         if k == DUMMY or k == INFLOW:

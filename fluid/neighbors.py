@@ -7,11 +7,11 @@ neighbours gets a CSR row of all particles within the list radius
 beyond their own r_e, so one list serves every operator until some particle has
 moved half the skin.
 
-Rows are built only where they are used: DUMMY particles never need their own
-neighbours, and WALL/BODY particles need them only when FLUID or INFLOW lies in
-their cell of edge r_list or one of its 26 neighbours. That test is made on
-cells of the list radius, not on the finer scan cells, because a row decides a
-boundary particle's role in the PPE (:func:`fluid.kernels.classify`: without
+Rows are built only where they are used: DUMMY and dormant particles never
+need their own neighbours, and WALL/BODY particles need them only when awake
+FLUID or INFLOW lies in their cell of edge r_list or one of its 26
+neighbours. That test is made on cells of the list radius, not on the finer
+scan cells, because a row decides a boundary particle's role in the PPE (:func:`fluid.kernels.classify`: without
 one it imposes p = 0, with one and no fluid within r_e it is left out): the
 physics must not depend on how the search is binned.
 """
@@ -52,6 +52,8 @@ class CellGrid:
         fluid_near: (C_coarse,) bool, whether a FLUID or INFLOW particle lies
             in the coarse cell or one of its 26 neighbours: the boundary
             particles of such a cell get their own neighbour row.
+        awake: (N,) bool, the particles that may get a row (a dormant one
+            is only ever a neighbour).
     """
 
     origin: np.ndarray
@@ -62,6 +64,7 @@ class CellGrid:
     order: np.ndarray
     coarse_dims: np.ndarray
     fluid_near: np.ndarray
+    awake: np.ndarray
 
 
 @dataclass
@@ -110,12 +113,12 @@ def _counting_sort(cell, n_cells):
 
 
 @njit(cache=True)
-def _fluid_near(cell, kind, dims):
-    """Whether each cell or one of its 26 neighbours holds FLUID or INFLOW."""
+def _fluid_near(cell, kind, awake, dims):
+    """Whether each cell or one of its 26 neighbours holds awake FLUID or INFLOW."""
     n_cells = dims[0] * dims[1] * dims[2]
     wet = np.zeros(n_cells, dtype=np.bool_)
     for i in range(cell.shape[0]):
-        if kind[i] == FLUID or kind[i] == INFLOW:
+        if awake[i] and (kind[i] == FLUID or kind[i] == INFLOW):
             wet[cell[i]] = True
     near = np.zeros(n_cells, dtype=np.bool_)
     for cx in range(dims[0]):
@@ -142,8 +145,12 @@ def _bounds(position):
     return lo, hi
 
 
-def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float) -> CellGrid:
-    """Bin particles (N, 3) for a neighbour list of ``radius`` (m)."""
+def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float,
+                  awake: np.ndarray | None = None) -> CellGrid:
+    """Bin particles (N, 3) for a neighbour list of ``radius`` (m); ``awake``
+    (N,) bool (default all) says which particles take part (:mod:`fluid.dormancy`)."""
+    if awake is None:
+        awake = np.ones(position.shape[0], dtype=np.bool_)
     lo, hi = _bounds(position)
     lo -= 1e-9
     hi += 1e-9
@@ -151,15 +158,15 @@ def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float) -> Cell
     dims = np.maximum(np.ceil((hi - lo) / size).astype(np.int64), 1)
     cell_start, order = _counting_sort(_cell_coords(position, lo, size, dims), int(np.prod(dims)))
     coarse_dims = np.maximum(np.ceil((hi - lo) / radius).astype(np.int64), 1)
-    near = _fluid_near(_cell_coords(position, lo, radius, coarse_dims), kind, coarse_dims)
-    return CellGrid(lo, radius, size, dims, cell_start, order, coarse_dims, near)
+    near = _fluid_near(_cell_coords(position, lo, radius, coarse_dims), kind, awake, coarse_dims)
+    return CellGrid(lo, radius, size, dims, cell_start, order, coarse_dims, near, awake)
 
 
 @njit(cache=True, inline="always")
-def _needs_row(i, kind, position, origin, radius, coarse_dims, fluid_near):
+def _needs_row(i, kind, awake, position, origin, radius, coarse_dims, fluid_near):
     """Whether particle i needs its own neighbours (see module docstring)."""
     k = kind[i]
-    if k == DUMMY or k == INFLOW:
+    if k == DUMMY or k == INFLOW or not awake[i]:
         return False
     if k == FLUID:
         return True
@@ -170,7 +177,7 @@ def _needs_row(i, kind, position, origin, radius, coarse_dims, fluid_near):
 
 
 @njit(cache=True, parallel=True)
-def _scan_cells(position, kind, origin, size, dims, cell_start, order, radius,
+def _scan_cells(position, kind, awake, origin, size, dims, cell_start, order, radius,
                 coarse_dims, fluid_near, reach, start, index, fill):
     """Count (fill=False) or write (fill=True) the neighbours of every particle."""
     n = position.shape[0]
@@ -179,7 +186,7 @@ def _scan_cells(position, kind, origin, size, dims, cell_start, order, radius,
         cx = min(max(int((position[i, 0] - origin[0]) / size), 0), dims[0] - 1)
         cy = min(max(int((position[i, 1] - origin[1]) / size), 0), dims[1] - 1)
         cz = min(max(int((position[i, 2] - origin[2]) / size), 0), dims[2] - 1)
-        if not _needs_row(i, kind, position, origin, radius, coarse_dims, fluid_near):
+        if not _needs_row(i, kind, awake, position, origin, radius, coarse_dims, fluid_near):
             if not fill:
                 start[i + 1] = 0
             continue
@@ -208,22 +215,23 @@ def _scan_cells(position, kind, origin, size, dims, cell_start, order, radius,
 
 
 def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
-                  grid: CellGrid | None = None) -> NeighborList:
+                  grid: CellGrid | None = None, awake: np.ndarray | None = None) -> NeighborList:
     """All pairs closer than ``radius`` (m) for the particles that need them.
 
     Args:
         position: (N, 3) positions (m).
         kind: (N,) int8 :class:`fluid.Kind` values.
         radius: list radius (m).
-        grid: a binning of these positions for this radius
+        grid: a binning of these positions for this radius and ``awake``
             (:func:`bin_particles`); made here when not given.
+        awake: (N,) bool, the particles that may get rows (default all).
     """
     if grid is None or grid.radius != radius:
-        grid = bin_particles(position, kind, radius)
+        grid = bin_particles(position, kind, radius, awake)
     n = position.shape[0]
     start = np.zeros(n + 1, dtype=np.int64)
     dummy = np.empty(0, dtype=np.int32)
-    args = (position, kind, grid.origin, grid.size, grid.dims, grid.cell_start, grid.order,
+    args = (position, kind, grid.awake, grid.origin, grid.size, grid.dims, grid.cell_start, grid.order,
             radius, grid.coarse_dims, grid.fluid_near, CELLS_PER_RADIUS)
     _scan_cells(*args, start, dummy, False)
     np.cumsum(start, out=start)

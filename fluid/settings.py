@@ -61,6 +61,12 @@ class Settings:
             wall or body is DUMMY.
         neighbor_skin: extra radius of the Verlet neighbour list (in l0); the
             list is rebuilt when a particle has moved half of it.
+        dormancy: leave still water far from every disturbance out of the
+            work until a disturbance comes near (:mod:`fluid.dormancy`).
+        dormancy_margin: how near (in l0) a disturbance wakes a region.
+        dormancy_speed: FLUID faster than this (m/s) is a disturbance.
+        dormancy_after: the regions are chosen at the first step at or after
+            this time (s); until then everything is awake.
     """
 
     spacing: float = 0.1
@@ -88,6 +94,10 @@ class Settings:
     courant: float = 0.2
     wall_layers: int = 2
     neighbor_skin: float = 0.3
+    dormancy: bool = False
+    dormancy_margin: float = 20.0
+    dormancy_speed: float = 0.5
+    dormancy_after: float = 0.05
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity", tuple(float(g) for g in self.gravity))
@@ -178,6 +188,12 @@ def _validate(s: Settings) -> None:
     _require(s.preconditioner in PRECONDITIONERS, "preconditioner",
              f"must be one of {PRECONDITIONERS}", s.preconditioner)
     _finite_positive(s, "deflation_cell")
+    _require(isinstance(s.dormancy, bool), "dormancy", "must be true or false", s.dormancy)
+    _finite_positive(s, "dormancy_margin")
+    _finite_positive(s, "dormancy_speed")
+    _require(isinstance(s.dormancy_after, (int, float)) and math.isfinite(s.dormancy_after)
+             and s.dormancy_after >= 0, "dormancy_after", "must be a finite number >= 0",
+             s.dormancy_after)
     _require(s.collision_distance < 1.0, "collision_distance", "must be below 1 (in l0)",
              s.collision_distance)
     _require(0.0 <= s.restitution <= 1.0, "restitution", "must lie in [0, 1]", s.restitution)

@@ -3,6 +3,8 @@
 :meth:`Solver.step` is a chain of public stages over the particle state, in
 this order:
 
+ 0. :meth:`~Solver.update_dormancy` — with ``Settings.dormancy``, still water
+    far from every disturbance sleeps until one comes near (:mod:`fluid.dormancy`);
  1. :meth:`~Solver.update_neighbors` — the Verlet list (``state.neighbors``),
     rebuilt and re-sorted by cell when some particle moved half the skin;
  2. :meth:`~Solver.explicit` — u* = u + Δt(ν∇²u + g) for FLUID (walls and
@@ -39,6 +41,7 @@ from threadpoolctl import threadpool_limits
 
 from . import kernels
 from .bodies import BodyFrames, body_wrenches
+from .dormancy import update_dormancy
 from .geometry import Domain
 from .inflow import Inflow, feed
 from .kinds import ALL_KINDS, PRESSURE_KINDS, Kind
@@ -50,7 +53,7 @@ from .settings import Settings
 from .state import ParticleState, SimulationError
 
 #: the stages of a step, as :attr:`StepInfo.seconds` names them
-STAGES = ("neighbors", "explicit", "free_surface", "assembly", "solve", "correction",
+STAGES = ("dormancy", "neighbors", "explicit", "free_surface", "assembly", "solve", "correction",
           "bodies", "inflow", "domain")
 
 
@@ -68,6 +71,7 @@ class StepInfo:
         surface: FLUID particles on the free surface.
         rebuilt: neighbour-list rebuilds this step (0, 1 or 2).
         added, removed: particles added by the inflow, removed at open faces.
+        woken: particles that woke or fell asleep (:mod:`fluid.dormancy`).
         seconds: wall time per stage (keys :data:`STAGES`).
         force, torque: (B, 3) pressure wrench on each body (zero without bodies).
     """
@@ -81,6 +85,7 @@ class StepInfo:
     rebuilt: int = 0
     added: int = 0
     removed: int = 0
+    woken: int = 0
     seconds: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
     force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     torque: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -251,6 +256,8 @@ class Solver:
         """
         info = StepInfo(dt=dt)
         clock = _StageClock(info.seconds)
+        with clock("dormancy"):
+            info.woken = self.update_dormancy(state)
         with clock("neighbors"):
             info.rebuilt = self.update_neighbors(state, reorder=True)
         with clock("explicit"):
@@ -282,6 +289,19 @@ class Solver:
         return info
 
     # ------------------------------------------------------------------- stages
+    def update_dormancy(self, state: ParticleState) -> int:
+        """Choose the dormant regions once (at ``dormancy_after``), then wake what
+        a disturbance comes near (:mod:`fluid.dormancy`); returns the particles
+        that changed. Nothing with ``dormancy`` off."""
+        s = self.settings
+        if not s.dormancy:
+            return 0
+        start = not state.dormancy_started and state.time >= s.dormancy_after - 1e-12
+        if not (start or state.dormancy_started):
+            return 0
+        state.dormancy_started = True
+        return update_dormancy(state, s.dormancy_margin * s.spacing, s.dormancy_speed, start)
+
     def update_neighbors(self, state: ParticleState, reorder: bool = True) -> int:
         """Make ``state.neighbors`` valid at the current positions; returns the
         rebuilds done (0 or 1).
@@ -293,16 +313,16 @@ class Solver:
         """
         if state.neighbors is None and not np.isnan(state.build_position).any():
             state.neighbors = neighbor_list(state.build_position, state.kind,
-                                            self.list_radius)
+                                            self.list_radius, awake=state.awake)
         stale = state.neighbors is None
         if not stale:
             moved = max_displacement(state.position, state.build_position)
             stale = 2.0 * moved >= self.settings.neighbor_skin * self.settings.spacing
         if stale:
-            grid = bin_particles(state.position, state.kind, self.list_radius)
+            grid = bin_particles(state.position, state.kind, self.list_radius, state.awake)
             if reorder:
                 state.take(grid.order)
-                grid = bin_particles(state.position, state.kind, self.list_radius)
+                grid = bin_particles(state.position, state.kind, self.list_radius, state.awake)
             state.neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid)
             state.build_position = state.position.copy()
         return int(stale)
@@ -312,7 +332,7 @@ class Solver:
         source (None for the standard one)."""
         s = self.settings
         nl = state.neighbors
-        fluid = np.flatnonzero(state.kind == Kind.FLUID)
+        fluid = self.moving_fluid(state)
         n_k = None
         if s.pressure_source == "mixed":
             n_k = np.zeros(state.size)
@@ -324,7 +344,7 @@ class Solver:
                       self.re_lap, self.n0_lap, self.lam_lap, s.dimension, fluid, lap_u)
         kernels.add_gravity_and_viscosity(state.velocity, lap_u, s.kinematic_viscosity,
                                           self._gravity, dt, fluid)
-        kernels.move_fluid(state.position, state.velocity, state.kind, dt)
+        kernels.move_fluid(state.position, state.velocity, state.kind, state.awake, dt)
         if self.inflow is not None:
             state.inflow_last_x += dt * self.inflow.velocity
         if s.collision:
@@ -332,23 +352,31 @@ class Solver:
                             s.collision_distance * s.spacing, s.restitution, dt, fluid)
         return n_k
 
+    @staticmethod
+    def moving_fluid(state: ParticleState) -> np.ndarray:
+        """Indices of the awake FLUID particles: the ones the step moves."""
+        return np.flatnonzero((state.kind == Kind.FLUID) & state.awake)
+
     def free_surface(self, state: ParticleState) -> PressureRoles:
         """n* at the current positions (into ``state.number_density``), the free
         surface (``state.free_surface``) and each particle's role in the PPE."""
         nl = state.neighbors
         n_star = state.number_density
+        asleep = np.flatnonzero(~state.awake)
+        frozen = n_star[asleep]
         number_density(state.position, nl.start, nl.index, self.re_n, n_star)
+        n_star[asleep] = frozen
         roles = PressureRoles(np.empty(state.size, dtype=np.bool_),
                               np.empty(state.size, dtype=np.bool_))
-        kernels.classify(state.position, nl.start, nl.index, state.kind, n_star,
+        kernels.classify(state.position, nl.start, nl.index, state.kind, state.awake, n_star,
                          self.settings.surface_beta * self.n0, self.re_n, self.re_lap,
                          self.asymmetry_n0, roles.unknown, state.free_surface, roles.imposed)
         return roles
 
     def known_pressure(self, state: ParticleState) -> np.ndarray:
-        """(N,) pressure (Pa) of the particles that are not unknowns: 0, or
-        hydrostatic in the inflow buffer."""
-        known = np.zeros(state.size)
+        """(N,) pressure (Pa) of the particles that are not unknowns: 0,
+        hydrostatic in the inflow buffer, frozen where dormant."""
+        known = np.where(state.awake, 0.0, state.pressure)
         if self.inflow is not None:
             buf = np.flatnonzero(state.kind == Kind.INFLOW)
             known[buf] = self.inflow.pressure(state.position[buf, 2], self.settings.density,
@@ -406,7 +434,7 @@ class Solver:
         r += Δt u'."""
         s = self.settings
         nl = state.neighbors
-        fluid = np.flatnonzero(state.kind == Kind.FLUID)
+        fluid = self.moving_fluid(state)
         grad_p = np.zeros_like(state.position)
         p_min = np.empty(state.size)
         local_minimum(state.position, nl.start, nl.index, state.kind, PRESSURE_KINDS,

@@ -27,7 +27,7 @@ class SimulationError(RuntimeError):
 
 #: per-particle arrays of :class:`ParticleState`, in storage order
 PARTICLE_ARRAYS = ("position", "velocity", "pressure", "number_density", "kind", "body_id",
-                   "tag", "free_surface", "body_local", "body_area", "build_position")
+                   "tag", "free_surface", "body_local", "body_area", "build_position", "awake")
 
 
 @dataclass
@@ -51,16 +51,20 @@ class ParticleState:
             in 2D) of body surface particles, zero elsewhere.
         build_position: (N, 3) float64, positions at the last neighbour-list
             build (kept so that a restored state rebuilds the same list).
+        awake: (N,) bool, False for a particle of a dormant region
+            (:mod:`fluid.dormancy`): at rest, its pressure frozen, no rows.
         time: simulated time (s).
         step: completed steps.
         next_tag: the tag the next new particle gets.
         removed: particles removed through open boundaries or over wall tops.
         inflow_last_x: x (m) of the newest inflow slab, NaN without inflow.
+        dormancy_started: whether the dormant regions have been chosen
+            (from then on particles only wake).
         neighbors: the Verlet list built at ``build_position`` in the current
             storage order, or None: anything that reorders, adds or removes
-            particles, or changes a kind, drops it, and a copy starts without
-            one (it is a pure function of ``build_position``, order and kinds,
-            so it is rebuilt exactly).
+            particles, or changes a kind or who is awake, drops it, and a copy
+            starts without one (it is a pure function of ``build_position``,
+            order, kinds and ``awake``, so it is rebuilt exactly).
     """
 
     position: np.ndarray
@@ -74,11 +78,13 @@ class ParticleState:
     body_local: np.ndarray
     body_area: np.ndarray
     build_position: np.ndarray
+    awake: np.ndarray
     time: float = 0.0
     step: int = 0
     next_tag: int = 0
     removed: int = 0
     inflow_last_x: float = float("nan")
+    dormancy_started: bool = False
     neighbors: NeighborList | None = None
 
     @property
@@ -138,6 +144,7 @@ def make_state(position: np.ndarray, kind: np.ndarray, velocity: np.ndarray | No
         body_local=vec(body_local),
         body_area=vec(body_area),
         build_position=np.full((n, 3), np.nan),
+        awake=np.ones(n, dtype=bool),
         next_tag=n,
     )
 

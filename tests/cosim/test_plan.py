@@ -15,10 +15,14 @@ def on(plan):
 
 
 def test_plan_of_each_case():
-    assert on(make_plan(resolve("case1"))) == {"fluid-3d", "viscosity", "inflow", "fixed-blocks"}
+    assert on(make_plan(resolve("case1"))) == {"fluid-3d", "viscosity", "dormancy", "inflow",
+                                               "fixed-blocks"}
     for case in ("case2", "case3", "case4"):
-        assert on(make_plan(resolve(case))) == {"fluid-3d", "viscosity", "inflow", "body-forces",
-                                               "uplift", "rigid-pybullet", "kinetic-friction"}
+        assert on(make_plan(resolve(case))) == {"fluid-3d", "viscosity", "dormancy", "inflow",
+                                               "body-forces", "uplift", "rigid-pybullet",
+                                               "kinetic-friction"}
+    off = resolve("case4", "paper", ["numerics.dormancy=false"])
+    assert "dormancy" not in on(make_plan(off))
 
 
 def test_plan_of_a_dry_scene_and_of_a_fluid_only_scene():

@@ -19,6 +19,8 @@ INVALID = [
     ("compressibility", 0.0), ("solver_tolerance", 0.0), ("max_iterations", 0),
     ("preconditioner", "ilu"), ("collision_distance", 1.2), ("restitution", 2.0),
     ("courant", 0.0), ("wall_layers", 0), ("neighbor_skin", -0.1),
+    ("deflation_cell", 0.0), ("dormancy", "yes"), ("dormancy_margin", 0.0),
+    ("dormancy_speed", -0.5), ("dormancy_after", float("nan")), ("dormancy_after", -1.0),
 ]
 
 
