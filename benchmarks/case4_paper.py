@@ -8,7 +8,11 @@ bore reaches the blocks, after the impact, near the end). Writes
 ``benchmarks/results/case4_paper.json``. The run's HDF5 output goes to a
 temporary file, as a user's run would write it.
 
-    python benchmarks/case4_paper.py [--preset paper] [--end-time 5.5]
+Also prints what the run computed, to compare runs made with and without a
+lever: each block's displacement and rotation at the end, the bore front
+(furthest FLUID above 0.3 m) every 0.5 s, and how many particles slept.
+
+    python benchmarks/case4_paper.py [--preset paper] [--end-time 5.5] [--set KEY=VALUE ...]
 """
 
 from __future__ import annotations
@@ -48,6 +52,23 @@ def kind_counts(sim) -> dict:
     return out
 
 
+def bore_front(state, level: float = 0.3) -> float:
+    """x (m) of the furthest FLUID particle above ``level`` (m)."""
+    high = (state.kind == Kind.FLUID) & (state.position[:, 2] > level)
+    return float(state.position[high, 0].max())
+
+
+def block_motion(sim) -> dict:
+    """Each block's displacement (m, (3,)) and rotation angle (degrees) so far."""
+    out = {}
+    for k, b in enumerate(sim.blocks):
+        moved = sim.frames.center[k] - np.asarray(b.center, dtype=float)
+        w = min(1.0, abs(float(sim.orientation[k][3])))
+        out[b.name] = {"displacement": moved.tolist(),
+                       "rotation_deg": float(np.degrees(2 * np.arccos(w)))}
+    return out
+
+
 def profile_table(rows: list[dict], windows=WINDOWS) -> str:
     """Median seconds per step by stage in each window, as a Markdown table."""
     stages = list(dict.fromkeys(k for r in rows for k in r["seconds"]))
@@ -70,16 +91,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--preset", default="paper")
     parser.add_argument("--end-time", type=float, default=None)
+    parser.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="scene overrides, e.g. numerics.dormancy=false")
+    parser.add_argument("--out", default=OUT, help="the JSON written")
     args = parser.parse_args()
-    changes = [f"scene.end_time={args.end_time}"] if args.end_time else []
+    changes = ([f"scene.end_time={args.end_time}"] if args.end_time else []) + args.set
     scene = cosim.case("case4", args.preset, changes)
-    rows, kinds = [], []
+    rows, kinds, fronts, final = [], [], [], {}
     started = time.perf_counter()
 
     def record(sim, report):
         rows.append({"time": report.time, "particles": report.particles,
                      "substeps": report.substeps, "cg_iterations": report.iterations,
-                     "seconds": report.seconds})
+                     "seconds": report.seconds, "asleep": int((~sim.state.awake).sum())})
+        if sim.steps % 100 == 0:
+            fronts.append((report.time, bore_front(sim.state)))
+        final.update(blocks=block_motion(sim), time=report.time)
         if sim.steps % 20 == 0:
             kinds.append({"time": report.time, **kind_counts(sim)})
             print(f"t = {report.time:5.2f} s  particles {report.particles:7d}  "
@@ -96,11 +123,16 @@ def main() -> None:
           f"coupling + rigid {share:.2%}, fluid inside blocks {summary.inside_blocks}, "
           f"peak memory {peak / 2 ** 20:.0f} MB")
     print(profile_table(rows))
-    os.makedirs(os.path.dirname(OUT), exist_ok=True)
-    with open(OUT, "w") as fh:
-        json.dump({"preset": args.preset, "wall_seconds": summary.wall_seconds,
+    for name, m in final["blocks"].items():
+        print(f"{name}: displacement {np.linalg.norm(m['displacement']):.4f} m "
+              f"({', '.join(f'{v:+.4f}' for v in m['displacement'])}), "
+              f"rotation {m['rotation_deg']:.2f}°")
+    print("bore front (t s, x m): " + ", ".join(f"{t:.1f} {x:.2f}" for t, x in fronts))
+    os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+    with open(args.out, "w") as fh:
+        json.dump({"preset": args.preset, "set": args.set, "wall_seconds": summary.wall_seconds,
                    "coupling_share": share, "steps": summary.steps, "peak_bytes": peak,
-                   "rows": rows, "kinds": kinds}, fh, indent=1)
+                   "rows": rows, "kinds": kinds, "fronts": fronts, "final": final}, fh, indent=1)
 
 
 if __name__ == "__main__":
