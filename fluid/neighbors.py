@@ -177,28 +177,38 @@ def _needs_row(i, kind, awake, position, origin, radius, coarse_dims, fluid_near
 
 
 @njit(cache=True, parallel=True)
-def _scan_cells(position, kind, awake, origin, size, dims, cell_start, order, radius,
-                coarse_dims, fluid_near, reach, start, index, fill):
-    """Count (fill=False) or write (fill=True) the neighbours of every particle."""
+def _rows_needed(position, kind, awake, origin, radius, coarse_dims, fluid_near):
+    """(N,) bool: which particles get a row."""
+    need = np.empty(position.shape[0], dtype=np.bool_)
+    for i in prange(position.shape[0]):
+        need[i] = _needs_row(i, kind, awake, position, origin, radius, coarse_dims, fluid_near)
+    return need
+
+
+@njit(cache=True, parallel=True)
+def _scan_cells(position, need, origin, size, dims, cell_start, order, radius, reach, base,
+                limit, out, count):
+    """The neighbours of every particle that needs a row: the first ``limit``
+    into ``out[base[i]:]``, and how many there are into ``count[i]``."""
     n = position.shape[0]
     radius2 = radius * radius
     for i in prange(n):
+        if not need[i]:
+            count[i] = 0
+            continue
         cx = min(max(int((position[i, 0] - origin[0]) / size), 0), dims[0] - 1)
         cy = min(max(int((position[i, 1] - origin[1]) / size), 0), dims[1] - 1)
         cz = min(max(int((position[i, 2] - origin[2]) / size), 0), dims[2] - 1)
-        if not _needs_row(i, kind, awake, position, origin, radius, coarse_dims, fluid_near):
-            if not fill:
-                start[i + 1] = 0
-            continue
         xi = position[i, 0]
         yi = position[i, 1]
         zi = position[i, 2]
-        m = start[i] if fill else 0
+        m = 0
+        b = base[i]
         for ax in range(max(cx - reach, 0), min(cx + reach + 1, dims[0])):
             for ay in range(max(cy - reach, 0), min(cy + reach + 1, dims[1])):
-                base = (ax * dims[1] + ay) * dims[2]
-                c0 = base + max(cz - reach, 0)
-                c1 = base + min(cz + reach + 1, dims[2])
+                row = (ax * dims[1] + ay) * dims[2]
+                c0 = row + max(cz - reach, 0)
+                c1 = row + min(cz + reach + 1, dims[2])
                 for s in range(cell_start[c0], cell_start[c1]):
                     j = order[s]
                     if j == i:
@@ -207,15 +217,24 @@ def _scan_cells(position, kind, awake, origin, size, dims, cell_start, order, ra
                     dy = position[j, 1] - yi
                     dz = position[j, 2] - zi
                     if dx * dx + dy * dy + dz * dz < radius2:
-                        if fill:
-                            index[m] = j
+                        if m < limit:
+                            out[b + m] = j
                         m += 1
-        if not fill:
-            start[i + 1] = m
+        count[i] = m
+
+
+@njit(cache=True, parallel=True)
+def _compact(buf, base, start, index):
+    """Copy each row from its slot of the capped buffer into the CSR index."""
+    for i in prange(start.shape[0] - 1):
+        b = base[i]
+        for k in range(start[i + 1] - start[i]):
+            index[start[i] + k] = buf[b + k]
 
 
 def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
-                  grid: CellGrid | None = None, awake: np.ndarray | None = None) -> NeighborList:
+                  grid: CellGrid | None = None, awake: np.ndarray | None = None,
+                  capacity: int = 0) -> NeighborList:
     """All pairs closer than ``radius`` (m) for the particles that need them.
 
     Args:
@@ -225,18 +244,34 @@ def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
         grid: a binning of these positions for this radius and ``awake``
             (:func:`bin_particles`); made here when not given.
         awake: (N,) bool, the particles that may get rows (default all).
+        capacity: neighbours a row is expected to hold at most. With it the
+            cells are scanned once, into slots of that size; a row that holds
+            more (compressed fluid) makes the search count and fill in two
+            scans instead, as it does without it. The list is the same.
     """
     if grid is None or grid.radius != radius:
         grid = bin_particles(position, kind, radius, awake)
     n = position.shape[0]
+    need = _rows_needed(position, kind, grid.awake, grid.origin, radius, grid.coarse_dims,
+                        grid.fluid_near)
+    scan = (position, need, grid.origin, grid.size, grid.dims, grid.cell_start, grid.order,
+            radius, CELLS_PER_RADIUS)
+    count = np.empty(n, dtype=np.int64)
     start = np.zeros(n + 1, dtype=np.int64)
-    dummy = np.empty(0, dtype=np.int32)
-    args = (position, kind, grid.awake, grid.origin, grid.size, grid.dims, grid.cell_start, grid.order,
-            radius, grid.coarse_dims, grid.fluid_near, CELLS_PER_RADIUS)
-    _scan_cells(*args, start, dummy, False)
-    np.cumsum(start, out=start)
+    if capacity > 0:
+        base = (np.cumsum(need) - 1) * capacity
+        buf = np.empty(int(need.sum()) * capacity, dtype=np.int32)
+        _scan_cells(*scan, base, capacity, buf, count)
+        np.cumsum(count, out=start[1:])
+        if n == 0 or count.max() <= capacity:
+            index = np.empty(start[-1], dtype=np.int32)
+            _compact(buf, base, start, index)
+            return NeighborList(start, index, radius)
+    else:
+        _scan_cells(*scan, start[:-1], 0, np.empty(0, dtype=np.int32), count)
+        np.cumsum(count, out=start[1:])
     index = np.empty(start[-1], dtype=np.int32)
-    _scan_cells(*args, start, index, True)
+    _scan_cells(*scan, start[:-1], np.iinfo(np.int64).max, index, count)
     return NeighborList(start, index, radius)
 
 

@@ -208,6 +208,11 @@ class Solver:
         self.n0_lap, lam = lattice_constants(s.laplacian_radius, s.dimension)
         self.lam_lap = lam * l0 * l0
         self.list_radius = (s.max_radius + s.neighbor_skin) * l0
+        reach = s.max_radius + s.neighbor_skin
+        lattice_count = (4.0 / 3.0 * math.pi * reach ** 3 if s.dimension == 3
+                         else math.pi * reach ** 2)
+        #: row slots of the one-scan neighbour search: room for 50 % compression
+        self.list_capacity = int(1.5 * lattice_count) + 16
         self.asymmetry_n0 = (s.surface_asymmetry or 0.0) * self.n0
         self._lo = np.asarray(domain.lo, dtype=np.float64)
         self._hi = np.asarray(domain.hi, dtype=np.float64)
@@ -313,7 +318,8 @@ class Solver:
         """
         if state.neighbors is None and not np.isnan(state.build_position).any():
             state.neighbors = neighbor_list(state.build_position, state.kind,
-                                            self.list_radius, awake=state.awake)
+                                            self.list_radius, awake=state.awake,
+                                            capacity=self.list_capacity)
         stale = state.neighbors is None
         if not stale:
             moved = max_displacement(state.position, state.build_position)
@@ -323,7 +329,8 @@ class Solver:
             if reorder:
                 state.take(grid.order)
                 grid = bin_particles(state.position, state.kind, self.list_radius, state.awake)
-            state.neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid)
+            state.neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid,
+                                            capacity=self.list_capacity)
             state.build_position = state.position.copy()
         return int(stale)
 

@@ -86,6 +86,19 @@ def test_neighbor_list_matches_brute_force(dimension):
         assert set(nl.index[nl.start[i]:nl.start[i + 1]]) == expected
 
 
+@pytest.mark.parametrize("capacity", [0, 8, 200])
+def test_one_scan_search_gives_the_two_scan_list(capacity):
+    """Rows written into slots of ``capacity`` (8: most rows overflow and the
+    search falls back to counting first) are the two-scan list, entry for entry."""
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(0, 1.0, (800, 3))
+    kind = rng.choice([Kind.FLUID, Kind.WALL, Kind.DUMMY], 800).astype(np.int8)
+    two_scans = neighbor_list(pos, kind, 0.15)
+    one_scan = neighbor_list(pos, kind, 0.15, capacity=capacity)
+    assert np.array_equal(one_scan.start, two_scans.start)
+    assert np.array_equal(one_scan.index, two_scans.index)
+
+
 def test_dummy_particles_get_no_rows():
     pos = np.array([[0.0, 0, 0], [0.05, 0, 0], [0.1, 0, 0]])
     kind = np.array([Kind.FLUID, Kind.DUMMY, Kind.WALL], dtype=np.int8)
