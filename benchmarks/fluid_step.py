@@ -2,7 +2,8 @@
 
 Prints a table and writes ``benchmarks/results/fluid_step.json``: seconds per
 step split by stage (neighbour search, explicit part, PPE assembly, PPE solve,
-correction), CG iterations, particle-steps per second, peak memory per particle,
+correction), CG iterations, particle-steps and FLUID particle-steps per second,
+peak memory per particle,
 and the growth exponent of the cost from the smallest to the largest size —
 against all particles (the issue's measure), against the fluid particles, and
 the exponent that a cost exactly proportional to the fluid would read (the
@@ -104,6 +105,7 @@ def measure(spacing: float, width: float, steps: int) -> dict:
         "seconds_per_step": total, "stages": seconds,
         "cg_iterations": float(np.median(iterations)), "unknowns": info.unknowns,
         "particle_steps_per_second": state.size / total,
+        "fluid_particle_steps_per_second": state.count(fluid.Kind.FLUID) / total,
         "peak_bytes_per_particle": peak / state.size,
     }
 
@@ -132,13 +134,14 @@ def run_sizes(grow: str, sizes: list[int], steps: int, repeat: int) -> dict:
     print(f"grow: {grow}")
     header = (f"{'particles':>9} {'fluid':>7} {'l0 m':>6} {'width':>5} {'s/step':>7} "
               + " ".join(f"{k[:9]:>9}" for k in STAGES)
-              + f" {'CG it':>6} {'p-steps/s':>10} {'B/part':>7} {'spread':>6}")
+              + f" {'CG it':>6} {'p-steps/s':>10} {'fluid p/s':>10} {'B/part':>7} {'spread':>6}")
     print(header)
     for r in rows:
         print(f"{r['particles']:9d} {r['fluid']:7d} {r['spacing']:6.4f} {r['width']:5.2f}"
               f" {r['seconds_per_step']:7.3f} "
               + " ".join(f"{r['stages'][k]:9.4f}" for k in STAGES)
               + f" {r['cg_iterations']:6.0f} {r['particle_steps_per_second']:10.0f}"
+              f" {r['fluid_particle_steps_per_second']:10.0f}"
               f" {r['peak_bytes_per_particle']:7.0f}"
               f" {(max(r['repeats']) - min(r['repeats'])) / r['seconds_per_step']:6.0%}")
     print("(spread: fastest to slowest of the repeated runs, over the median)")

@@ -1,4 +1,4 @@
-"""Which preconditioner for the PPE: Jacobi-PCG against IC(0)-PCG (Numba), ILU and AMG (SciPy CG).
+"""Which preconditioner for the PPE: deflated and Jacobi PCG, IC(0)-PCG (Numba), ILU and AMG (SciPy CG).
 
 Takes the pressure system of a 3D dam-break step (the benchmark scene of
 ``fluid_step.py``) and solves it from the previous step's pressure with each
@@ -20,9 +20,15 @@ import scipy.sparse.linalg as spla
 
 from numba import njit
 
-from fluid.ppe import _spmv_dot, pcg
+import fluid
+
+from fluid.ppe import Deflation, _spmv_dot, aggregate_rows, deflated_pcg, pcg
 
 from fluid_step import dam_break_3d, spacing_for
+
+
+#: the solver's default subdomain edge, in l0
+DEFLATION_CELL = fluid.Settings().deflation_cell
 
 
 @njit(cache=True)
@@ -99,7 +105,8 @@ def capture_system(particles: int):
     solver.update_neighbors(state, reorder=False)
     system = solver.pressure_system(state, dt, n_k, solver.free_surface(state))
     return (system.matrix(), system.source, state.pressure[system.unknowns].copy(),
-            solver.settings.solver_tolerance, state.size)
+            solver.settings.solver_tolerance, state.size,
+            state.position[system.unknowns] / spacing)
 
 
 def timed(fn, repeat: int):
@@ -121,7 +128,7 @@ def main() -> None:
                         help="timed calls of each setup and solve; the median is reported")
     parser.add_argument("--no-ilu", action="store_true", help="skip the (slow) ILU row")
     args = parser.parse_args()
-    a, b, x0, tol, n = capture_system(args.particles)
+    a, b, x0, tol, n, rows_at = capture_system(args.particles)
     print(f"{n} particles, {b.size} unknowns, {a.nnz} non-zeros, tolerance {tol:g}; "
           f"median of {args.repeat} calls")
     rows = []
@@ -139,6 +146,16 @@ def main() -> None:
     ((it, _), x), t = timed(lambda: warm_started(
         lambda x: pcg(a.indptr, a.indices, a.data, b, inv, x, tol, 5000)), args.repeat)
     report("Jacobi PCG (Numba, 2 threads)", 0.0, t, it, x)
+
+    def deflation():
+        agg = aggregate_rows(rows_at, np.arange(b.size), DEFLATION_CELL)
+        return Deflation(a.indptr, a.indices, a.data, agg)
+
+    coarse, t_setup = timed(deflation, args.repeat)
+    ((it, _), x), t = timed(lambda: warm_started(
+        lambda x: deflated_pcg(a.indptr, a.indices, a.data, b, inv, x, tol, 5000, coarse)),
+        args.repeat)
+    report(f"deflated PCG, {DEFLATION_CELL:g} l0 (Numba)", t_setup, t, it, x)
 
     def incomplete_cholesky():
         lower = sp.tril(a, format="csr")

@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from .kinds import Kind
+from .neighbors import bounds, cell_index, dilate
 from .state import ParticleState
 
 FLUID = np.int8(Kind.FLUID)
@@ -33,48 +34,29 @@ INFLOW = np.int8(Kind.INFLOW)
 
 
 @njit(cache=True)
-def _awake_cells(position, velocity, kind, awake, origin, cell, dims, speed):
-    """(C,) bool: the cells within one cell of an awake disturbance."""
-    n_cells = dims[0] * dims[1] * dims[2]
+def _disturbed_cells(cell, velocity, kind, awake, n_cells, speed):
+    """(C,) bool: the cells holding an awake FLUID particle faster than
+    ``speed`` (m/s) or an INFLOW particle."""
     source = np.zeros(n_cells, dtype=np.bool_)
     s2 = speed * speed
-    for i in range(position.shape[0]):
+    for i in range(cell.shape[0]):
         k = kind[i]
-        moving = k == FLUID and awake[i] and (velocity[i, 0] ** 2 + velocity[i, 1] ** 2
-                                              + velocity[i, 2] ** 2) > s2
-        if moving or k == INFLOW:
-            cx = min(max(int((position[i, 0] - origin[0]) / cell), 0), dims[0] - 1)
-            cy = min(max(int((position[i, 1] - origin[1]) / cell), 0), dims[1] - 1)
-            cz = min(max(int((position[i, 2] - origin[2]) / cell), 0), dims[2] - 1)
-            source[(cx * dims[1] + cy) * dims[2] + cz] = True
-    near = np.zeros(n_cells, dtype=np.bool_)
-    for cx in range(dims[0]):
-        for cy in range(dims[1]):
-            for cz in range(dims[2]):
-                if not source[(cx * dims[1] + cy) * dims[2] + cz]:
-                    continue
-                for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
-                    for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
-                        for az in range(max(cz - 1, 0), min(cz + 2, dims[2])):
-                            near[(ax * dims[1] + ay) * dims[2] + az] = True
-    return near
+        if k == INFLOW or (k == FLUID and awake[i] and (velocity[i, 0] ** 2 + velocity[i, 1] ** 2
+                                                        + velocity[i, 2] ** 2) > s2):
+            source[cell[i]] = True
+    return source
 
 
 @njit(cache=True)
-def _settle(position, velocity, kind, awake, origin, cell, dims, near, first):
+def _settle(cell, velocity, kind, awake, near, first):
     """Wake the particles in ``near`` cells; on the ``first`` call, put the
     others (FLUID, WALL, DUMMY) to sleep at rest. Returns how many changed."""
     changed = 0
-    for i in range(position.shape[0]):
+    for i in range(cell.shape[0]):
         k = kind[i]
-        if k != FLUID and k != WALL and k != DUMMY:
+        if (k != FLUID and k != WALL and k != DUMMY) or (awake[i] and not first):
             continue
-        if awake[i] and not first:
-            continue
-        cx = min(max(int((position[i, 0] - origin[0]) / cell), 0), dims[0] - 1)
-        cy = min(max(int((position[i, 1] - origin[1]) / cell), 0), dims[1] - 1)
-        cz = min(max(int((position[i, 2] - origin[2]) / cell), 0), dims[2] - 1)
-        wake = near[(cx * dims[1] + cy) * dims[2] + cz]
+        wake = near[cell[i]]
         if wake != awake[i]:
             changed += 1
             awake[i] = wake
@@ -100,12 +82,12 @@ def update_dormancy(state: ParticleState, margin: float, speed: float, start: bo
     """
     if state.size == 0 or (not start and state.awake.all()):
         return 0
-    origin = state.position.min(axis=0)
-    dims = np.floor((state.position.max(axis=0) - origin) / margin).astype(np.int64) + 1
-    near = _awake_cells(state.position, state.velocity, state.kind, state.awake, origin,
-                        margin, dims, speed)
-    changed = _settle(state.position, state.velocity, state.kind, state.awake, origin, margin,
-                      dims, near, start)
+    origin, top = bounds(state.position)
+    dims = np.floor((top - origin) / margin).astype(np.int64) + 1
+    cell = cell_index(state.position, origin, margin, dims)
+    source = _disturbed_cells(cell, state.velocity, state.kind, state.awake, int(np.prod(dims)),
+                              speed)
+    changed = _settle(cell, state.velocity, state.kind, state.awake, dilate(source, dims), start)
     if changed:
         state.neighbors = None
     return changed

@@ -83,7 +83,9 @@ class NeighborList:
 
 
 @njit(cache=True)
-def _cell_coords(position, origin, size, dims):
+def cell_index(position, origin, size, dims):
+    """(N,) int64 cell of each particle in the grid ``dims`` of edge ``size`` (m)
+    from ``origin`` (positions outside are clamped to the edge cells)."""
     n = position.shape[0]
     cell = np.empty(n, dtype=np.int64)
     for i in range(n):
@@ -113,18 +115,14 @@ def _counting_sort(cell, n_cells):
 
 
 @njit(cache=True)
-def _fluid_near(cell, kind, awake, dims):
-    """Whether each cell or one of its 26 neighbours holds awake FLUID or INFLOW."""
-    n_cells = dims[0] * dims[1] * dims[2]
-    wet = np.zeros(n_cells, dtype=np.bool_)
-    for i in range(cell.shape[0]):
-        if awake[i] and (kind[i] == FLUID or kind[i] == INFLOW):
-            wet[cell[i]] = True
-    near = np.zeros(n_cells, dtype=np.bool_)
+def dilate(marked, dims):
+    """(C,) bool: the cells of the grid ``dims`` (3,) that are marked or have a
+    marked one among their 26 neighbours."""
+    near = np.zeros(marked.shape[0], dtype=np.bool_)
     for cx in range(dims[0]):
         for cy in range(dims[1]):
             for cz in range(dims[2]):
-                if not wet[(cx * dims[1] + cy) * dims[2] + cz]:
+                if not marked[(cx * dims[1] + cy) * dims[2] + cz]:
                     continue
                 for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
                     for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
@@ -134,7 +132,17 @@ def _fluid_near(cell, kind, awake, dims):
 
 
 @njit(cache=True)
-def _bounds(position):
+def _fluid_near(cell, kind, awake, dims):
+    """Whether each cell or one of its 26 neighbours holds awake FLUID or INFLOW."""
+    wet = np.zeros(dims[0] * dims[1] * dims[2], dtype=np.bool_)
+    for i in range(cell.shape[0]):
+        if awake[i] and (kind[i] == FLUID or kind[i] == INFLOW):
+            wet[cell[i]] = True
+    return dilate(wet, dims)
+
+
+@njit(cache=True)
+def bounds(position):
     """(lower, upper) corner of the particles' bounding box, each (3,)."""
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
@@ -151,14 +159,14 @@ def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float,
     (N,) bool (default all) says which particles take part (:mod:`fluid.dormancy`)."""
     if awake is None:
         awake = np.ones(position.shape[0], dtype=np.bool_)
-    lo, hi = _bounds(position)
+    lo, hi = bounds(position)
     lo -= 1e-9
     hi += 1e-9
     size = radius / CELLS_PER_RADIUS
     dims = np.maximum(np.ceil((hi - lo) / size).astype(np.int64), 1)
-    cell_start, order = _counting_sort(_cell_coords(position, lo, size, dims), int(np.prod(dims)))
+    cell_start, order = _counting_sort(cell_index(position, lo, size, dims), int(np.prod(dims)))
     coarse_dims = np.maximum(np.ceil((hi - lo) / radius).astype(np.int64), 1)
-    near = _fluid_near(_cell_coords(position, lo, radius, coarse_dims), kind, awake, coarse_dims)
+    near = _fluid_near(cell_index(position, lo, radius, coarse_dims), kind, awake, coarse_dims)
     return CellGrid(lo, radius, size, dims, cell_start, order, coarse_dims, near, awake)
 
 

@@ -25,6 +25,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 from numba import njit, prange
 
+from .neighbors import bounds, cell_index
 from .operators import offset, weight
 
 
@@ -196,18 +197,13 @@ def pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter):
 
 # --------------------------------------------------------------------- deflation
 @njit(cache=True)
-def _number_cells(position, particle, origin, cell, dims):
-    """Subdomain of each row: its cell of the grid ``dims`` (edge ``cell``, m),
-    numbered in order of first appearance."""
-    number = np.full(dims[0] * dims[1] * dims[2], -1, dtype=np.int32)
-    agg = np.empty(particle.shape[0], dtype=np.int32)
+def _first_appearance(cell, n_cells):
+    """Number the cells that occur in ``cell`` (M,) in order of first appearance."""
+    number = np.full(n_cells, -1, dtype=np.int32)
+    agg = np.empty(cell.shape[0], dtype=np.int32)
     count = 0
-    for q in range(particle.shape[0]):
-        i = particle[q]
-        cx = min(int((position[i, 0] - origin[0]) / cell), dims[0] - 1)
-        cy = min(int((position[i, 1] - origin[1]) / cell), dims[1] - 1)
-        cz = min(int((position[i, 2] - origin[2]) / cell), dims[2] - 1)
-        c = (cx * dims[1] + cy) * dims[2] + cz
+    for q in range(cell.shape[0]):
+        c = cell[q]
         if number[c] < 0:
             number[c] = count
             count += 1
@@ -228,12 +224,12 @@ def aggregate_rows(position: np.ndarray, particle: np.ndarray, cell: float) -> n
     if particle.size == 0:
         return np.zeros(0, dtype=np.int32)
     rows = position[particle]
-    origin, top = rows.min(axis=0), rows.max(axis=0)
-    if not (np.isfinite(origin).all() and np.isfinite(top).all()):
+    if not np.isfinite(rows).all():
         # one subdomain: the solve goes on and the domain check names the particle
         return np.zeros(particle.size, dtype=np.int32)
+    origin, top = bounds(rows)
     dims = np.floor((top - origin) / cell).astype(np.int64) + 1
-    return _number_cells(position, particle, origin, cell, dims)
+    return _first_appearance(cell_index(rows, origin, cell, dims), int(np.prod(dims)))
 
 
 @njit(cache=True, parallel=True)
