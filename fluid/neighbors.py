@@ -75,11 +75,18 @@ class NeighborList:
         start: row offsets, shape (N + 1,), int64.
         index: neighbour indices, shape (start[-1],), int32.
         radius: list radius (m) including the skin.
+        near: the same rows cut to a shorter radius (:func:`cut`), for the
+            operators of the smaller r_e; None when there is none.
     """
 
     start: np.ndarray
     index: np.ndarray
     radius: float
+    near: "NeighborList | None" = None
+
+    def within(self) -> "NeighborList":
+        """The list for the operators of the smaller r_e: ``near``, or this one."""
+        return self if self.near is None else self.near
 
 
 @njit(cache=True)
@@ -280,6 +287,42 @@ def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
         np.cumsum(count, out=start[1:])
     index = np.empty(start[-1], dtype=np.int32)
     _scan_cells(*scan, start[:-1], np.iinfo(np.int64).max, index, count)
+    return NeighborList(start, index, radius)
+
+
+@njit(cache=True, parallel=True)
+def _cut_rows(position, start, index, radius2, base, limit, out, count):
+    """The entries of each row closer than √radius2: the first ``limit`` into
+    ``out[base[i]:]``, how many into ``count[i]``."""
+    for i in prange(start.shape[0] - 1):
+        m = 0
+        for k in range(start[i], start[i + 1]):
+            j = index[k]
+            dx = position[j, 0] - position[i, 0]
+            dy = position[j, 1] - position[i, 1]
+            dz = position[j, 2] - position[i, 2]
+            if dx * dx + dy * dy + dz * dz < radius2:
+                if m < limit:
+                    out[base[i] + m] = j
+                m += 1
+        count[i] = m
+
+
+def cut(nl: NeighborList, position: np.ndarray, radius: float) -> NeighborList:
+    """The entries of ``nl`` closer than ``radius`` (m) at ``position`` (the
+    positions ``nl`` was built at, so that it stays valid as long as ``nl``):
+    the same rows, in the same order. Operators of a smaller r_e than the
+    list's (number density, gradient, collisions when the Laplacian reaches
+    further) walk it instead of the whole list."""
+    n = nl.start.shape[0] - 1
+    count = np.empty(n, dtype=np.int64)
+    _cut_rows(position, nl.start, nl.index, radius * radius, nl.start[:-1], 0,
+              np.empty(0, dtype=np.int32), count)
+    start = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(count, out=start[1:])
+    index = np.empty(start[-1], dtype=np.int32)
+    _cut_rows(position, nl.start, nl.index, radius * radius, start[:-1],
+              np.iinfo(np.int64).max, index, count)
     return NeighborList(start, index, radius)
 
 

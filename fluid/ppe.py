@@ -47,26 +47,13 @@ def unknown_numbering(unknown):
 
 
 @njit(cache=True, parallel=True)
-def _row_lengths(position, start, index, row, particle, re, length):
-    for q in prange(particle.shape[0]):
-        i = particle[q]
-        m = 1
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if row[j] < 0:
-                continue
-            dx, dy, dz, r2 = offset(position, i, j)
-            if 0.0 < r2 < re * re:
-                m += 1
-        length[q + 1] = m
-
-
-@njit(cache=True, parallel=True)
 def _fill_rows(position, start, index, row, particle, imposed, known_pressure, re, coef,
-               shift, source, indptr, cols, vals, rhs, diag):
+               shift, source, base, cols, vals, length, rhs, diag):
+    """Each row q into its slot from ``base[q]`` (room for its list row and
+    the diagonal), the diagonal first; its length into ``length[q + 1]``."""
     for q in prange(particle.shape[0]):
         i = particle[q]
-        m = indptr[q] + 1
+        m = base[q] + 1
         d = shift
         b = source[q]
         for k in range(start[i], start[i + 1]):
@@ -84,10 +71,19 @@ def _fill_rows(position, start, index, row, particle, imposed, known_pressure, r
                 m += 1
             else:
                 b += a * known_pressure[j]
-        cols[indptr[q]] = q
-        vals[indptr[q]] = d
+        cols[base[q]] = q
+        vals[base[q]] = d
+        length[q + 1] = m - base[q]
         diag[q] = d
         rhs[q] = b
+
+
+@njit(cache=True, parallel=True)
+def _compact_rows(base, slot_cols, slot_vals, indptr, cols, vals):
+    for q in prange(indptr.shape[0] - 1):
+        for k in range(indptr[q + 1] - indptr[q]):
+            cols[indptr[q] + k] = slot_cols[base[q] + k]
+            vals[indptr[q] + k] = slot_vals[base[q] + k]
 
 
 def assemble(position, start, index, unknown, imposed, known_pressure, re, coef, shift, source):
@@ -111,15 +107,23 @@ def assemble(position, start, index, unknown, imposed, known_pressure, re, coef,
         the particle index of each row.
     """
     row, particle = unknown_numbering(unknown)
-    length = np.zeros(particle.shape[0] + 1, dtype=np.int64)
-    _row_lengths(position, start, index, row, particle, re, length)
+    m = particle.shape[0]
+    # one pass over the list: each row into a slot as long as its list row
+    # (+ the diagonal), then copied together
+    room = start[particle + 1] - start[particle] + 1
+    base = np.zeros(m + 1, dtype=np.int64)
+    np.cumsum(room, out=base[1:])
+    slot_cols = np.empty(base[-1], dtype=np.int32)
+    slot_vals = np.empty(base[-1], dtype=np.float64)
+    length = np.zeros(m + 1, dtype=np.int64)
+    b = np.empty(m)
+    diag = np.empty(m)
+    _fill_rows(position, start, index, row, particle, imposed, known_pressure, re, coef, shift,
+               source, base, slot_cols, slot_vals, length, b, diag)
     indptr = np.cumsum(length)
     cols = np.empty(indptr[-1], dtype=np.int32)
     vals = np.empty(indptr[-1], dtype=np.float64)
-    b = np.empty(particle.shape[0])
-    diag = np.empty(particle.shape[0])
-    _fill_rows(position, start, index, row, particle, imposed, known_pressure, re, coef, shift,
-               source, indptr, cols, vals, b, diag)
+    _compact_rows(base, slot_cols, slot_vals, indptr, cols, vals)
     return indptr, cols, vals, b, diag, particle
 
 

@@ -45,7 +45,7 @@ from .dormancy import update_dormancy
 from .geometry import Domain
 from .inflow import Inflow, feed
 from .kinds import ALL_KINDS, PRESSURE_KINDS, Kind
-from .neighbors import bin_particles, max_displacement, neighbor_list
+from .neighbors import NeighborList, bin_particles, cut, max_displacement, neighbor_list
 from .operators import (divergence, gradient, laplacian, lattice_constants, local_minimum,
                         number_density)
 from .ppe import Deflation, aggregate_rows, assemble, deflated_pcg, pcg
@@ -208,6 +208,10 @@ class Solver:
         self.n0_lap, lam = lattice_constants(s.laplacian_radius, s.dimension)
         self.lam_lap = lam * l0 * l0
         self.list_radius = (s.max_radius + s.neighbor_skin) * l0
+        #: the cut list for the operators of r_e = radius_density (None: the
+        #: list itself serves them)
+        near = (s.radius_density + s.neighbor_skin) * l0
+        self.near_radius = near if near < self.list_radius - 1e-12 * l0 else None
         reach = s.max_radius + s.neighbor_skin
         lattice_count = (4.0 / 3.0 * math.pi * reach ** 3 if s.dimension == 3
                          else math.pi * reach ** 2)
@@ -279,7 +283,7 @@ class Solver:
             self.solve(state, system, info)
         with clock("bodies"):
             if bodies is not None:
-                info.force, info.torque = body_wrenches(state, state.neighbors, bodies,
+                info.force, info.torque = body_wrenches(state, state.neighbors.within(), bodies,
                                                         self.settings.spacing, self.re_n,
                                                         self.settings.dimension)
         with clock("correction"):
@@ -317,9 +321,9 @@ class Solver:
         moved half the skin; ``reorder`` then also re-sorts the particles by cell.
         """
         if state.neighbors is None and not np.isnan(state.build_position).any():
-            state.neighbors = neighbor_list(state.build_position, state.kind,
-                                            self.list_radius, awake=state.awake,
-                                            capacity=self.list_capacity)
+            state.neighbors = self._with_near(neighbor_list(
+                state.build_position, state.kind, self.list_radius, awake=state.awake,
+                capacity=self.list_capacity), state.build_position)
         stale = state.neighbors is None
         if not stale:
             moved = max_displacement(state.position, state.build_position)
@@ -329,21 +333,29 @@ class Solver:
             if reorder:
                 state.take(grid.order)
                 grid = bin_particles(state.position, state.kind, self.list_radius, state.awake)
-            state.neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid,
-                                            capacity=self.list_capacity)
+            state.neighbors = self._with_near(neighbor_list(
+                state.position, state.kind, self.list_radius, grid,
+                capacity=self.list_capacity), state.position)
             state.build_position = state.position.copy()
         return int(stale)
+
+    def _with_near(self, nl: NeighborList, position: np.ndarray) -> NeighborList:
+        """``nl`` with its cut to the density radius (:func:`fluid.neighbors.cut`)."""
+        if self.near_radius is not None:
+            nl.near = cut(nl, position, self.near_radius)
+        return nl
 
     def explicit(self, state: ParticleState, dt: float) -> np.ndarray | None:
         """Viscosity and gravity, r*, collisions; returns n^k (N,) for the mixed
         source (None for the standard one)."""
         s = self.settings
         nl = state.neighbors
+        near = nl.within()
         fluid = self.moving_fluid(state)
         n_k = None
         if s.pressure_source == "mixed":
             n_k = np.zeros(state.size)
-            number_density(state.position, nl.start, nl.index, self.re_n, n_k)
+            number_density(state.position, near.start, near.index, self.re_n, n_k)
         lap_u = np.empty((0, 3))
         if s.viscosity > 0:
             lap_u = np.zeros_like(state.velocity)
@@ -355,7 +367,7 @@ class Solver:
         if self.inflow is not None:
             state.inflow_last_x += dt * self.inflow.velocity
         if s.collision:
-            kernels.collide(state.position, state.velocity, nl.start, nl.index, state.kind,
+            kernels.collide(state.position, state.velocity, near.start, near.index, state.kind,
                             s.collision_distance * s.spacing, s.restitution, dt, fluid)
         return n_k
 
@@ -368,10 +380,11 @@ class Solver:
         """n* at the current positions (into ``state.number_density``), the free
         surface (``state.free_surface``) and each particle's role in the PPE."""
         nl = state.neighbors
+        near = nl.within()
         n_star = state.number_density
         asleep = np.flatnonzero(~state.awake)
         frozen = n_star[asleep]
-        number_density(state.position, nl.start, nl.index, self.re_n, n_star)
+        number_density(state.position, near.start, near.index, self.re_n, n_star)
         n_star[asleep] = frozen
         roles = PressureRoles(np.empty(state.size, dtype=np.bool_),
                               np.empty(state.size, dtype=np.bool_))
@@ -402,7 +415,8 @@ class Solver:
         else:
             div = np.zeros(state.size)
             rows = np.flatnonzero(roles.unknown)
-            divergence(state.position, nl.start, nl.index, state.kind, ALL_KINDS,
+            near = nl.within()
+            divergence(state.position, near.start, near.index, state.kind, ALL_KINDS,
                        state.velocity, self.re_n, self.n0, s.dimension, rows, div)
             source = (-(1.0 - gamma) * s.density / dt * div
                       + gamma * s.density / dt ** 2 * (n_k - self.n0) / self.n0)
@@ -440,7 +454,7 @@ class Solver:
         """u' = −(Δt/ρ)∇p for FLUID (DUMMY left out of the gradient); u += u';
         r += Δt u'."""
         s = self.settings
-        nl = state.neighbors
+        nl = state.neighbors.within()
         fluid = self.moving_fluid(state)
         grad_p = np.zeros_like(state.position)
         p_min = np.empty(state.size)
