@@ -100,10 +100,7 @@ def capture_system(particles: int):
     dt = 0.2 * spacing / np.sqrt(2 * 9.81)
     for _ in range(5):
         solver.step(state, dt)
-    solver.update_neighbors(state)
-    n_k = solver.explicit(state, dt)
-    solver.update_neighbors(state, reorder=False)
-    system = solver.pressure_system(state, dt, n_k, solver.free_surface(state))
+    system = solver.pose_pressure_system(state, dt)
     return (system.matrix(), system.source, state.pressure[system.unknowns].copy(),
             solver.settings.solver_tolerance, state.size,
             state.position[system.unknowns] / spacing)

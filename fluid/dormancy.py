@@ -13,9 +13,9 @@ in accuracy).
 The test runs on cubic cells of edge ``margin``: a cell holding a disturbance
 wakes its own and its 26 neighbouring cells, so that everything within one
 margin of a disturbance is awake (and some of what lies within two). Sleep
-starts at the first step at or after ``dormancy_after`` seconds: the PPE has
-given every particle its pressure by then and a column released from rest has
-started to move. BODY and INFLOW particles never sleep.
+starts at the first step at or after ``dormancy_after`` seconds, and never
+before one whole step: the PPE has given every particle its pressure by then
+and a column released from rest has started to move. BODY and INFLOW particles never sleep.
 """
 
 from __future__ import annotations

@@ -305,7 +305,9 @@ class Solver:
         s = self.settings
         if not s.dormancy:
             return 0
-        start = not state.dormancy_started and state.time >= s.dormancy_after - 1e-12
+        # not before one whole step: the sleepers keep the pressure it gave them
+        start = (not state.dormancy_started and state.step >= 1
+                 and state.time >= s.dormancy_after - 1e-12)
         if not (start or state.dormancy_started):
             return 0
         state.dormancy_started = True
@@ -392,6 +394,16 @@ class Solver:
                          self.settings.surface_beta * self.n0, self.re_n, self.re_lap,
                          self.asymmetry_n0, roles.unknown, state.free_surface, roles.imposed)
         return roles
+
+    def pose_pressure_system(self, state: ParticleState, dt: float) -> PressureSystem:
+        """The first half of a step, for looking at its PPE: the neighbour
+        list, the explicit part (in place on ``state``), the free surface, and
+        the system the step would solve next."""
+        self.update_dormancy(state)
+        self.update_neighbors(state)
+        n_k = self.explicit(state, dt)
+        self.update_neighbors(state, reorder=False)
+        return self.pressure_system(state, dt, n_k, self.free_surface(state))
 
     def known_pressure(self, state: ParticleState) -> np.ndarray:
         """(N,) pressure (Pa) of the particles that are not unknowns: 0,

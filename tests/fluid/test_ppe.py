@@ -19,11 +19,7 @@ def dam_break_system():
     dt = 0.002
     for _ in range(3):
         solver.step(state, dt)
-    solver.update_neighbors(state)
-    n_k = solver.explicit(state, dt)
-    solver.update_neighbors(state, reorder=False)
-    system = solver.pressure_system(state, dt, n_k, solver.free_surface(state))
-    return state, system
+    return state, solver.pose_pressure_system(state, dt)
 
 
 def test_subdomains_are_cells_numbered_without_gaps():
