@@ -239,17 +239,18 @@ def _scan_cells(position, need, origin, size, dims, cell_start, order, radius, r
 
 
 @njit(cache=True, parallel=True)
-def _compact(buf, base, start, index):
-    """Copy each row from its slot of the capped buffer into the CSR index."""
+def compact_slots(buf, base, start, out):
+    """Copy row i from its slot ``buf[base[i]:]`` to ``out[start[i]:start[i + 1]]``:
+    rows written into fixed slots, made one CSR array."""
     for i in prange(start.shape[0] - 1):
         b = base[i]
         for k in range(start[i + 1] - start[i]):
-            index[start[i] + k] = buf[b + k]
+            out[start[i] + k] = buf[b + k]
 
 
 def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
                   grid: CellGrid | None = None, awake: np.ndarray | None = None,
-                  capacity: int = 0) -> NeighborList:
+                  capacity: int = 0, near_radius: float | None = None) -> NeighborList:
     """All pairs closer than ``radius`` (m) for the particles that need them.
 
     Args:
@@ -263,6 +264,8 @@ def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
             cells are scanned once, into slots of that size; a row that holds
             more (compressed fluid) makes the search count and fill in two
             scans instead, as it does without it. The list is the same.
+        near_radius: also cut the list to this radius (m) into ``near``
+            (:func:`cut`), for the operators of a smaller r_e.
     """
     if grid is None or grid.radius != radius:
         grid = bin_particles(position, kind, radius, awake)
@@ -278,16 +281,19 @@ def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
         buf = np.empty(int(need.sum()) * capacity, dtype=np.int32)
         _scan_cells(*scan, base, capacity, buf, count)
         np.cumsum(count, out=start[1:])
-        if n == 0 or count.max() <= capacity:
-            index = np.empty(start[-1], dtype=np.int32)
-            _compact(buf, base, start, index)
-            return NeighborList(start, index, radius)
-    else:
+    fits = capacity > 0 and (n == 0 or count.max() <= capacity)
+    if capacity <= 0:
         _scan_cells(*scan, start[:-1], 0, np.empty(0, dtype=np.int32), count)
         np.cumsum(count, out=start[1:])
     index = np.empty(start[-1], dtype=np.int32)
-    _scan_cells(*scan, start[:-1], np.iinfo(np.int64).max, index, count)
-    return NeighborList(start, index, radius)
+    if fits:
+        compact_slots(buf, base, start, index)
+    else:
+        _scan_cells(*scan, start[:-1], np.iinfo(np.int64).max, index, count)
+    nl = NeighborList(start, index, radius)
+    if near_radius is not None:
+        nl.near = cut(nl, position, near_radius)
+    return nl
 
 
 @njit(cache=True, parallel=True)

@@ -25,7 +25,7 @@ import scipy.sparse
 import scipy.sparse.linalg
 from numba import njit, prange
 
-from .neighbors import bounds, cell_index
+from .neighbors import bounds, cell_index, compact_slots
 from .operators import offset, weight
 
 
@@ -78,14 +78,6 @@ def _fill_rows(position, start, index, row, particle, imposed, known_pressure, r
         rhs[q] = b
 
 
-@njit(cache=True, parallel=True)
-def _compact_rows(base, slot_cols, slot_vals, indptr, cols, vals):
-    for q in prange(indptr.shape[0] - 1):
-        for k in range(indptr[q + 1] - indptr[q]):
-            cols[indptr[q] + k] = slot_cols[base[q] + k]
-            vals[indptr[q] + k] = slot_vals[base[q] + k]
-
-
 def assemble(position, start, index, unknown, imposed, known_pressure, re, coef, shift, source):
     """Assemble A p = b in CSR.
 
@@ -123,7 +115,8 @@ def assemble(position, start, index, unknown, imposed, known_pressure, re, coef,
     indptr = np.cumsum(length)
     cols = np.empty(indptr[-1], dtype=np.int32)
     vals = np.empty(indptr[-1], dtype=np.float64)
-    _compact_rows(base, slot_cols, slot_vals, indptr, cols, vals)
+    compact_slots(slot_cols, base, indptr, cols)
+    compact_slots(slot_vals, base, indptr, vals)
     return indptr, cols, vals, b, diag, particle
 
 

@@ -45,7 +45,7 @@ from .dormancy import update_dormancy
 from .geometry import Domain
 from .inflow import Inflow, feed
 from .kinds import ALL_KINDS, PRESSURE_KINDS, Kind
-from .neighbors import NeighborList, bin_particles, cut, max_displacement, neighbor_list
+from .neighbors import bin_particles, max_displacement, neighbor_list
 from .operators import (divergence, gradient, laplacian, lattice_constants, local_minimum,
                         number_density)
 from .ppe import Deflation, aggregate_rows, assemble, deflated_pcg, pcg
@@ -323,9 +323,10 @@ class Solver:
         moved half the skin; ``reorder`` then also re-sorts the particles by cell.
         """
         if state.neighbors is None and not np.isnan(state.build_position).any():
-            state.neighbors = self._with_near(neighbor_list(
-                state.build_position, state.kind, self.list_radius, awake=state.awake,
-                capacity=self.list_capacity), state.build_position)
+            state.neighbors = neighbor_list(state.build_position, state.kind,
+                                            self.list_radius, awake=state.awake,
+                                            capacity=self.list_capacity,
+                                            near_radius=self.near_radius)
         stale = state.neighbors is None
         if not stale:
             moved = max_displacement(state.position, state.build_position)
@@ -335,17 +336,11 @@ class Solver:
             if reorder:
                 state.take(grid.order)
                 grid = bin_particles(state.position, state.kind, self.list_radius, state.awake)
-            state.neighbors = self._with_near(neighbor_list(
-                state.position, state.kind, self.list_radius, grid,
-                capacity=self.list_capacity), state.position)
+            state.neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid,
+                                            capacity=self.list_capacity,
+                                            near_radius=self.near_radius)
             state.build_position = state.position.copy()
         return int(stale)
-
-    def _with_near(self, nl: NeighborList, position: np.ndarray) -> NeighborList:
-        """``nl`` with its cut to the density radius (:func:`fluid.neighbors.cut`)."""
-        if self.near_radius is not None:
-            nl.near = cut(nl, position, self.near_radius)
-        return nl
 
     def explicit(self, state: ParticleState, dt: float) -> np.ndarray | None:
         """Viscosity and gravity, r*, collisions; returns n^k (N,) for the mixed
