@@ -115,35 +115,47 @@ def fluid_system(scene: Scene):
     return state, fluid.Solver(settings, domain, inflow=inflow)
 
 
-def rigid_world(scene: Scene):
-    """(backend, handle per block name or None for fixed ones) for the dynamic blocks."""
-    backend = rigid.make_backend(scene.rigid.backend, gravity=scene.fluid.gravity,
-                                 dt=scene.numerics.dt, substeps=scene.rigid.substeps)
+def channel_bodies(scene: Scene) -> list[rigid.BoxSpec]:
+    """The fixed boxes of the rigid world: the floor, the end wall, the start
+    wall where there is no inflow, and the side walls in 3D (slabs of SLAB m)."""
     ch = scene.channel
     width = ch.width if scene.dimension == 3 else 1.0
     y_mid = 0.5 * ch.width if scene.dimension == 3 else 0.0
     friction = dict(static_friction=ch.static_friction, dynamic_friction=ch.dynamic_friction,
                     fixed=True)
     span = ch.length + 2 * SLAB
-    backend.add_box(rigid.BoxSpec(size=(span + 20.0, width + 2 * SLAB, SLAB),
-                                  center=(0.5 * ch.length, y_mid, -0.5 * SLAB), name="floor",
-                                  **friction))
-    backend.add_box(rigid.BoxSpec(size=(SLAB, width, ch.height),
-                                  center=(ch.length + 0.5 * SLAB, y_mid, 0.5 * ch.height),
-                                  name="end_wall", **friction))
+    out = [rigid.BoxSpec(size=(span + 20.0, width + 2 * SLAB, SLAB),
+                         center=(0.5 * ch.length, y_mid, -0.5 * SLAB), name="floor", **friction),
+           rigid.BoxSpec(size=(SLAB, width, ch.height),
+                         center=(ch.length + 0.5 * SLAB, y_mid, 0.5 * ch.height),
+                         name="end_wall", **friction)]
     if scene.inflow is None:
-        backend.add_box(rigid.BoxSpec(size=(SLAB, width, ch.height),
-                                      center=(-0.5 * SLAB, y_mid, 0.5 * ch.height),
-                                      name="start_wall", **friction))
+        out.append(rigid.BoxSpec(size=(SLAB, width, ch.height),
+                                 center=(-0.5 * SLAB, y_mid, 0.5 * ch.height),
+                                 name="start_wall", **friction))
     if scene.dimension == 3:
         for name, y in (("wall_y0", -0.5 * SLAB), ("wall_y1", ch.width + 0.5 * SLAB)):
-            backend.add_box(rigid.BoxSpec(size=(span, SLAB, ch.height),
-                                          center=(0.5 * ch.length, y, 0.5 * ch.height),
-                                          name=name, **friction))
+            out.append(rigid.BoxSpec(size=(span, SLAB, ch.height),
+                                     center=(0.5 * ch.length, y, 0.5 * ch.height),
+                                     name=name, **friction))
+    return out
+
+
+def rigid_world(scene: Scene):
+    """(backend, handle per block name or None for fixed ones) for the dynamic
+    blocks; the pairs of [[friction]] get their coefficients (rigid.SpecError
+    where the backend cannot give them)."""
+    from .friction import friction_table
+    backend = rigid.make_backend(scene.rigid.backend, gravity=scene.fluid.gravity,
+                                 dt=scene.numerics.dt, substeps=scene.rigid.substeps)
+    ids = {spec.name: backend.add_box(spec) for spec in channel_bodies(scene)}
     handles = {}
     for block in scene.block:
-        handle = backend.add_box(block_spec(scene, block))
+        ids[block.name] = handle = backend.add_box(block_spec(scene, block))
         handles[block.name] = handle if block.motion == "dynamic" else None
+    for pair in friction_table(scene).values():
+        if pair.source != "default":
+            backend.set_pair_friction(ids[pair.a], ids[pair.b], pair.static, pair.dynamic)
     return backend, handles
 
 

@@ -70,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     what = plot.add_mutually_exclusive_group(required=True)
     what.add_argument("--time", type=_time, help="frame time (s) of the plan and side views")
     what.add_argument("--bodies", action="store_true", help="block displacement and rotation")
+    what.add_argument("--margins", action="store_true",
+                      help="friction utilisation, tipping and lift-off margins against time")
     plot.add_argument("--out", help="file name prefix (default: the run file's)")
     study = sub.add_parser("study", parents=[common], help="sweep the numerics: error against "
                            "wall time (dask.distributed)")
@@ -219,8 +221,21 @@ def _contacts(args) -> int:
     used = run.step_time(args.time)
     print(f"contacts at the step t = {used:.6g} s"
           + (f" (the step nearest {args.time:g} s)" if abs(used - args.time) > 1e-9 else ""))
-    print(rigid.contact_stack(run.contacts(args.time)).text())
+    print(rigid.contact_stack(run.contacts(args.time),
+                              utilisation=run.utilisation(args.time)).text())
+    print(margins_text(run.margins(args.time)))
     return 0
+
+
+def margins_text(margins: dict) -> str:
+    """One line per block: its tipping margins about the bottom edges and its
+    lift-off margin (cosim.margins; below 1 the constraint fails)."""
+    from .margins import EDGES
+    lines = ["margins (holding / breaking; < 1 fails):"]
+    for name, (tipping, lift_off) in margins.items():
+        edges = " ".join(f"{e} {m:.3g}" for e, m in zip(EDGES, tipping))
+        lines.append(f"  {name}: tipping {edges}; lift-off {lift_off:.3g}")
+    return "\n".join(lines)
 
 
 def _plot(args) -> int:
@@ -232,6 +247,8 @@ def _plot(args) -> int:
     prefix = args.out or os.path.splitext(args.file)[0]
     if args.bodies:
         written = [plots.body_history(run, f"{prefix}_bodies.png")]
+    elif args.margins:
+        written = [plots.margins_history(run, f"{prefix}_margins.png")]
     else:
         used = run.frame_time(args.time)
         print(f"frame {plots.frame_label(args.time, used)}")

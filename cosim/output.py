@@ -9,10 +9,12 @@ Layout (one file per run):
     /frames/NNNNNN/blocks/NAME   datasets corners (8, 3): the block's box at its
                       pose (hexahedron order), force (1, 3): its fluid force (N)
     /bodies/NAME      datasets time (S,), position, velocity, angular_velocity,
-                      force, torque (S, 3), orientation (S, 4) — one row per step
+                      force, torque (S, 3), orientation (S, 4), tipping (S, 4),
+                      lift_off (S,) — one row per step (margins: cosim.margins)
     /contacts         datasets time (S,), offset (S + 1,) into the per-contact
                       datasets body_a, body_b (names), point, normal,
-                      friction_force (M, 3), normal_force, slip_speed (M,)
+                      friction_force (M, 3), normal_force, slip_speed,
+                      utilisation (M,), slipping (M,) i1
 Every frame and step is flushed as it is written, so a killed run keeps them.
 An XDMF file beside it (the whole name with ``.xdmf``), rewritten at every
 frame, lets ParaView open the frames as a time series: the particles as a
@@ -37,11 +39,15 @@ from xml.sax.saxutils import quoteattr
 import h5py
 import numpy as np
 
+from rigid import SLIP_SPEED
+
 from . import __version__
 from .scene import Scene, scene_from_dict, to_toml, tomllib
 from .simulation import BlockRecord
 
 VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
+#: per-step block margins: (name, columns)
+MARGINS = (("tipping", 4), ("lift_off", None))
 FRAME_FIELDS = ("position", "velocity", "pressure", "kind", "body_id", "tag")
 #: the longest body name a run file stores (fixed-length strings, kept inside
 #: their dataset: HDF5's global heap of variable-length strings does not
@@ -52,6 +58,8 @@ CONTACT_FIELDS = (("body_a", (), f"S{NAME_BYTES}"), ("body_b", (), f"S{NAME_BYTE
                   ("point", (3,), "f8"), ("normal", (3,), "f8"),
                   ("friction_force", (3,), "f8"), ("normal_force", (), "f8"),
                   ("slip_speed", (), "f8"))
+#: per-contact margins: |F_t| / (μs N), and whether the pair slips
+CONTACT_MARGINS = (("utilisation", (), "f8"), ("slipping", (), "i1"))
 
 
 #: bytes kept free beyond what a write needs (HDF5's metadata, chunk allocation)
@@ -100,11 +108,15 @@ def _new_file(path: str, body_names: list[str]) -> h5py.File:
                          dtype="f8")
         for v in VECTORS:
             g.create_dataset(v, (0, 3), maxshape=(None, 3), chunks=(1024, 3), dtype="f8")
+        for v, columns in MARGINS:
+            shape = (columns,) if columns else ()
+            g.create_dataset(v, (0, *shape), maxshape=(None, *shape), chunks=(1024, *shape),
+                             dtype="f8")
     c = f.create_group("contacts")
     c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
     c.create_dataset("offset", data=np.zeros(1, dtype=np.int64), maxshape=(None,),
                      chunks=(1024,))
-    for name, shape, dtype in CONTACT_FIELDS:
+    for name, shape, dtype in CONTACT_FIELDS + CONTACT_MARGINS:
         c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype,
                          chunks=(1024, *shape))
     return f
@@ -179,7 +191,7 @@ class RunWriter:
         _extend(new["contacts"]["time"], c["time"][:steps])
         _extend(new["contacts"]["offset"], c["offset"][1:steps + 1])
         total = int(c["offset"][steps])
-        for name, _, _ in CONTACT_FIELDS:
+        for name, _, _ in CONTACT_FIELDS + CONTACT_MARGINS:
             _extend(new["contacts"][name], c[name][:total])
 
     def reserve(self, nbytes: float) -> None:
@@ -215,13 +227,17 @@ class RunWriter:
                    self.body_names)
 
     @_as_os_error
-    def step(self, time: float, records: dict, contacts: list) -> None:
-        """Write one step's block records and contacts."""
+    def step(self, time: float, records: dict, contacts: list, utilisation: list) -> None:
+        """Write one step's block records and contacts, with each contact's
+        friction utilisation (its slip state is its slip speed above
+        rigid.SLIP_SPEED)."""
         for name, r in records.items():
             g = self.file["bodies"][name]
             _append(g, "time", time)
             _append(g, "orientation", r.orientation)
             for v in VECTORS:
+                _append(g, v, getattr(r, v))
+            for v, _ in MARGINS:
                 _append(g, v, getattr(r, v))
         c = self.file["contacts"]
         _append(c, "time", time)
@@ -229,8 +245,11 @@ class RunWriter:
         _append(c, "offset", start + len(contacts))
         if contacts:
             n = start + len(contacts)
-            for name, _, dtype in CONTACT_FIELDS:
-                values = [getattr(k, name) for k in contacts]
+            columns = {name: [getattr(k, name) for k in contacts] for name, _, _ in CONTACT_FIELDS}
+            columns["utilisation"] = utilisation
+            columns["slipping"] = [k.slip_speed > SLIP_SPEED for k in contacts]
+            for name, _, dtype in CONTACT_FIELDS + CONTACT_MARGINS:
+                values = columns[name]
                 if dtype == f"S{NAME_BYTES}":
                     values = [v.encode() for v in values]
                 c[name].resize(n, axis=0)
@@ -415,11 +434,52 @@ class Run:
         return Frame(float(g.attrs["time"]), *(g[n][()] for n in FRAME_FIELDS))
 
     def body(self, name: str) -> BodyHistory:
-        """The per-step history of block ``name``."""
+        """The per-step history of block ``name`` (margins NaN in a file written
+        before runs recorded them)."""
         if name not in self.body_names:
             raise ValueError(f"no block '{name}' in this run ({', '.join(self.body_names)})")
         g = self._file["bodies"][name]
-        return BodyHistory(**{f.name: g[f.name][()] for f in dataclasses.fields(BodyHistory)})
+        steps = g["time"].shape[0]
+        missing = {v: np.full((steps, columns) if columns else steps, np.nan)
+                   for v, columns in MARGINS if v not in g}
+        return BodyHistory(**{f.name: missing[f.name] if f.name in missing else g[f.name][()]
+                              for f in dataclasses.fields(BodyHistory)})
+
+    def margins(self, t: float) -> dict:
+        """{block name: (tipping (4,) about x+, x−, y+, y−, lift-off)} at the step
+        nearest ``t`` (s)."""
+        k = self._nearest(t, self._file["contacts"]["time"][()], "steps")
+        out = {}
+        for name in self.body_names:
+            b = self.body(name)
+            out[name] = (b.tipping[k], float(b.lift_off[k]))
+        return out
+
+    def utilisation(self, t: float) -> list[float]:
+        """|F_t| / (μs N) of each contact of :meth:`contacts` at the step nearest ``t``."""
+        c = self._file["contacts"]
+        k = self._nearest(t, c["time"][()], "steps")
+        a, b = c["offset"][k], c["offset"][k + 1]
+        if "utilisation" not in c:
+            return [float("nan")] * int(b - a)
+        return [float(u) for u in c["utilisation"][a:b]]
+
+    def pairs(self) -> dict:
+        """Every contact pair's history: {(body_a, body_b): PairHistory}."""
+        c = self._file["contacts"]
+        times, offset = c["time"][()], c["offset"][()]
+        step = np.repeat(np.arange(times.size), np.diff(offset))
+        a = [_text(v) for v in c["body_a"][()]]
+        b = [_text(v) for v in c["body_b"][()]]
+        fields = {name: c[name][()] for name in ("normal_force", "friction_force", "slip_speed")}
+        use = c["utilisation"][()] if "utilisation" in c else np.full(step.size, np.nan)
+        rows: dict = {}
+        for i, key in enumerate(zip(a, b)):
+            rows.setdefault(key, []).append(i)
+        return {key: PairHistory(times[step[r]], fields["normal_force"][r],
+                                 fields["friction_force"][r], use[r],
+                                 fields["slip_speed"][r] > SLIP_SPEED)
+                for key, r in rows.items()}
 
     def contacts(self, t: float) -> list:
         """The contacts at the step nearest ``t`` (s)."""
@@ -434,6 +494,18 @@ class Run:
 
     def close(self) -> None:
         self._file.close()
+
+
+@dataclass
+class PairHistory:
+    """One contact pair over the steps it touched: time (K,), normal_force (K,),
+    friction_force (K, 3) on body A, utilisation |F_t| / (μs N) (K,), slipping (K,)."""
+
+    time: np.ndarray
+    normal_force: np.ndarray
+    friction_force: np.ndarray
+    utilisation: np.ndarray
+    slipping: np.ndarray
 
 
 def _text(value) -> str:

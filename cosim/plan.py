@@ -6,8 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import rigid
-
+from .friction import friction_table
 from .scene import Scene
 
 
@@ -54,19 +53,22 @@ class Plan:
 
 def _pairs_with_kinetic_friction(scene: Scene) -> list[str]:
     """Names of the surface pairs a dynamic block can touch with μs ≠ μd."""
-    ch = scene.channel
-    surfaces = [("channel", ch.static_friction, ch.dynamic_friction)]
-    surfaces += [(b.name, b.static_friction, b.dynamic_friction) for b in scene.block]
-    out = []
-    for block in scene.dynamic_blocks:
-        for name, mu_s, mu_d in surfaces:
-            if name == block.name:
-                continue
-            pair_s, pair_d = rigid.combine_friction(
-                (block.static_friction, block.dynamic_friction), (mu_s, mu_d))
-            if pair_s - pair_d > 1e-12:
-                out.append(f"{block.name}–{name}")
-    return out
+    dynamic = {b.name for b in scene.dynamic_blocks}
+    return [f"{p.a}–{p.b}" for p in friction_table(scene).values()
+            if (p.a in dynamic or p.b in dynamic) and p.static - p.dynamic > 1e-12]
+
+
+def _pair_friction_stage(scene: Scene) -> Stage:
+    """What each [[friction]] entry sets, on how many pairs."""
+    if not scene.friction:
+        return Stage("pair-friction", False, "no [[friction]]: every pair takes the geometric "
+                                             "mean √(μA μB)")
+    table = list(friction_table(scene).values())
+    parts = []
+    for k, f in enumerate(scene.friction):
+        count = sum(p.source == f"friction[{k}]" for p in table)
+        parts.append(f"{'–'.join(f.pair)} μs {f.static:g} / μd {f.dynamic:g} on {count} pair(s)")
+    return Stage("pair-friction", bool(scene.dynamic_blocks), "; ".join(parts))
 
 
 def make_plan(scene: Scene) -> Plan:
@@ -107,6 +109,7 @@ def make_plan(scene: Scene) -> Plan:
               (f"{len(dynamic)} dynamic block(s), {scene.rigid.substeps} substep(s)")
               if dynamic else "no dynamic block: no rigid engine"),
     ]
+    stages.append(_pair_friction_stage(scene))
     kinetic = _pairs_with_kinetic_friction(scene)
     if not dynamic:
         why = "no dynamic block"

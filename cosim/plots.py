@@ -3,7 +3,10 @@
 - :func:`plan_view`: the free surface seen from above, coloured by speed on the
   paper's 0–5 m/s scale, x from 0 to 20 m, blocks drawn at their pose;
 - :func:`side_view`: every fluid particle in the x–z plane, coloured by speed;
-- :func:`body_history`: each block's displacement and rotation against time.
+- :func:`body_history`: each block's displacement and rotation against time;
+- :func:`margins_history`: how close each contact and block came to failing
+  (cosim.margins): friction utilisation of the supports, tipping and lift-off
+  margins against time.
 """
 
 from __future__ import annotations
@@ -111,6 +114,45 @@ def body_history(run: Run, path: str) -> str:
     ax_d.set(ylabel="displacement (m)", title=f"{run.scene.info.name}: blocks")
     ax_r.set(xlabel="t (s)", ylabel="rotation (°)")
     ax_d.legend(loc="upper left")
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+#: where the margin plots are cut (a margin beyond holds with room to spare)
+MARGIN_RANGE = (0.1, 100.0)
+
+
+def _shown(values: np.ndarray) -> np.ndarray:
+    """Margins for a log axis: inf (nothing breaks) drawn at the top of the range."""
+    return np.clip(np.where(np.isfinite(values), values, MARGIN_RANGE[1]), 0.0,
+                   MARGIN_RANGE[1])
+
+
+def margins_history(run: Run, path: str) -> str:
+    """Friction utilisation |F_t| / (μs N) of every support of a block (block on
+    block, block on floor), and each block's smallest tipping margin and its
+    lift-off margin, against time; 1 is where each fails."""
+    plt = _pyplot()
+    blocks = set(run.body_names)
+    fig, (ax_u, ax_t, ax_l) = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    for (a, b), pair in sorted(run.pairs().items()):
+        if not ({a, b} & blocks) or not ({a, b} <= blocks | {"floor"}):
+            continue
+        ax_u.plot(pair.time, pair.utilisation, ".", ms=2, label=f"{a}–{b}")
+    for name in run.body_names:
+        body = run.body(name)
+        ax_t.plot(body.time, _shown(np.min(body.tipping, axis=1)), label=name)
+        ax_l.plot(body.time, _shown(body.lift_off), label=name)
+    ax_u.axhline(1.0, color="k", lw=0.8)
+    ax_u.set(ylabel="|F_t| / (μs N)", ylim=(0, 1.1),
+             title=f"{run.scene.info.name}: how close each constraint came to failing")
+    for ax, label in ((ax_t, "tipping margin\n(smallest edge)"), (ax_l, "lift-off margin")):
+        ax.axhline(1.0, color="k", lw=0.8)
+        ax.set(yscale="log", ylim=MARGIN_RANGE, ylabel=label)
+    ax_l.set(xlabel="t (s)")
+    for ax in (ax_u, ax_t):
+        ax.legend(loc="upper left", fontsize=7, ncol=3, markerscale=4)
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return path

@@ -317,8 +317,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
                 frame_due = sim.time >= next_frame - eps and sim.state is not None
                 checkpoint_due = sim.time >= next_checkpoint - eps
                 writer.reserve(_write_bytes(sim, ckpt, frame_due, checkpoint_due))
-                writer.step(sim.time, report.blocks,
-                            sim.rigid.contacts() if sim.rigid is not None else [])
+                writer.step(sim.time, report.blocks, report.contacts, report.utilisation)
                 if frame_due:
                     writer.frame(sim.time, sim.state, sim.block_corners(),
                                  sim.last_force)

@@ -24,6 +24,7 @@ except ImportError:  # Python 3.10
     import tomli as tomllib
 
 Vector = tuple[float, float, float]
+Pair = tuple[str, str]
 
 
 class SceneError(ValueError):
@@ -110,6 +111,17 @@ class Block:
 
 
 @dataclass(frozen=True)
+class Friction:
+    """[[friction]]: the (μs, μd) of a pair of surfaces instead of the geometric
+    mean of theirs; each side of ``pair`` a kind (block, floor, wall) or a
+    block's name (cosim.friction)."""
+
+    pair: Pair
+    static: float
+    dynamic: float
+
+
+@dataclass(frozen=True)
 class RigidSpec:
     """[rigid]: backend "pybullet" or "reference"; rigid substeps per step."""
 
@@ -138,6 +150,7 @@ class Scene:
     water: tuple[Water, ...] = ()
     inflow: InflowSpec | None = None
     block: tuple[Block, ...] = ()
+    friction: tuple[Friction, ...] = ()
     rigid: RigidSpec = RigidSpec()
     output: OutputSpec = OutputSpec()
     source: str = field(default="", compare=False)
@@ -189,6 +202,12 @@ def _convert(value, annotation: str, key: str):
         return value
     if annotation == "Vector":
         return _vector(value, key)
+    if annotation == "Pair":
+        if not (isinstance(value, (list, tuple)) and len(value) == 2
+                and all(isinstance(v, str) for v in value)):
+            raise SceneError(f"{key}: must be two names, e.g. [\"block\", \"floor\"] "
+                             f"(got {value!r})")
+        return tuple(value)
     raise AssertionError(annotation)
 
 
@@ -234,8 +253,8 @@ def _numerics(table):
     return Numerics(fluid=settings, **own)
 
 
-TABLES = ("scene", "numerics", "fluid", "channel", "water", "inflow", "block", "rigid",
-          "output")
+TABLES = ("scene", "numerics", "fluid", "channel", "water", "inflow", "block", "friction",
+          "rigid", "output")
 
 
 def scene_from_dict(data: dict, source: str = "") -> Scene:
@@ -258,6 +277,7 @@ def scene_from_dict(data: dict, source: str = "") -> Scene:
         water=array("water", Water),
         inflow=(_section(InflowSpec, data["inflow"], "inflow") if "inflow" in data else None),
         block=array("block", Block),
+        friction=array("friction", Friction),
         rigid=_section(RigidSpec, data.get("rigid", {}), "rigid"),
         output=_section(OutputSpec, data.get("output", {}), "output"),
         source=source,
@@ -367,6 +387,7 @@ def validate(scene: Scene) -> None:
             if all(min(hi[a], ohi[a]) - max(lo[a], olo[a]) > eps for a in axes):
                 raise SceneError(f"{key}: overlaps block[{j}] ('{other.name}')")
     _check_water_particles(scene, settings.spacing)
+    _check_friction(scene)
     if scene.rigid.backend not in rigid.BACKENDS:
         raise SceneError(f"rigid.backend: must be one of {', '.join(rigid.BACKENDS)} "
                          f"(got {scene.rigid.backend!r})")
@@ -374,6 +395,41 @@ def validate(scene: Scene) -> None:
         raise SceneError(f"rigid.substeps: must be >= 1 (got {scene.rigid.substeps})")
     _positive(scene.output.every, "output.every")
     _positive(scene.output.checkpoint_every, "output.checkpoint_every")
+
+
+def _check_friction(scene: Scene) -> None:
+    """Block names that are not the rigid world's own, and [[friction]] pairs
+    that name what exists, touch, and hold valid coefficients."""
+    from .friction import KINDS, channel_body_names, friction_table
+    reserved = set(KINDS) | set(channel_body_names(scene))
+    for k, b in enumerate(scene.block):
+        if b.name in reserved:
+            raise SceneError(f"block[{k}].name: '{b.name}' is the name of a surface kind or of "
+                             f"a channel body ({', '.join(sorted(reserved))})")
+    names = {b.name for b in scene.block}
+    seen = {}
+    for k, f in enumerate(scene.friction):
+        key = f"friction[{k}]"
+        for side in f.pair:
+            if side not in KINDS and side not in names:
+                raise SceneError(f"{key}.pair: '{side}' is neither a kind ({', '.join(KINDS)}) "
+                                 f"nor a block name")
+        if f.pair[0] == f.pair[1] and f.pair[0] in names:
+            raise SceneError(f"{key}.pair: pairs block '{f.pair[0]}' with itself")
+        if all(side in ("floor", "wall") for side in f.pair):
+            raise SceneError(f"{key}.pair: {f.pair[0]} and {f.pair[1]} are fixed and never "
+                             f"touch")
+        try:
+            rigid.check_friction(f.static, f.dynamic)
+        except rigid.SpecError as err:
+            field = {"static_friction": "static", "dynamic_friction": "dynamic"}[err.field]
+            raise SceneError(f"{key}.{field}: {err.problem.replace('static_friction', 'static')}") \
+                from None
+        pair = frozenset(f.pair)
+        if pair in seen:
+            raise SceneError(f"{key}.pair: the same pair as friction[{seen[pair]}]")
+        seen[pair] = k
+    friction_table(scene)
 
 
 def _check_water_particles(scene: Scene, spacing: float) -> None:
@@ -402,7 +458,7 @@ def override(scene: Scene, assignments: list[str]) -> Scene:
             value = text
         parts = path.strip().split(".")
         target = data
-        if parts[0] in ("block", "water") and len(parts) == 3:
+        if parts[0] in ("block", "water", "friction") and len(parts) == 3:
             items = data.get(parts[0], [])
             match = [t for k, t in enumerate(items)
                      if parts[1] in ("*", str(k), t.get("name"))]

@@ -19,7 +19,9 @@ import fluid
 from fluid import Kind
 from rigid.rotation import matrix as rotation_matrix
 
-from .build import block_center, block_size, face_index, fluid_system, rigid_world
+from .build import block_center, block_size, block_spec, face_index, fluid_system, rigid_world
+from .friction import friction_table
+from .margins import block_margins, utilisation
 from .plan import Plan, make_plan
 from .scene import Scene
 from .uplift import face_uplift
@@ -32,7 +34,9 @@ HEX_CORNERS = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
 
 @dataclass
 class BlockRecord:
-    """One step of one block: pose, velocity and the fluid wrench (world axes)."""
+    """One step of one block: pose, velocity and the fluid wrench (world axes),
+    and its margins (cosim.margins): ``tipping`` (4,) about the bottom edges
+    x+, x−, y+, y−, ``lift_off``."""
 
     position: np.ndarray
     orientation: np.ndarray
@@ -40,6 +44,8 @@ class BlockRecord:
     angular_velocity: np.ndarray
     force: np.ndarray
     torque: np.ndarray
+    tipping: np.ndarray
+    lift_off: float
 
 
 @dataclass
@@ -52,6 +58,10 @@ class StepReport:
     iterations: int
     particles: int
     blocks: dict = field(default_factory=dict)
+    #: the rigid world's contacts after the step (rigid.Contact), and each one's
+    #: friction utilisation |F_t| / (μs N)
+    contacts: list = field(default_factory=list)
+    utilisation: list = field(default_factory=list)
     #: wall seconds of this step: the fluid's stages (fluid.solver.STAGES,
     #: summed over the substeps), "coupling" and "rigid"
     seconds: dict = field(default_factory=dict)
@@ -69,17 +79,19 @@ class Simulation:
         self.steps = 0
         self.blocks = list(scene.block)
         self.dynamic = [k for k, b in enumerate(self.blocks) if b.motion == "dynamic"]
+        self.rigid = None
+        self.handles = {}
+        if self.plan.rigid:  # first: a friction the engine cannot give stops the run here
+            self.rigid, self.handles = rigid_world(scene)
         self.state = self.solver = None
         if self.plan.fluid:
             self.state, self.solver = fluid_system(scene)
-        self.rigid = None
-        self.handles = {}
-        if self.plan.rigid:
-            self.rigid, self.handles = rigid_world(scene)
         n = len(self.blocks)
         centers = np.array([block_center(scene, b) for b in self.blocks]).reshape(n, 3)
         #: (B, 3) edge lengths (m); 1 m across in 2D
         self.sizes = np.array([block_size(scene, b) for b in self.blocks]).reshape(n, 3)
+        self.masses = np.array([block_spec(scene, b).body_mass for b in self.blocks])
+        self.friction = friction_table(scene)
         self._channel_box = _channel_box(scene, self.sizes)
         forces_on = {"dynamic": self.plan.has("body-forces"),
                      "fixed": self.plan.has("fixed-block-forces")}
@@ -130,9 +142,16 @@ class Simulation:
         self.coupling_seconds += seconds["coupling"] + seconds["rigid"]
         self.time += dt
         self.steps += 1
+        contacts = self.rigid.contacts() if self.rigid is not None else []
         return StepReport(self.time, dt, substeps, iterations,
-                          0 if self.state is None else self.state.size, self.records(),
-                          seconds)
+                          0 if self.state is None else self.state.size,
+                          self.records(contacts), contacts, self.utilisation(contacts), seconds)
+
+    def utilisation(self, contacts) -> list[float]:
+        """|F_t| / (μs N) of each contact, μs the pair's (cosim.friction)."""
+        return [utilisation(c.normal_force, c.friction_force,
+                            self.friction[frozenset((c.body_a, c.body_b))].static)
+                for c in contacts]
 
     def _read_poses(self) -> None:
         """Block poses and velocities from the rigid world; dry faces from its contacts."""
@@ -208,15 +227,19 @@ class Simulation:
         if self.rigid is not None:
             self.rigid.restore(snapshot["rigid"])
 
-    def records(self) -> dict:
-        """The current :class:`BlockRecord` of every block, by name."""
+    def records(self, contacts=()) -> dict:
+        """The current :class:`BlockRecord` of every block, by name, its margins
+        from the fluid wrench and ``contacts`` (the rigid world's)."""
         f = self.frames
+        gravity = self.scene.fluid.gravity
         out = {}
         for k, b in enumerate(self.blocks):
+            m = block_margins(b.name, f.center[k], f.rotation[k], self.sizes[k], self.masses[k],
+                              gravity, self.last_force[k], self.last_torque[k], contacts)
             out[b.name] = BlockRecord(f.center[k].copy(), self.orientation[k].copy(),
                                       f.velocity[k].copy(),
                                       f.angular_velocity[k].copy(), self.last_force[k].copy(),
-                                      self.last_torque[k].copy())
+                                      self.last_torque[k].copy(), m.tipping, m.lift_off)
         return out
 
     def block_corners(self) -> np.ndarray:

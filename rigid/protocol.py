@@ -32,6 +32,11 @@ class RigidBackend(Protocol):
     def name_of(self, body: int) -> str:
         """The box's name."""
 
+    def set_pair_friction(self, body_a: int, body_b: int, static: float,
+                          dynamic: float) -> None:
+        """Give a pair of bodies its own (μs, μd) instead of the geometric mean of
+        theirs; a backend that cannot give it exactly raises rigid.SpecError."""
+
     def apply_wrench(self, body: int, force, torque) -> None:
         """Force (N) and torque (N m) in world axes about the centre of mass, held
         through the next :meth:`step` and then cleared."""

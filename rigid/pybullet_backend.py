@@ -2,7 +2,11 @@
 
 Facts it rests on (pybullet 3.2.7; the measurements are in docs/rigid.md):
 - a pair's friction is the product of both bodies' ``lateralFriction``: every
-  body gets √μs, so a pair gets √(μs_A μs_B), the geometric mean;
+  body gets √μs, so a pair gets √(μs_A μs_B), the geometric mean; a pair given
+  its own μs (``set_pair_friction``) is met by solving for the per-body values
+  whose products give every pair that can touch its μs, and refused when no
+  such values exist (a product law cannot give, say, one interface of a
+  stack 0.2 and the others 0.4);
 - Bullet has one Coulomb coefficient: it runs with μs, and on every pair that
   slips (tangential speed at the contact centroid above ``slip_threshold``)
   equal and opposite forces (μs − μd)·N along the slip are added through the
@@ -19,6 +23,8 @@ Each backend owns a private DIRECT client, so two backends never share a world.
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 import os
 import tempfile
@@ -26,7 +32,8 @@ import tempfile
 import numpy as np
 import pybullet
 
-from .types import BoxSpec, Contact, check_step, check_wrench, pair_friction
+from .stack import SLIP_SPEED
+from .types import (BoxSpec, Contact, FrictionPairs, SpecError, check_step, check_wrench)
 
 
 class PyBulletBackend:
@@ -47,7 +54,7 @@ class PyBulletBackend:
     features = frozenset({"free", "floor", "contact", "state"})
 
     def __init__(self, gravity=(0.0, 0.0, -9.81), dt: float = 0.005, substeps: int = 1,
-                 solver_iterations: int = 200, slip_threshold: float = 1e-4):
+                 solver_iterations: int = 200, slip_threshold: float = SLIP_SPEED):
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.slip_threshold = float(slip_threshold)
@@ -62,6 +69,7 @@ class PyBulletBackend:
         self._wrench: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._ids: dict[str, int] = {}
         self._contacts: list[Contact] = []
+        self._friction = FrictionPairs()
 
     def close(self) -> None:
         """Disconnect the private client."""
@@ -92,10 +100,70 @@ class PyBulletBackend:
             body, -1, lateralFriction=math.sqrt(spec.static_friction), restitution=0.0,
             rollingFriction=0.0, spinningFriction=0.0, linearDamping=0.0, angularDamping=0.0,
             physicsClientId=self._c)
-        self._specs[body] = spec
+        self._specs[body] = dataclasses.replace(spec, name=name)
         self._names[body] = name
         self._ids[name] = body
+        if self._friction:
+            self._lateral_friction()
         return body
+
+    def set_pair_friction(self, body_a: int, body_b: int, static: float,
+                          dynamic: float) -> None:
+        """Give a pair its own (μs, μd); rigid.SpecError when Bullet's product law
+        cannot give it together with every other pair that can touch."""
+        for body in (body_a, body_b):
+            if body not in self._specs:
+                raise ValueError(f"unknown body handle {body!r}")
+        before = self._friction.copy()
+        self._friction.set(self._names[body_a], self._names[body_b], static, dynamic)
+        try:
+            self._lateral_friction()
+        except SpecError:
+            self._friction = before
+            raise
+
+    def _lateral_friction(self) -> None:
+        """Per-body ``lateralFriction`` whose products give every pair that can
+        touch (not both fixed) its μs: √μs of each box where that does it,
+        else :meth:`_solve_lateral`."""
+        bodies = list(self._specs)
+        pairs = [(i, j, self._friction.of(self._specs[bodies[i]], self._specs[bodies[j]])[0])
+                 for i, j in itertools.combinations(range(len(bodies)), 2)
+                 if not (self._specs[bodies[i]].fixed and self._specs[bodies[j]].fixed)]
+        value = np.sqrt([self._specs[body].static_friction for body in bodies])
+        if any(abs(value[i] * value[j] - mu) > 1e-12 * mu for i, j, mu in pairs):
+            value = self._solve_lateral(bodies, pairs)
+        for body, mu in zip(bodies, value):
+            pybullet.changeDynamics(body, -1, lateralFriction=float(mu),
+                                    physicsClientId=self._c)
+
+    def _solve_lateral(self, bodies: list[int], pairs: list[tuple[int, int, float]]) -> np.ndarray:
+        """Per-body values x with x_i x_j = μs of every pair (i, j): least squares
+        on the logarithms, checked exact (SpecError naming the worst pair). A
+        body whose every pair has μs = 0 gets 0."""
+        value = np.ones(len(bodies))
+        frictionless = [k for k in range(len(bodies))
+                        if all(mu == 0.0 for i, j, mu in pairs if k in (i, j))]
+        value[frictionless] = 0.0
+        rest = [(i, j, mu) for i, j, mu in pairs if value[i] and value[j]]
+        if not rest:
+            return value
+        matrix = np.zeros((len(rest), len(bodies)))
+        for row, (i, j, _) in enumerate(rest):
+            matrix[row, [i, j]] = 1.0
+        targets = np.log([max(mu, 1e-300) for _, _, mu in rest])
+        logs = np.linalg.lstsq(matrix, targets, rcond=None)[0]
+        miss = np.abs(matrix @ logs - targets)
+        worst = int(np.argmax(miss))
+        if miss[worst] > 1e-9:
+            i, j, mu = rest[worst]
+            raise SpecError("friction", f"cannot be given in pybullet: its pair friction is the "
+                            f"product of one value per body, and no such values give "
+                            f"'{self._names[bodies[i]]}'–'{self._names[bodies[j]]}' "
+                            f"μs = {mu:g} together with the other pairs")
+        used = sorted({k for i, j, _ in rest for k in (i, j)})
+        value[used] = np.exp(logs[used])
+        return value
 
     def name_of(self, body: int) -> str:
         """The name given to (or made up for) a body."""
@@ -168,7 +236,7 @@ class PyBulletBackend:
         out = []
         for c in self._contacts:
             a, b = self._ids[c.body_a], self._ids[c.body_b]
-            mu_s, mu_d = pair_friction(self._specs[a], self._specs[b])
+            mu_s, mu_d = self._friction.of(self._specs[a], self._specs[b])
             if mu_s <= mu_d or c.normal_force <= 0:
                 continue
             tangential = self._slip(a, b, c.point, c.normal)

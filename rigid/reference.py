@@ -14,12 +14,13 @@ It lets tests swap the engine and check the coupling without PyBullet.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from . import rotation
-from .types import BoxSpec, Contact, check_step, check_wrench, pair_friction
+from .types import BoxSpec, Contact, FrictionPairs, check_step, check_wrench
 
 #: how close (m) a bottom face must be to a support's top face to rest on it
 GAP = 1e-6
@@ -52,14 +53,24 @@ class ReferenceBackend:
         self._bodies: list[_Body] = []
         self._wrench: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._contacts: list[Contact] = []
+        self._friction = FrictionPairs()
 
     def add_box(self, spec: BoxSpec) -> int:
         name = spec.name or f"body{len(self._bodies)}"
         if any(b.name == name for b in self._bodies):
             raise ValueError(f"a body named '{name}' already exists")
-        self._bodies.append(_Body(spec, name, np.array(spec.center),
-                                  np.array(spec.orientation)))
+        self._bodies.append(_Body(dataclasses.replace(spec, name=name), name,
+                                  np.array(spec.center), np.array(spec.orientation)))
         return len(self._bodies) - 1
+
+    def set_pair_friction(self, body_a: int, body_b: int, static: float,
+                          dynamic: float) -> None:
+        """Any pair may have its own (μs, μd)."""
+        for body in (body_a, body_b):
+            if not 0 <= body < len(self._bodies):
+                raise ValueError(f"unknown body handle {body!r}")
+        self._friction.set(self._bodies[body_a].name, self._bodies[body_b].name, static,
+                           dynamic)
 
     def name_of(self, body: int) -> str:
         return self._bodies[body].name
@@ -158,7 +169,7 @@ class ReferenceBackend:
         """Normal force and Coulomb friction of a box resting on ``support``."""
         m = body.spec.body_mass
         normal_force = -m * accel[2]
-        mu_s, mu_d = pair_friction(body.spec, support.spec)
+        mu_s, mu_d = self._friction.of(body.spec, support.spec)
         tangential = m * accel[:2]
         v_t = body.velocity[:2]
         speed = float(np.linalg.norm(v_t))

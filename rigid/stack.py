@@ -8,16 +8,20 @@ from .types import Contact
 
 #: |normal_z| above this makes a contact a support (one body on the other)
 VERTICAL = 0.5
+#: tangential speed (m/s) above which a pair slips
+SLIP_SPEED = 1e-4
 
 
 @dataclass(frozen=True)
 class Support:
-    """``upper`` rests on ``lower``, pressing with ``load`` (N)."""
+    """``upper`` rests on ``lower``, pressing with ``load`` (N); ``utilisation``
+    |F_t| / (μs N) where known."""
 
     upper: str
     lower: str
     load: float
     slipping: bool
+    utilisation: float | None = None
 
 
 @dataclass(frozen=True)
@@ -52,9 +56,10 @@ class ContactStack:
             kids = sorted(children.get(name, []), key=lambda s: s.upper)
             for k, s in enumerate(kids):
                 last = k == len(kids) - 1
+                use = "" if s.utilisation is None else f", friction {s.utilisation:.2f} of μs N"
                 flag = ", slipping" if s.slipping else ""
                 lines.append(f"{prefix}{'└── ' if last else '├── '}{s.upper} "
-                             f"({s.load:.1f} N{flag})")
+                             f"({s.load:.1f} N{use}{flag})")
                 if s.upper not in seen:
                     walk(s.upper, prefix + ("    " if last else "│   "), seen | {s.upper})
 
@@ -66,16 +71,19 @@ class ContactStack:
         return "\n".join(lines)
 
 
-def contact_stack(contacts: list[Contact], slip_threshold: float = 1e-4) -> ContactStack:
+def contact_stack(contacts: list[Contact], slip_threshold: float = SLIP_SPEED,
+                  utilisation=None) -> ContactStack:
     """Sort contacts into supports (A on B where normal_z > 0.5, B on A where
-    < −0.5; the normal points from B to A) and side contacts."""
+    < −0.5; the normal points from B to A) and side contacts. ``utilisation``
+    (one value per contact, |F_t| / (μs N)) is carried into the supports."""
     supports, side = [], []
-    for c in contacts:
+    uses = [None] * len(contacts) if utilisation is None else list(utilisation)
+    for c, use in zip(contacts, uses):
         slipping = c.slip_speed > slip_threshold
         if c.normal[2] > VERTICAL:
-            supports.append(Support(c.body_a, c.body_b, c.normal_force, slipping))
+            supports.append(Support(c.body_a, c.body_b, c.normal_force, slipping, use))
         elif c.normal[2] < -VERTICAL:
-            supports.append(Support(c.body_b, c.body_a, c.normal_force, slipping))
+            supports.append(Support(c.body_b, c.body_a, c.normal_force, slipping, use))
         else:
             side.append(c)
     return ContactStack(tuple(supports), tuple(side))

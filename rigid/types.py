@@ -130,6 +130,33 @@ def pair_friction(a: BoxSpec, b: BoxSpec) -> tuple[float, float]:
                             (b.static_friction, b.dynamic_friction))
 
 
+class FrictionPairs:
+    """(μs, μd) of every pair of boxes: the pairs set here override the
+    geometric mean of the two boxes' own values (:func:`pair_friction`)."""
+
+    def __init__(self):
+        self._set: dict[frozenset, tuple[float, float]] = {}
+
+    def set(self, a: str, b: str, static: float, dynamic: float) -> None:
+        """Give the pair of boxes named ``a`` and ``b`` its own coefficients."""
+        if a == b:
+            raise SpecError("friction", f"pairs a body with itself ('{a}')")
+        check_friction(static, dynamic)
+        self._set[frozenset((a, b))] = (float(static), float(dynamic))
+
+    def __bool__(self) -> bool:
+        return bool(self._set)
+
+    def copy(self) -> "FrictionPairs":
+        out = FrictionPairs()
+        out._set = dict(self._set)
+        return out
+
+    def of(self, a: BoxSpec, b: BoxSpec) -> tuple[float, float]:
+        """(μs, μd) of the pair of boxes ``a`` and ``b`` (named)."""
+        return self._set.get(frozenset((a.name, b.name))) or pair_friction(a, b)
+
+
 def check_wrench(force, torque) -> tuple[np.ndarray, np.ndarray]:
     """Validated (force, torque) arrays (3,) each; NaN or infinity raises ValueError."""
     f = np.asarray(force, dtype=np.float64).reshape(-1)

@@ -20,7 +20,7 @@ def test_plan_of_each_case():
     for case in ("case2", "case3", "case4"):
         assert on(make_plan(resolve(case))) == {"fluid-3d", "viscosity", "dormancy", "inflow",
                                                "body-forces", "uplift", "rigid-pybullet",
-                                               "kinetic-friction"}
+                                               "pair-friction", "kinetic-friction"}
     off = resolve("case4", "paper", ["numerics.dormancy=false"])
     assert "dormancy" not in on(make_plan(off))
 

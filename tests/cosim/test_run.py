@@ -40,6 +40,11 @@ def test_command_line_plan_and_errors(tmp_path, capsys):
     assert "block[0].size" in capsys.readouterr().err
     assert main(["contacts", str(tmp_path / "missing.h5"), "--time", "1"]) == 2
     assert "not a readable run file" in capsys.readouterr().err
+    summary = cosim.run(tank_with_block(0.5, 0.25, end_time=0.05), out=str(tmp_path / "c.h5"),
+                        progress=False)
+    assert main(["contacts", summary.path, "--time", "0.05"]) == 0
+    out = capsys.readouterr().out
+    assert "of μs N" in out and "b0: tipping x+" in out and "lift-off" in out
 
 
 def test_ctrl_c_stops_cleanly_and_leaves_a_valid_file(tmp_path):
@@ -88,8 +93,9 @@ def test_plots_are_written_and_not_blank(tmp_path, capsys):
     summary = cosim.run(scene, out=str(tmp_path / "p.h5"), progress=False)
     assert main(["plot", summary.path, "--time", "0.05"]) == 0
     assert main(["plot", summary.path, "--bodies"]) == 0
+    assert main(["plot", summary.path, "--margins"]) == 0
     written = [w for w in capsys.readouterr().out.split() if w.endswith(".png")]
-    assert len(written) == 3
+    assert len(written) == 4
     for path in written:
         pixels = matplotlib.image.imread(path)
         assert pixels.std() > 0.05
@@ -147,17 +153,23 @@ def test_every_field_round_trips(tmp_path):
     scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.1), ["output.every=0.1"])
     summary = cosim.run(scene, out=str(tmp_path / "rt.h5"), progress=False,
                         callback=lambda sim, report: seen.append(
-                            (report.time, report.blocks["b0"], sim.rigid.contacts())))
+                            (report.time, report.blocks["b0"], report.contacts,
+                             report.utilisation)))
     run = cosim.open_run(summary.path)
     state = summary.simulation.state
     frame = run.frame(0.1)
     for name in ("position", "velocity", "pressure", "kind", "body_id", "tag"):
         assert np.array_equal(getattr(frame, name), getattr(state, name))
     body = run.body("b0")
-    assert np.array_equal(body.time, [t for t, _, _ in seen])
-    for name in ("position", "orientation", "velocity", "angular_velocity", "force", "torque"):
-        assert np.array_equal(getattr(body, name), [getattr(r, name) for _, r, _ in seen])
-    t, _, contacts = seen[-1]
+    assert np.array_equal(body.time, [t for t, *_ in seen])
+    for name in ("position", "orientation", "velocity", "angular_velocity", "force", "torque",
+                 "tipping", "lift_off"):
+        assert np.array_equal(getattr(body, name), [getattr(r, name) for _, r, *_ in seen])
+    t, _, contacts, use = seen[-1]
+    assert run.utilisation(t) == use and len(use) == len(contacts)
+    pairs = run.pairs()
+    floor = pairs[("b0", "floor")] if ("b0", "floor") in pairs else pairs[("floor", "b0")]
+    assert floor.time.size == len(seen) and floor.utilisation[-1] in use
     back = run.contacts(t)
     assert [(c.body_a, c.body_b) for c in back] == [(c.body_a, c.body_b) for c in contacts]
     for a, b in zip(back, contacts):

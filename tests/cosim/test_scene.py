@@ -44,6 +44,27 @@ ERRORS = [
     (broken(["channel", "dynamic_friction"], 0.9), "channel.dynamic_friction"),
     (broken(["rigid"], {"backend": "havok"}), "rigid.backend"),
     (broken(["colour"], {}), "colour: unknown table"),
+    (broken(["friction"], [{"pair": ["block", "sand"], "static": 0.4, "dynamic": 0.3}]),
+     r"friction\[0\].pair: 'sand' is neither a kind"),
+    (broken(["friction"], [{"pair": ["block"], "static": 0.4, "dynamic": 0.3}]),
+     r"friction\[0\].pair: must be two names"),
+    (broken(["friction"], [{"pair": ["floor", "wall"], "static": 0.4, "dynamic": 0.3}]),
+     r"friction\[0\].pair: floor and wall are fixed"),
+    (broken(["friction"], [{"pair": ["b0", "b0"], "static": 0.4, "dynamic": 0.3}]),
+     r"friction\[0\].pair: pairs block 'b0' with itself"),
+    (broken(["friction"], [{"pair": ["block", "floor"], "static": 0.3, "dynamic": 0.4}]),
+     r"friction\[0\].dynamic: 0.4 exceeds static 0.3"),
+    (broken(["friction"], [{"pair": ["block", "floor"], "static": -0.1, "dynamic": 0.0}]),
+     r"friction\[0\].static: must be a finite number >= 0"),
+    (broken(["friction"], [{"pair": ["block", "floor"], "static": 0.4}]),
+     r"friction\[0\].dynamic: required"),
+    (broken(["friction"], [{"pair": ["block", "floor"], "static": 0.4, "dynamic": 0.3},
+                           {"pair": ["floor", "block"], "static": 0.5, "dynamic": 0.3}]),
+     r"friction\[1\].pair: the same pair as friction\[0\]"),
+    (broken(["friction"], [{"pair": ["b0", "block"], "static": 0.4, "dynamic": 0.3},
+                           {"pair": ["b1", "block"], "static": 0.5, "dynamic": 0.3}]),
+     r"friction\[1\].pair: sets b0–b1 as friction\[0\] does"),
+    (broken(["block", 0, "name"], "floor"), r"block\[0\].name: 'floor' is the name of"),
 ]
 
 
@@ -68,6 +89,26 @@ def test_override_and_toml_round_trip(tmp_path):
     assert all((b.static_friction, b.dynamic_friction) == (0.16, 0.12) for b in every.block)
     with pytest.raises(SceneError, match="dynamic_friction"):  # 0.5 exceeds μs = 0.4
         override(scene, ["block.*.dynamic_friction=0.5"])
+
+
+def test_friction_table_takes_the_most_specific_entry():
+    from cosim.friction import friction_table
+    data = base()
+    data["friction"] = [{"pair": ["block", "block"], "static": 0.25, "dynamic": 0.2},
+                        {"pair": ["wall", "block"], "static": 0.1, "dynamic": 0.1},
+                        {"pair": ["b1", "floor"], "static": 0.6, "dynamic": 0.5}]
+    table = friction_table(scene_from_dict(data))
+    pair = lambda a, b: table[frozenset((a, b))]  # noqa: E731
+    assert (pair("b0", "b1").static, pair("b0", "b1").source) == (0.25, "friction[0]")
+    assert (pair("b0", "wall_y0").static, pair("b1", "end_wall").dynamic) == (0.1, 0.1)
+    assert (pair("b1", "floor").static, pair("b1", "floor").source) == (0.6, "friction[2]")
+    assert pair("b0", "floor").source == "default" and pair("b0", "floor").static == 0.4
+    assert frozenset(("floor", "wall_y0")) not in table
+    by_name = dict(data, friction=data["friction"] + [{"pair": ["b0", "b1"], "static": 0.05,
+                                                       "dynamic": 0.05}])
+    assert friction_table(scene_from_dict(by_name))[frozenset(("b0", "b1"))].static == 0.05
+    changed = override(scene_from_dict(data), ["friction.0.static=0.3"])
+    assert changed.friction[0].static == 0.3
 
 
 @pytest.mark.parametrize("case", CASES)

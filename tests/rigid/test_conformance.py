@@ -179,6 +179,90 @@ def test_sliding_block_stops_at_the_coulomb_distance(name, make, press, axis):
     assert b.pose(body)[0][axis] - x0 == pytest.approx(2.0 ** 2 / (2 * 0.3 * G), rel=0.01)
 
 
+# ------------------------------------------- Case 4's interface: a same-size base
+#: block–block (μs, μd): the Cases' 0.4 / 0.3, and the sensitivity runs' lowest
+#: (docs/f4.md) given to the interface alone, the floor kept at 0.4 / 0.3
+INTERFACES = [(0.4, 0.3), (0.16, 0.12)]
+
+
+def upper_on_same_size_base(name, interface, dt=DT):
+    """Case 4's geometry: an upper block on a base of its own size, on the floor;
+    the interface's friction set for that pair alone."""
+    b = rigid.make_backend(name, dt=dt)
+    floor(b)
+    base = b.add_box(BoxSpec(center=(10.25, 2.45, 0.25), name="base", **BLOCK))
+    top = b.add_box(BoxSpec(center=(10.25, 2.45, 0.75), name="top", **BLOCK))
+    b.set_pair_friction(base, top, *interface)
+    settle(b)
+    return b, base, top
+
+
+@pytest.mark.parametrize("name", backends_with("contact"))
+@pytest.mark.parametrize("interface", INTERFACES, ids=str)
+def test_friction_onset_on_a_same_size_base(name, interface):
+    mu_s, _ = interface
+    b, base, top = upper_on_same_size_base(name, interface)
+    x0 = b.pose(top)[0]
+    push(b, top, (0.99 * mu_s * MASS * G, 0, 0), 400)
+    assert abs(b.pose(top)[0][0] - x0[0]) < 1e-5
+    assert abs(b.pose(base)[0][0] - 10.25) < 1e-5
+
+
+@pytest.mark.parametrize("name", backends_with("contact"))
+@pytest.mark.parametrize("interface", INTERFACES, ids=str)
+def test_sliding_on_a_same_size_base(name, interface):
+    """Over 0.6 s the block slides 0.1–0.2 m: still on its 0.5 m base."""
+    mu_s, mu_d = interface
+    b, base, top = upper_on_same_size_base(name, interface)
+    v = push(b, top, (1.01 * mu_s * MASS * G, 0, 0), 120)
+    assert b.pose(top)[0][0] - 10.25 < 0.25
+    accel = (v[-1][0] - v[39][0]) / (80 * DT)
+    assert accel == pytest.approx((1.01 * mu_s - mu_d) * G, rel=0.01)
+    assert abs(b.pose(base)[0][0] - 10.25) < 1e-5
+
+
+@pytest.mark.parametrize("name", backends_with("contact"))
+@pytest.mark.parametrize("interface", INTERFACES, ids=str)
+def test_stopping_on_a_same_size_base(name, interface):
+    """The time step's own error in the distance is μd g dt / 2v: 1.5 % at
+    dt = 5 ms and 1 m/s, so the check runs at 1 ms."""
+    _, mu_d = interface
+    b, base, top = upper_on_same_size_base(name, interface, dt=0.001)
+    speed = 0.5 if mu_d < 0.2 else 1.0  # stops within its base: 0.11 / 0.17 m
+    b.set_velocity(top, (speed, 0, 0), (0, 0, 0))
+    for _ in range(2000):
+        b.step()
+        if b.velocity(top)[0][0] < 1e-6:
+            break
+    assert b.pose(top)[0][0] - 10.25 == pytest.approx(speed ** 2 / (2 * mu_d * G), rel=0.01)
+
+
+def test_pybullet_refuses_pair_friction_a_product_law_cannot_give():
+    """One interface of three-high column at 0.2, the rest 0.4: no per-body values do it."""
+    b = rigid.make_backend("pybullet", dt=DT)
+    floor(b)
+    boxes = [b.add_box(BoxSpec(center=(10.25, 2.45, 0.25 + 0.5 * k), name=f"b{k}", **BLOCK))
+             for k in range(3)]
+    b.set_pair_friction(boxes[0], boxes[1], 0.4, 0.3)
+    with pytest.raises(rigid.SpecError, match="'b0'–'b1'|'b1'–'b2'|product"):
+        b.set_pair_friction(boxes[1], boxes[2], 0.2, 0.15)
+
+
+@pytest.mark.parametrize("name", rigid.BACKENDS)
+def test_pair_friction_rejects_bad_values(name):
+    b = rigid.make_backend(name, dt=DT)
+    one = b.add_box(BoxSpec(center=(0, 0, 0.25), name="one", **BLOCK))
+    two = b.add_box(BoxSpec(center=(0, 0, 0.75), name="two", **BLOCK))
+    with pytest.raises(rigid.SpecError, match="dynamic_friction"):
+        b.set_pair_friction(one, two, 0.3, 0.4)
+    with pytest.raises(rigid.SpecError, match="static_friction"):
+        b.set_pair_friction(one, two, -0.1, 0.0)
+    with pytest.raises(rigid.SpecError, match="itself"):
+        b.set_pair_friction(one, one, 0.3, 0.2)
+    with pytest.raises(ValueError, match="handle"):
+        b.set_pair_friction(one, 17, 0.3, 0.2)
+
+
 # ----------------------------------------------------------------------- stacks
 def case4(name):
     b = rigid.make_backend(name, dt=DT)

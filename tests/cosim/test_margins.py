@@ -1,0 +1,86 @@
+"""The interface margins (cosim.margins, docs/output.md) against statics done by hand."""
+
+import math
+
+import numpy as np
+import pytest
+
+import rigid
+from cosim.margins import EDGES, block_margins, utilisation
+from cosim.simulation import Simulation
+from cosim.validation import tank_with_block
+
+G = np.array([0.0, 0.0, -9.81])
+SIZE = np.array([0.5, 1.5, 0.5])
+MASS = 0.5 * 1.5 * 0.5 * 2300.0
+W = MASS * 9.81
+ON_FLOOR = np.array([10.25, 2.45, 0.25])
+
+
+def margins(force=(0, 0, 0), torque=(0, 0, 0), contacts=(), rotation=np.eye(3),
+            name="b0", center=ON_FLOOR):
+    m = block_margins(name, center, rotation, SIZE, MASS, G, np.array(force, float),
+                      np.array(torque, float), list(contacts))
+    return dict(zip(EDGES, m.tipping)), m.lift_off
+
+
+def test_a_push_through_the_centre_tips_about_the_downstream_edge_only():
+    # restoring W a/2 against overturning F c/2
+    tipping, lift_off = margins(force=(0.3 * W, 0, 0))
+    assert tipping["x+"] == pytest.approx(1 / 0.3)
+    assert tipping["x-"] == math.inf and tipping["y+"] == math.inf
+    assert lift_off == math.inf
+
+
+def test_uplift_lowers_the_apparent_weight_and_the_lift_off_margin():
+    tipping, lift_off = margins(force=(0.3 * W, 0, 0.4 * W))
+    assert lift_off == pytest.approx(1 / 0.4)
+    assert tipping["x+"] == pytest.approx(0.6 / 0.3)
+    floating, lifted = margins(force=(0.0, 0.0, 1.2 * W))
+    assert lifted < 1 and floating["x+"] == 0.0
+
+
+def test_a_torque_equal_to_the_restoring_moment_is_the_balance():
+    tipping, _ = margins(torque=(0, 0.25 * W, 0))
+    assert tipping["x+"] == pytest.approx(1.0)
+    assert tipping["x-"] == math.inf
+    side, _ = margins(torque=(-0.75 * W, 0, 0))  # about −x: turns over the y+ edge
+    assert side["y+"] == pytest.approx(1.0)
+
+
+def test_edges_are_named_in_world_axes_when_the_block_has_turned():
+    yaw = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # 90° about z
+    tipping, _ = margins(force=(0.3 * W, 0, 0), rotation=yaw)
+    # the 1.5 m edge now lies along x: arm 0.75 m against a 0.25 m lever
+    assert tipping["x+"] == pytest.approx(0.75 / (0.3 * 0.25))
+
+
+def test_the_load_of_a_block_above_counts_with_its_point_of_action():
+    """A base under an upper block pushed by 0.6 W: the interface passes 0.6 W
+    downstream and W down at its centre, 0.5 m above the base's bottom."""
+    interface = rigid.Contact("b3", "b0", np.array([10.25, 2.45, 0.5]), np.array([0.0, 0.0, 1.0]),
+                        W, np.array([-0.6 * W, 0.0, 0.0]), 0.0)
+    floor = rigid.Contact("b0", "floor", np.array([10.25, 2.45, 0.0]), np.array([0.0, 0.0, 1.0]),
+                    2 * W, np.array([-0.6 * W, 0.0, 0.0]), 0.0)
+    base, base_lift = margins(contacts=[interface, floor])
+    assert base["x+"] == pytest.approx((0.25 * W) / (0.6 * W * 0.5 - 0.25 * W))
+    assert base_lift == math.inf
+    upper, _ = margins(force=(0.6 * W, 0, 0), contacts=[interface], name="b3",
+                       center=ON_FLOOR + [0, 0, 0.5])
+    assert upper["x+"] == pytest.approx(1 / 0.6)  # its support is not a load on it
+    assert utilisation(W, [-0.6 * W, 0, 0], 0.4) == pytest.approx(1.5)
+    assert utilisation(0.0, [0, 0, 0], 0.4) == 0.0
+
+
+def test_a_block_resting_in_still_water_holds_by_its_density_ratio():
+    """Water as deep as the block, uplift on: lift-off margin ρ_block / ρ_water."""
+    sim = Simulation(tank_with_block(0.5, 0.25))
+    lift, use = [], []
+    for _ in range(400):
+        report = sim.step()
+        if sim.time > 0.3:
+            lift.append(report.blocks["b0"].lift_off)
+            use += [u for c, u in zip(report.contacts, report.utilisation)
+                    if "floor" in (c.body_a, c.body_b)]
+    assert np.median(lift) == pytest.approx(2.3, rel=0.05)
+    assert max(use) < 0.05
