@@ -7,7 +7,8 @@ block), each measured as a ratio that is > 1 while it holds and falls through
 - **friction utilisation** of every contact pair, ``|F_t| / (μs N)``: the
   friction the engine needs over the most static friction can give (1 where
   the pair starts to slip; μd/μs while it slides);
-- **tipping margin** about each of the four edges of the block's bottom face:
+- **tipping margin** about each of the four edges of the block's bottom face
+  (of the part of it that rests on the blocks below, once it has slid):
   the restoring moment of its apparent weight (its weight less the vertical
   fluid force, taken through the centre of mass) over the overturning moment
   of everything else that acts on it — the rest of the fluid wrench and the
@@ -61,10 +62,14 @@ def ratio(holding: float, breaking: float) -> float:
     return holding / breaking
 
 
-def bottom_edges(center, rotation, size, up) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """(name, point on the edge, tipping axis) for the four edges of the face
-    that looks most downward. The axis ``d`` is oriented so that a positive
-    moment about it turns the block over that edge (side normal × bottom normal).
+def bottom_edges(center, rotation, size, up,
+                 support=None) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """(name, point on the edge, tipping axis) for the four edges the block can
+    turn over: those of the face that looks most downward, or of the part of it
+    that rests on its support (``support``: (lo, hi) (3,) each, body
+    coordinates, from :func:`support_box`). The axis ``d`` is oriented so that
+    a positive moment about it turns the block over that edge (side normal ×
+    bottom normal).
 
     Args:
         center: (3,) m; rotation: (3, 3) body to world; size: (3,) m edge
@@ -72,6 +77,7 @@ def bottom_edges(center, rotation, size, up) -> list[tuple[str, np.ndarray, np.n
     """
     rotation = np.asarray(rotation, dtype=np.float64)
     size = np.asarray(size, dtype=np.float64)
+    lo, hi = (-0.5 * size, 0.5 * size) if support is None else support
     down = rotation.T @ -np.asarray(up)
     k = int(np.argmax(np.abs(down)))
     bottom = np.sign(down[k]) * rotation[:, k]
@@ -80,32 +86,63 @@ def bottom_edges(center, rotation, size, up) -> list[tuple[str, np.ndarray, np.n
     horizontal = np.abs(rotation[:2, sides])
     x_axis = sides[0] if horizontal[0, 0] >= horizontal[0, 1] else sides[1]
     y_axis = sides[1] if x_axis == sides[0] else sides[0]
+    base = np.asarray(center) + 0.5 * size[k] * bottom
     edges = []
-    for label, axis, world in (("x", x_axis, 0), ("y", y_axis, 1)):
-        normal = rotation[:, axis] * (1.0 if rotation[world, axis] >= 0 else -1.0)
+    for label, axis, other, world in (("x", x_axis, y_axis, 0), ("y", y_axis, x_axis, 1)):
+        flip = 1.0 if rotation[world, axis] >= 0 else -1.0
+        across = rotation[:, other] * 0.5 * (lo[other] + hi[other])
         for sign, name in ((1.0, f"{label}+"), (-1.0, f"{label}-")):
-            n = sign * normal
-            point = center + 0.5 * size[k] * bottom + 0.5 * size[axis] * n
-            edges.append((name, point, np.cross(n, bottom)))
+            at = hi[axis] if sign * flip > 0 else lo[axis]
+            n = sign * flip * rotation[:, axis]
+            edges.append((name, base + rotation[:, axis] * at + across, np.cross(n, bottom)))
     order = {name: j for j, name in enumerate(EDGES)}
     return sorted(edges, key=lambda e: order[e[0]])
+
+
+def support_box(size, rotation, center, supports) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) (3,) each, in the block's body coordinates (m): the box of its
+    own extent cut to the footprints of the blocks it rests on, each given as
+    (center (3,), rotation (3, 3), size (3,)). An empty ``supports`` (the
+    floor) leaves the whole block."""
+    half = 0.5 * np.asarray(size, dtype=np.float64)
+    if not supports:
+        return -half, half
+    signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)])
+    rotation = np.asarray(rotation, dtype=np.float64)
+    local = np.concatenate([(np.asarray(c) + (signs * 0.5 * np.asarray(s)) @ np.asarray(r).T
+                             - center) @ rotation for c, r, s in supports])
+    return np.maximum(-half, local.min(axis=0)), np.minimum(half, local.max(axis=0))
+
+
+def _split(name: str, contacts):
+    """(other body, point (3,), force on ``name`` (3,), whether it supports
+    ``name``) for every contact of block ``name``."""
+    for c in contacts:
+        if name not in (c.body_a, c.body_b):
+            continue
+        on_a = c.normal_force * np.asarray(c.normal) + np.asarray(c.friction_force)
+        if c.body_a == name:
+            yield c.body_b, np.asarray(c.point), on_a, c.normal[2] > VERTICAL
+        else:
+            yield c.body_a, np.asarray(c.point), -on_a, -c.normal[2] > VERTICAL
+
+
+def supporters(name: str, contacts) -> list[str]:
+    """The bodies block ``name`` rests on."""
+    return [other for other, _, _, below in _split(name, contacts) if below]
 
 
 def contact_loads(name: str, contacts) -> tuple[list, list]:
     """The contact forces on block ``name``, split into those of its supports
     (the bodies it rests on) and the rest: each a list of (point (3,), force (3,))."""
     supports, others = [], []
-    for c in contacts:
-        if name not in (c.body_a, c.body_b):
-            continue
-        on_a = c.normal_force * np.asarray(c.normal) + np.asarray(c.friction_force)
-        force, upward = (on_a, c.normal[2]) if c.body_a == name else (-on_a, -c.normal[2])
-        (supports if upward > VERTICAL else others).append((np.asarray(c.point), force))
+    for _, point, force, below in _split(name, contacts):
+        (supports if below else others).append((point, force))
     return supports, others
 
 
 def block_margins(name: str, center, rotation, size, mass: float, gravity, force, torque,
-                  contacts) -> Margins:
+                  contacts, support=None) -> Margins:
     """The tipping and lift-off margins of one block.
 
     Args:
@@ -115,6 +152,8 @@ def block_margins(name: str, center, rotation, size, mass: float, gravity, force
         force, torque: the fluid's force (N) and torque about the centre of
             mass (N m), world axes, (3,) each.
         contacts: the rigid world's contacts (rigid.Contact) of this step.
+        support: (lo, hi) the part of the bottom face that rests on blocks
+            (:func:`support_box`); the whole face by default.
     """
     center = np.asarray(center, dtype=np.float64)
     gravity = np.asarray(gravity, dtype=np.float64)
@@ -125,7 +164,7 @@ def block_margins(name: str, center, rotation, size, mass: float, gravity, force
     apparent = weight + lift * up
     _, others = contact_loads(name, contacts)
     tipping = np.empty(len(EDGES))
-    for j, (_, point, axis) in enumerate(bottom_edges(center, rotation, size, up)):
+    for j, (_, point, axis) in enumerate(bottom_edges(center, rotation, size, up, support)):
         arm = center - point
         holding = -axis @ np.cross(arm, apparent)
         breaking = axis @ (np.cross(arm, force - lift * up) + np.asarray(torque))

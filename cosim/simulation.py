@@ -21,7 +21,7 @@ from rigid.rotation import matrix as rotation_matrix
 
 from .build import block_center, block_size, block_spec, face_index, fluid_system, rigid_world
 from .friction import friction_table
-from .margins import block_margins, utilisation
+from .margins import block_margins, support_box, supporters, utilisation
 from .plan import Plan, make_plan
 from .scene import Scene
 from .uplift import face_uplift
@@ -232,10 +232,18 @@ class Simulation:
         from the fluid wrench and ``contacts`` (the rigid world's)."""
         f = self.frames
         gravity = self.scene.fluid.gravity
+        index = {b.name: k for k, b in enumerate(self.blocks)}
         out = {}
         for k, b in enumerate(self.blocks):
+            below = supporters(b.name, contacts)
+            support = None
+            if below and all(name in index for name in below):
+                support = support_box(self.sizes[k], f.rotation[k], f.center[k],
+                                      [(f.center[index[n]], f.rotation[index[n]],
+                                        self.sizes[index[n]]) for n in below])
             m = block_margins(b.name, f.center[k], f.rotation[k], self.sizes[k], self.masses[k],
-                              gravity, self.last_force[k], self.last_torque[k], contacts)
+                              gravity, self.last_force[k], self.last_torque[k], contacts,
+                              support)
             out[b.name] = BlockRecord(f.center[k].copy(), self.orientation[k].copy(),
                                       f.velocity[k].copy(),
                                       f.angular_velocity[k].copy(), self.last_force[k].copy(),

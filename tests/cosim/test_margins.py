@@ -84,3 +84,47 @@ def test_a_block_resting_in_still_water_holds_by_its_density_ratio():
                     if "floor" in (c.body_a, c.body_b)]
     assert np.median(lift) == pytest.approx(2.3, rel=0.05)
     assert max(use) < 0.05
+
+
+def test_a_block_that_has_slid_on_its_base_turns_over_the_base_edge():
+    """Slid 0.2 m downstream on a same-size base: the pivot is the base's front
+    edge, 0.05 m ahead of the centre of mass."""
+    from cosim.margins import support_box
+    center = ON_FLOOR + [0.2, 0.0, 0.5]
+    support = support_box(SIZE, np.eye(3), center, [(ON_FLOOR, np.eye(3), SIZE)])
+    assert np.allclose(support[0][:2], [-0.25, -0.75])
+    assert np.allclose(support[1][:2], [0.05, 0.75])
+    m = block_margins("b3", center, np.eye(3), SIZE, MASS, G, np.array([0.1 * W, 0, 0]),
+                      np.zeros(3), [], support)
+    tipping = dict(zip(EDGES, m.tipping))
+    assert tipping["x+"] == pytest.approx((0.05 * W) / (0.1 * W * 0.25))
+    assert tipping["x-"] == math.inf
+
+
+def stack_scene(overhang):
+    from cosim.scene import scene_from_dict
+    block = {"size": [0.5, 1.5, 0.5]}
+    return scene_from_dict({"scene": {"dimension": 3, "end_time": 1.5},
+                            "block": [dict(block, name="b0", center=[10.25, 2.45, 0.25]),
+                                      dict(block, name="b3", center=[10.25 + overhang, 2.45,
+                                                                     0.75])]})
+
+
+@pytest.mark.parametrize("overhang,falls", [(0.1, False), (0.3, True)])
+def test_the_stack_outcome_says_whether_and_where_an_upper_block_fell(tmp_path, overhang,
+                                                                      falls):
+    """Dry: an upper block with its centre beyond its base's edge (0.3 m over
+    a 0.5 m base) falls off downstream; at 0.1 m it stays."""
+    import cosim
+    from cosim.f4 import outcome
+    summary = cosim.run(stack_scene(overhang), out=str(tmp_path / "s.h5"), progress=False)
+    result = outcome(cosim.open_run(summary.path))
+    assert result["arrival"] == 0.0
+    (upper,) = result["uppers"]
+    assert (upper["name"], upper["base"], upper["fell"]) == ("b3", "b0", falls)
+    if falls:
+        assert upper["landing_x"] > 0.1 and upper["min_tipping"] < 1.0
+        assert upper["tipping_edge"] == "x+" and upper["fall_time"] < 1.0
+    else:
+        assert upper["fall_time"] is None and abs(upper["landing_x"] - 0.0) < 1e-3
+        assert upper["min_tipping"] == math.inf and upper["max_utilisation"] < 0.01

@@ -1,0 +1,85 @@
+"""The 2D analogue of Case 2 refined: a block on the floor under the paper's bore (docs/f4.md §convergence).
+
+The bore (1 m at 2.5 m/s over the 0.1 m film) meets a free 0.5 m concrete
+block (cosim.validation.bore_on_block, μs/μd 0.4/0.3) at spacings 0.1, 0.05,
+0.025 and 0.0125 m; the coupling step dt stays 2 ms at every level (the
+fluid's Courant substeps follow the spacing). For each level: the block's
+displacement at T_END, its onset time (displacement first above 1 mm), the
+peak streamwise fluid force, particles and wall time; then the observed order
+and the extrapolated value of displacement and onset (cosim.convergence).
+Run files go to --out and a finished one is read, not run again.
+
+    python examples/block_convergence_2d.py --out runs/conv2d [--spacings 0.1 0.05 0.025]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import numpy as np
+
+import cosim
+from cosim.convergence import observed_order
+from cosim.validation import bore_on_block
+
+T_END = 2.5
+ONSET = 1e-3  # m
+
+
+def level(spacing: float, out_dir: str) -> dict:
+    path = os.path.join(out_dir, f"bore_block_2d_{spacing:g}.h5")
+    wall = None
+    if not (os.path.exists(path) and cosim.open_run(path).complete):
+        scene = cosim.override(bore_on_block(spacing, 0.002, T_END, motion="dynamic"),
+                               ["output.every=0.5"])
+        started = time.perf_counter()
+        summary = cosim.run(scene, out=path, progress=False, overwrite=os.path.exists(path))
+        wall = time.perf_counter() - started
+        particles = summary.particles
+    else:
+        particles = None
+    run = cosim.open_run(path)
+    body = run.body("b0")
+    moved = np.abs(body.position[:, 0] - body.position[0, 0])
+    onset = np.flatnonzero(moved > ONSET)
+    result = {"spacing": spacing, "displacement": float(moved[-1]),
+              "onset": float(body.time[onset[0]]) if onset.size else None,
+              "peak_force": float(body.force[:, 0].max()),
+              "rotation_deg": float(np.degrees(2 * np.arccos(min(1.0, abs(body.orientation[-1, 3]))))),
+              "particles": particles, "wall_s": wall}
+    run.close()
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--spacings", type=float, nargs="+", default=[0.1, 0.05, 0.025, 0.0125])
+    parser.add_argument("--json")
+    args = parser.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    rows = []
+    for h in sorted(args.spacings, reverse=True):
+        rows.append(level(h, args.out))
+        print(json.dumps(rows[-1]), flush=True)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump({"rows": rows}, fh, indent=1)
+    orders = {}
+    if len(rows) >= 3:
+        for key in ("displacement", "onset", "peak_force"):
+            values = [r[key] for r in rows[-3:]]
+            if None not in values:
+                o = observed_order(*values)
+                orders[key] = {"p": o.p, "extrapolated": o.extrapolated, "monotone": o.monotone}
+        print(json.dumps(orders))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump({"rows": rows, "orders": orders}, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
