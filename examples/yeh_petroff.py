@@ -1,0 +1,77 @@
+"""A bore over a thin film hits a square column: the force against Yeh & Petroff's experiment (docs/f4.md).
+
+Runs the flume of cosim.loads at each spacing (run files in --out; a finished
+one is read, not run again) and prints the clock shift, the peak and the
+quasi-steady streamwise force against the experiment's, the impulse over the
+first second, and the change between levels; --plot writes the force
+histories beside the experiment.
+
+    python examples/yeh_petroff.py --out runs/yp [--spacings 0.02 0.014 0.01] [--plot yp.png]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+
+import cosim
+from cosim.loads import compare, experiment, yeh_petroff
+
+
+def level(spacing: float, out_dir: str) -> tuple[dict, tuple]:
+    path = os.path.join(out_dir, f"yeh_petroff_{spacing:g}.h5")
+    wall = particles = None
+    if not (os.path.exists(path) and cosim.open_run(path).complete):
+        started = time.perf_counter()
+        summary = cosim.run(yeh_petroff(spacing), out=path, progress=False,
+                            overwrite=os.path.exists(path))
+        wall, particles = time.perf_counter() - started, summary.particles
+    run = cosim.open_run(path)
+    body = run.body("column")
+    t, fx = body.time, body.force[:, 0]
+    run.close()
+    return {"spacing": spacing, "particles": particles, "wall_s": wall, **compare(t, fx)}, (t, fx)
+
+
+def plot(histories: dict, path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from cosim.loads import SMOOTHING, running_mean
+    ref = experiment()
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.plot(ref[:, 0], ref[:, 1], "k.", ms=3, label="Yeh & Petroff (experiment)")
+    for spacing, (row, (t, fx)) in sorted(histories.items(), reverse=True):
+        ax.plot(t + row["shift"], running_mean(t, fx, SMOOTHING), lw=1,
+                label=f"l0 = {spacing:g} m (shifted {row['shift']:+.3f} s)")
+    ax.set(xlabel="t (s, the experiment's clock)", ylabel="F_x on the column (N)",
+           xlim=(0.2, 1.6), title="Bore on a square column")
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True)
+    parser.add_argument("--spacings", type=float, nargs="+", default=[0.02, 0.014, 0.01])
+    parser.add_argument("--json")
+    parser.add_argument("--plot")
+    args = parser.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    histories = {}
+    for h in sorted(args.spacings, reverse=True):
+        row, history = level(h, args.out)
+        histories[h] = (row, history)
+        print(json.dumps(row), flush=True)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump([r for r, _ in histories.values()], fh, indent=1)
+    if args.plot:
+        plot(histories, args.plot)
+
+
+if __name__ == "__main__":
+    main()
