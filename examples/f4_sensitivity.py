@@ -4,7 +4,7 @@ Runs Case 4 with block–block μs in MU (μd = 0.75 μs, block–floor and
 block–wall kept at 0.4 / 0.3) with uplift on and off, and prints for each run
 whether the upper blocks fell, when after the bore reached them, where they
 landed, and the smallest margins they had while on their base
-(cosim.f4.outcome). A run file already complete in --out is read, not run
+(cosim.findings.stack_outcome). A run file already complete in --out is read, not run
 again; results go to --json as they come.
 
     python examples/f4_sensitivity.py --out runs/f4 [--preset quick] [--mu 0.16 0.4]
@@ -19,7 +19,7 @@ import os
 import time
 
 import cosim
-from cosim.f4 import outcome
+from cosim.findings import stack_outcome
 from cosim.run import checkpoint_path
 
 MU = (0.16, 0.25, 0.3, 0.4, 0.6)
@@ -42,7 +42,7 @@ def run_one(preset: str, mu: float, uplift: bool, out_dir: str) -> dict:
         wall = time.perf_counter() - started
     run = cosim.open_run(path)
     result = {"label": label, "preset": preset, "mu_s": mu, "mu_d": 0.75 * mu,
-              "uplift": uplift, "wall_s": wall, **outcome(run)}
+              "uplift": uplift, "wall_s": wall, **stack_outcome(run)}
     run.close()
     return result
 

@@ -116,9 +116,9 @@ def test_the_stack_outcome_says_whether_and_where_an_upper_block_fell(tmp_path, 
     """Dry: an upper block with its centre beyond its base's edge (0.3 m over
     a 0.5 m base) falls off downstream; at 0.1 m it stays."""
     import cosim
-    from cosim.f4 import outcome
+    from cosim.findings import stack_outcome
     summary = cosim.run(stack_scene(overhang), out=str(tmp_path / "s.h5"), progress=False)
-    result = outcome(cosim.open_run(summary.path))
+    result = stack_outcome(cosim.open_run(summary.path))
     assert result["arrival"] == 0.0
     (upper,) = result["uppers"]
     assert (upper["name"], upper["base"], upper["fell"]) == ("b3", "b0", falls)
@@ -128,3 +128,12 @@ def test_the_stack_outcome_says_whether_and_where_an_upper_block_fell(tmp_path, 
     else:
         assert upper["fall_time"] is None and abs(upper["landing_x"] - 0.0) < 1e-3
         assert upper["min_tipping"] == math.inf and upper["max_utilisation"] < 0.01
+
+
+def test_yaw_capacity_of_a_uniformly_pressed_footprint():
+    """A square of side a: ∫ r dA / A = a (√2 + ln(1 + √2)) / 6 ≈ 0.3826 a."""
+    from cosim.findings import yaw_capacity
+    a = 0.5
+    exact = a * (math.sqrt(2) + math.log(1 + math.sqrt(2))) / 6
+    assert yaw_capacity((a, a), 1000.0, 0.4) == pytest.approx(0.4 * 1000 * exact, rel=1e-4)
+    assert yaw_capacity((0.5, 1.5), 1000.0, 0.4) > yaw_capacity((0.5, 0.5), 1000.0, 0.4)

@@ -1,0 +1,170 @@
+"""The paper's findings F2–F4 measured from a run file (docs/f4.md).
+
+- :func:`stack_outcome` (F4): for every block that started on another block,
+  whether it fell, when (after the bore reached the blocks), where it landed,
+  and how close each of its constraints came to failing while it was still on
+  its base — the smallest tipping margin (and edge), the smallest lift-off
+  margin and the largest friction utilisation of the interface, each with
+  its time (cosim.margins);
+- :func:`flow_speeds` (F2): the mean water speed in the side gaps beside a
+  block and in its wake, in boxes that move with it;
+- :func:`yaw_capacity` and :func:`yaw_history` (F3): the yaw moment the
+  fluid applies to a block against the largest moment the floor's static
+  friction can resist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from fluid import Kind
+
+from .build import block_size
+from .margins import EDGES
+from .output import Run
+
+#: a block has fallen once its centre is this share of its height below its start
+DROP = 0.25
+#: the bore has arrived once a block's fluid force exceeds this share of its weight
+ARRIVAL = 0.05
+
+
+@dataclass(frozen=True)
+class UpperOutcome:
+    """One upper block over a run; times in s after the bore's arrival."""
+
+    name: str
+    base: str
+    fell: bool
+    fall_time: float | None
+    landing_x: float        # m, its final centre x minus its start
+    min_tipping: float
+    tipping_edge: str
+    tipping_time: float
+    min_lift_off: float
+    lift_off_time: float
+    max_utilisation: float
+    utilisation_time: float
+
+
+def _stacked(run: Run) -> list[tuple[str, str]]:
+    """(upper, base) of every block resting on another block at the first step."""
+    t0 = run.step_time(float(run.body(run.body_names[0]).time[0]))
+    blocks = set(run.body_names)
+    out = []
+    for c in run.contacts(t0):
+        if c.body_a in blocks and c.body_b in blocks and abs(c.normal[2]) > 0.5:
+            out.append((c.body_a, c.body_b) if c.normal[2] > 0 else (c.body_b, c.body_a))
+    return sorted(out)
+
+
+def arrival_time(run: Run) -> float:
+    """s: the first step at which some block's fluid force exceeds ARRIVAL of its
+    weight; 0 when none ever does (a dry scene)."""
+    g = float(np.linalg.norm(run.scene.fluid.gravity))
+    first = np.inf
+    for spec in run.scene.block:
+        body = run.body(spec.name)
+        weight = spec.density * float(np.prod(block_size(run.scene, spec))) * g
+        hit = np.flatnonzero(np.linalg.norm(body.force, axis=1) > ARRIVAL * weight)
+        if hit.size:
+            first = min(first, float(body.time[hit[0]]))
+    return first if np.isfinite(first) else 0.0
+
+
+def stack_outcome(run: Run) -> dict:
+    """{"arrival": s, "uppers": [UpperOutcome as dict, …]} of a run."""
+    arrival = arrival_time(run)
+    pairs = run.pairs()
+    uppers = []
+    for upper, base in _stacked(run):
+        body = run.body(upper)
+        spec = next(b for b in run.scene.block if b.name == upper)
+        height = block_size(run.scene, spec)[2]
+        drop = body.position[0, 2] - body.position[:, 2]
+        down = np.flatnonzero(drop > DROP * height)
+        on_base = slice(None, down[0] if down.size else None)
+        t = body.time[on_base]
+        tipping = body.tipping[on_base]
+        k_tip = np.unravel_index(np.argmin(tipping), tipping.shape)
+        k_lift = int(np.argmin(body.lift_off[on_base]))
+        pair = pairs.get((upper, base)) or pairs.get((base, upper))
+        held = pair.time <= (t[-1] if t.size else -np.inf)
+        k_use = int(np.argmax(pair.utilisation[held])) if held.any() else None
+        uppers.append(UpperOutcome(
+            upper, base, bool(down.size),
+            float(body.time[down[0]] - arrival) if down.size else None,
+            float(body.position[-1, 0] - body.position[0, 0]),
+            float(tipping[k_tip]), EDGES[k_tip[1]], float(t[k_tip[0]] - arrival),
+            float(body.lift_off[on_base][k_lift]), float(t[k_lift] - arrival),
+            float(pair.utilisation[held][k_use]) if k_use is not None else 0.0,
+            float(pair.time[held][k_use] - arrival) if k_use is not None else float("nan")))
+    return {"arrival": arrival, "uppers": [asdict(u) for u in uppers]}
+
+
+#: m: the side-gap boxes reach this far from the block's side faces, the wake
+#: box this far behind its downstream face; both stand up to the block's height
+GAP_REACH = 0.5
+WAKE_LENGTH = 1.0
+
+
+def flow_speeds(run: Run, name: str, t: float) -> dict:
+    """Mean FLUID speed (m/s) at the frame nearest ``t`` in boxes that move with
+    block ``name`` (its pose from that step; an unturned block assumed):
+    ``gap`` — beside its two side faces, over its length, GAP_REACH wide;
+    ``wake`` — behind its downstream face, WAKE_LENGTH long, its width;
+    with the particle counts, and ``block_speed`` (m/s)."""
+    frame = run.frame(t)
+    body = run.body(name)
+    k = int(np.argmin(np.abs(body.time - frame.time))) if body.time.size else None
+    spec = next(b for b in run.scene.block if b.name == name)
+    half = 0.5 * block_size(run.scene, spec)
+    center = body.position[k] if k is not None else np.array(spec.center)
+    water = frame.kind == Kind.FLUID
+    rel = frame.position[water] - center
+    speed = np.linalg.norm(frame.velocity[water], axis=1)
+    low = (rel[:, 2] > -half[2]) & (rel[:, 2] < half[2])
+    along = np.abs(rel[:, 0]) < half[0]
+    side = (np.abs(rel[:, 1]) > half[1]) & (np.abs(rel[:, 1]) < half[1] + GAP_REACH)
+    behind = (rel[:, 0] > half[0]) & (rel[:, 0] < half[0] + WAKE_LENGTH) & \
+        (np.abs(rel[:, 1]) < half[1])
+    gap, wake = low & along & side, low & behind
+
+    def mean(mask):
+        return float(speed[mask].mean()) if mask.any() else float("nan")
+
+    return {"time": frame.time, "gap": mean(gap), "gap_particles": int(gap.sum()),
+            "wake": mean(wake), "wake_particles": int(wake.sum()),
+            "block_speed": float(np.linalg.norm(body.velocity[k])) if k is not None else 0.0}
+
+
+def yaw_capacity(size, normal_force: float, static_friction: float, cells: int = 200) -> float:
+    """N m: the largest yaw moment static friction can resist under a block of
+    footprint ``size`` (x, y; m) pressed with ``normal_force`` (N) spread
+    uniformly: μs (N/A) ∫ r dA about the centre (a midpoint sum of ``cells``²)."""
+    a, b = float(size[0]), float(size[1])
+    u = (np.arange(cells) + 0.5) / cells - 0.5
+    x, y = np.meshgrid(a * u, b * u)
+    return static_friction * normal_force * float(np.mean(np.hypot(x, y)))
+
+
+def yaw_history(run: Run, name: str) -> dict:
+    """Block ``name`` over the run: time (S,), the fluid's yaw moment T_z (N m,
+    (S,)), the floor's normal force on it (N, (S,)) and the yaw moment its
+    static friction could resist (N m, (S,)), and its yaw angle (degrees, (S,))."""
+    from .friction import friction_table
+    body = run.body(name)
+    spec = next(b for b in run.scene.block if b.name == name)
+    size = block_size(run.scene, spec)
+    mu = friction_table(run.scene)[frozenset((name, "floor"))].static
+    floor = run.pairs().get((name, "floor")) or run.pairs().get(("floor", name))
+    normal = np.zeros(body.time.size)
+    if floor is not None:
+        normal[np.searchsorted(body.time, floor.time)] = floor.normal_force
+    q = body.orientation
+    yaw = np.degrees(np.arctan2(2 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]),
+                                1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2)))
+    return {"time": body.time, "torque_z": body.torque[:, 2], "normal": normal,
+            "capacity": yaw_capacity(size, 1.0, mu) * normal, "yaw": yaw}
