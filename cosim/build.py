@@ -8,7 +8,7 @@ import fluid
 import rigid
 from fluid import Kind
 
-from .scene import Scene
+from .scene import Scene, SceneError
 
 #: thickness (m) of the rigid floor and walls
 SLAB = 0.2
@@ -153,9 +153,13 @@ def rigid_world(scene: Scene):
     for block in scene.block:
         ids[block.name] = handle = backend.add_box(block_spec(scene, block))
         handles[block.name] = handle if block.motion == "dynamic" else None
-    for pair in friction_table(scene).values():
-        if pair.source != "default":
-            backend.set_pair_friction(ids[pair.a], ids[pair.b], pair.static, pair.dynamic)
+    try:
+        backend.set_pair_friction([(ids[p.a], ids[p.b], p.static, p.dynamic)
+                                   for p in friction_table(scene).values()
+                                   if p.source != "default"])
+    except rigid.SpecError as err:
+        raise SceneError(f"[[friction]]: {err.problem} (rigid.backend = "
+                         f"{scene.rigid.backend})") from None
     return backend, handles
 
 

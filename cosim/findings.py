@@ -27,7 +27,8 @@ from .output import Run
 
 #: a block has fallen once its centre is this share of its height below its start
 DROP = 0.25
-#: the bore has arrived once a block's fluid force exceeds this share of its weight
+#: the bore has arrived once a block's horizontal fluid force exceeds this share
+#: of its weight (the still film's uplift alone is ≈ 11 % of it in Case 4)
 ARRIVAL = 0.05
 
 
@@ -61,14 +62,14 @@ def _stacked(run: Run) -> list[tuple[str, str]]:
 
 
 def arrival_time(run: Run) -> float:
-    """s: the first step at which some block's fluid force exceeds ARRIVAL of its
-    weight; 0 when none ever does (a dry scene)."""
+    """s: the first step at which some block's horizontal fluid force exceeds
+    ARRIVAL of its weight; 0 when none ever does (a dry scene)."""
     g = float(np.linalg.norm(run.scene.fluid.gravity))
     first = np.inf
     for spec in run.scene.block:
         body = run.body(spec.name)
         weight = spec.density * float(np.prod(block_size(run.scene, spec))) * g
-        hit = np.flatnonzero(np.linalg.norm(body.force, axis=1) > ARRIVAL * weight)
+        hit = np.flatnonzero(np.linalg.norm(body.force[:, :2], axis=1) > ARRIVAL * weight)
         if hit.size:
             first = min(first, float(body.time[hit[0]]))
     return first if np.isfinite(first) else 0.0

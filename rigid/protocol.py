@@ -32,10 +32,10 @@ class RigidBackend(Protocol):
     def name_of(self, body: int) -> str:
         """The box's name."""
 
-    def set_pair_friction(self, body_a: int, body_b: int, static: float,
-                          dynamic: float) -> None:
-        """Give a pair of bodies its own (μs, μd) instead of the geometric mean of
-        theirs; a backend that cannot give it exactly raises rigid.SpecError."""
+    def set_pair_friction(self, pairs) -> None:
+        """Give pairs of bodies their own (μs, μd) instead of the geometric mean
+        of theirs, all at once: ``pairs`` of (body_a, body_b, static, dynamic).
+        A backend that cannot give them exactly raises rigid.SpecError."""
 
     def apply_wrench(self, body: int, force, torque) -> None:
         """Force (N) and torque (N m) in world axes about the centre of mass, held

@@ -107,18 +107,19 @@ class PyBulletBackend:
             self._lateral_friction()
         return body
 
-    def set_pair_friction(self, body_a: int, body_b: int, static: float,
-                          dynamic: float) -> None:
-        """Give a pair its own (μs, μd); rigid.SpecError when Bullet's product law
-        cannot give it together with every other pair that can touch."""
-        for body in (body_a, body_b):
-            if body not in self._specs:
-                raise ValueError(f"unknown body handle {body!r}")
+    def set_pair_friction(self, pairs) -> None:
+        """Give pairs their own (μs, μd), ``pairs`` of (body_a, body_b, static,
+        dynamic); rigid.SpecError, and nothing changed, when Bullet's product
+        law cannot give them together with every other pair that can touch."""
         before = self._friction.copy()
-        self._friction.set(self._names[body_a], self._names[body_b], static, dynamic)
         try:
+            for body_a, body_b, static, dynamic in pairs:
+                for body in (body_a, body_b):
+                    if body not in self._specs:
+                        raise ValueError(f"unknown body handle {body!r}")
+                self._friction.set(self._names[body_a], self._names[body_b], static, dynamic)
             self._lateral_friction()
-        except SpecError:
+        except ValueError:
             self._friction = before
             raise
 

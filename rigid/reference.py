@@ -63,14 +63,15 @@ class ReferenceBackend:
                                   np.array(spec.center), np.array(spec.orientation)))
         return len(self._bodies) - 1
 
-    def set_pair_friction(self, body_a: int, body_b: int, static: float,
-                          dynamic: float) -> None:
-        """Any pair may have its own (μs, μd)."""
-        for body in (body_a, body_b):
-            if not 0 <= body < len(self._bodies):
-                raise ValueError(f"unknown body handle {body!r}")
-        self._friction.set(self._bodies[body_a].name, self._bodies[body_b].name, static,
-                           dynamic)
+    def set_pair_friction(self, pairs) -> None:
+        """Any pair may have its own (μs, μd): ``pairs`` of (body_a, body_b,
+        static, dynamic)."""
+        for body_a, body_b, static, dynamic in pairs:
+            for body in (body_a, body_b):
+                if not 0 <= body < len(self._bodies):
+                    raise ValueError(f"unknown body handle {body!r}")
+            self._friction.set(self._bodies[body_a].name, self._bodies[body_b].name, static,
+                               dynamic)
 
     def name_of(self, body: int) -> str:
         return self._bodies[body].name

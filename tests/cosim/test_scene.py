@@ -119,3 +119,30 @@ def test_cases_load_with_both_presets(case):
     assert quick.channel.length < paper.channel.length
     blocks = {"case1": 1, "case2": 1, "case3": 3, "case4": 6}[case]
     assert len(paper.block) == blocks
+
+
+def test_a_case_with_its_interface_changed_builds_its_rigid_world():
+    """Case 4 with block–block 0.16 / 0.12 by [[friction]]: PyBullet gets every
+    pair exactly (blocks 0.4, floor and walls 1.0); one interface alone cannot
+    be given, and the run says so in one line before any work."""
+    import subprocess
+    import sys
+
+    import pybullet
+
+    from cosim.build import rigid_world
+    backend, handles = rigid_world(resolve("case4", "paper", ["friction.0.static=0.16",
+                                                              "friction.0.dynamic=0.12"]))
+    lateral = {name: pybullet.getDynamicsInfo(b, -1, physicsClientId=backend._c)[1]
+               for b, name in backend._names.items()}
+    assert lateral["b0"] * lateral["b3"] == pytest.approx(0.16, rel=1e-9)
+    assert lateral["b0"] * lateral["floor"] == pytest.approx(0.4, rel=1e-9)
+    assert lateral["b5"] * lateral["wall_y1"] == pytest.approx(0.4, rel=1e-9)
+    done = subprocess.run([sys.executable, "-m", "cosim.cli", "run", "case4", "--preset", "quick",
+                           "--out", "never.h5", "--set", 'friction.0.pair=["b0", "b3"]',
+                           "--set", "friction.0.static=0.2", "--set", "friction.0.dynamic=0.1"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    errors = [line for line in done.stderr.splitlines() if line.startswith("cosim: error")]
+    assert len(errors) == 1 and "[[friction]]: cannot be given in pybullet" in errors[0]
+    assert "'b0'" in done.stderr or "'b3'" in done.stderr

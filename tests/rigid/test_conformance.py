@@ -192,7 +192,7 @@ def upper_on_same_size_base(name, interface, dt=DT):
     floor(b)
     base = b.add_box(BoxSpec(center=(10.25, 2.45, 0.25), name="base", **BLOCK))
     top = b.add_box(BoxSpec(center=(10.25, 2.45, 0.75), name="top", **BLOCK))
-    b.set_pair_friction(base, top, *interface)
+    b.set_pair_friction([(base, top, *interface)])
     settle(b)
     return b, base, top
 
@@ -238,14 +238,17 @@ def test_stopping_on_a_same_size_base(name, interface):
 
 
 def test_pybullet_refuses_pair_friction_a_product_law_cannot_give():
-    """One interface of three-high column at 0.2, the rest 0.4: no per-body values do it."""
+    """One interface of a three-high column at 0.2, the rest 0.4: no per-body
+    values do it; every block pair at 0.2 they do."""
     b = rigid.make_backend("pybullet", dt=DT)
     floor(b)
     boxes = [b.add_box(BoxSpec(center=(10.25, 2.45, 0.25 + 0.5 * k), name=f"b{k}", **BLOCK))
              for k in range(3)]
-    b.set_pair_friction(boxes[0], boxes[1], 0.4, 0.3)
+    b.set_pair_friction([(boxes[0], boxes[1], 0.4, 0.3)])
     with pytest.raises(rigid.SpecError, match="'b0'–'b1'|'b1'–'b2'|product"):
-        b.set_pair_friction(boxes[1], boxes[2], 0.2, 0.15)
+        b.set_pair_friction([(boxes[1], boxes[2], 0.2, 0.15)])
+    every = [(i, j, 0.2, 0.15) for k, i in enumerate(boxes) for j in boxes[k + 1:]]
+    b.set_pair_friction(every)  # all block pairs at once: blocks √0.2, floor 0.4 / √0.2
 
 
 @pytest.mark.parametrize("name", rigid.BACKENDS)
@@ -254,13 +257,13 @@ def test_pair_friction_rejects_bad_values(name):
     one = b.add_box(BoxSpec(center=(0, 0, 0.25), name="one", **BLOCK))
     two = b.add_box(BoxSpec(center=(0, 0, 0.75), name="two", **BLOCK))
     with pytest.raises(rigid.SpecError, match="dynamic_friction"):
-        b.set_pair_friction(one, two, 0.3, 0.4)
+        b.set_pair_friction([(one, two, 0.3, 0.4)])
     with pytest.raises(rigid.SpecError, match="static_friction"):
-        b.set_pair_friction(one, two, -0.1, 0.0)
+        b.set_pair_friction([(one, two, -0.1, 0.0)])
     with pytest.raises(rigid.SpecError, match="itself"):
-        b.set_pair_friction(one, one, 0.3, 0.2)
+        b.set_pair_friction([(one, one, 0.3, 0.2)])
     with pytest.raises(ValueError, match="handle"):
-        b.set_pair_friction(one, 17, 0.3, 0.2)
+        b.set_pair_friction([(one, 17, 0.3, 0.2)])
 
 
 # ----------------------------------------------------------------------- stacks
