@@ -19,9 +19,13 @@ the problem's reference:
 - ``still_water``: the time-mean bottom pressure against ρg(h − l0/2); the
   noise (standard deviation over ρgh) is reported beside it;
 - ``submerged_box``: the time-mean vertical force on a fixed box against ρgV;
-- ``case2``: the block displacement of Case 2 (quick preset) at a fixed time
-  against the run at the finest spacing (self-convergence); the most fluid
-  particles found inside the block at any step is reported beside it.
+- ``block2d``: the 2D analogue of Case 2 (cosim.validation.bore_on_block: the
+  paper's bore over its 0.1 m film hitting a free 0.5 m block) — the block's
+  displacement at BLOCK_TIME against its converged value, the Richardson
+  extrapolation of the three spacing levels (the finest run where their
+  differences do not shrink monotonically); the onset time and the most
+  fluid particles found inside the block are reported beside it. It replaces
+  the quick-preset Case 2 rows, whose spacings changed the film's depth.
 """
 
 from __future__ import annotations
@@ -38,14 +42,18 @@ import numba
 
 from fluid.validation import run_dam_break, run_still_water, run_submerged_box
 
-from .cases import resolve
+from .convergence import observed_order
+from .scene import override
 from .simulation import Simulation
+from .validation import bore_on_block
 
 #: relative errors the report's recommendation asks for
 TARGETS = (0.05, 0.01)
-#: Case 2 (quick) is compared at this time (s): the bore reaches the block at
-#: ≈ 1.1 s, so the block has been sliding for ≈ 0.9 s.
-CASE2_TIME = 2.0
+#: the 2D block is compared at this time (s): the bore reaches it at ≈ 0.43 s,
+#: so it has been sliding for ≈ 2 s.
+BLOCK_TIME = 2.5
+#: m: the block has started to move once it has moved this far
+ONSET = 1e-3
 
 
 @dataclass(frozen=True)
@@ -109,27 +117,28 @@ def _submerged_box(spacing=0.05, dt=0.002, **settings) -> dict:
             "simulated": out["simulated"], "extra": {"|F_x|/ρgV": out["sideways"]}}
 
 
-def _case2(spacing=0.16, substeps=1, dt=0.005, end_time=CASE2_TIME, **settings) -> dict:
-    # the quick preset's film, one particle layer at every spacing of the sweep
-    changes = [f"numerics.spacing={spacing}", f"water.0.max=[16.0, 5.0, {max(spacing, 0.1)}]",
-               f"numerics.dt={dt}", f"rigid.substeps={substeps}", f"scene.end_time={end_time}"]
-    changes += [f"numerics.{k}={json.dumps(v)}" for k, v in settings.items()]
-    sim = Simulation(resolve("case2", "quick", changes))
+def _block2d(spacing=0.05, substeps=1, dt=0.002, end_time=BLOCK_TIME, **settings) -> dict:
+    scene = override(bore_on_block(spacing, dt, end_time, motion="dynamic", substeps=substeps),
+                     [f"numerics.{k}={json.dumps(v)}" for k, v in settings.items()])
+    sim = Simulation(scene)
     start = sim.frames.center[0].copy()
-    inside = 0
+    inside, onset = 0, math.nan
     clock = time.perf_counter()
     while sim.time < end_time - 1e-9:
         sim.step()
         inside = max(inside, sim.particles_inside_blocks())
+        if math.isnan(onset) and abs(sim.frames.center[0][0] - start[0]) > ONSET:
+            onset = sim.time
     seconds = time.perf_counter() - clock
     moved = sim.frames.center[0] - start
     return {"error": math.nan, "particles": sim.state.size, "seconds": seconds,
             "simulated": sim.time, "extra": {"displacement (m)": float(moved[0]),
+                                             "onset (s)": onset,
                                              "most fluid in block": inside}}
 
 
 PROBLEMS = {"dam_break": _dam_break, "still_water": _still_water,
-            "submerged_box": _submerged_box, "case2": _case2}
+            "submerged_box": _submerged_box, "block2d": _block2d}
 
 #: base settings and the axes swept away from them, per problem
 TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-6, 1e-8)
@@ -152,10 +161,11 @@ SWEEPS = {
         "tolerance": ("solver_tolerance", TOLERANCES),
         "source": ("pressure_source", ("mixed", "standard")),
         "time step": ("dt", (0.001, 0.002, 0.004))}),
-    "case2": ({"spacing": 0.16, "substeps": 1, "dt": 0.005, "solver_tolerance": 1e-6}, {
-        "spacing": ("spacing", (0.16, 0.14, 0.125)),
+    "block2d": ({"spacing": 0.05, "substeps": 1, "dt": 0.002, "solver_tolerance": 1e-6,
+                 "courant": 0.2}, {
+        "spacing": ("spacing", (0.1, 0.05, 0.025)),
         "substeps": ("substeps", (1, 2, 4)),
-        "time step": ("dt", (0.005, 0.01)),
+        "time step": ("courant", (0.1, 0.2, 0.4)),
         "tolerance": ("solver_tolerance", (1e-3, 1e-6))}),
 }
 #: a smoke-test sweep (a minute): coarse, short, two levels per axis
@@ -269,15 +279,26 @@ def run_study(jobs: list[Job], client=None, scheduler: str | None = None, worker
 
 
 def score_self_convergence(rows: list[Row]) -> None:
-    """Case 2's error: the displacement against the finest-spacing run's (marked
-    ``reference``), in place."""
-    case2 = [r for r in rows if r.job.problem == "case2" and r.status == "ok"]
-    if not case2:
+    """The 2D block's error, in place: its displacement against the Richardson
+    extrapolation of the spacing levels run at the base's other settings
+    (``extra["reference (m)"]``), or against the finest of them (marked
+    ``reference``) when there are fewer than three or their differences do not
+    shrink monotonically."""
+    block = [r for r in rows if r.job.problem == "block2d" and r.status == "ok"]
+    if not block:
         return
-    finest = min(case2, key=lambda r: (r.job.settings["spacing"], len(r.job.changed)))
+    levels = sorted((r for r in block if set(dict(r.job.changed)) <= {"spacing"}),
+                    key=lambda r: -r.job.settings["spacing"])
+    finest = levels[-1] if levels else min(block, key=lambda r: r.job.settings["spacing"])
     reference = finest.extra["displacement (m)"]
-    for r in case2:
-        if r is finest:
+    order = None
+    if len(levels) >= 3:
+        order = observed_order(*(r.extra["displacement (m)"] for r in levels[-3:]))
+        if order.monotone:
+            reference = order.extrapolated
+    for r in block:
+        r.extra["reference (m)"] = reference
+        if (order is None or not order.monotone) and r is finest:
             r.error = math.nan
             r.extra["reference"] = True
         elif reference != 0:

@@ -27,7 +27,7 @@ def test_jobs_share_the_base_run_and_name_unknown_problems():
     assert len(spacing_levels) >= 3
     tolerances = [j for j in jobs if j.problem == "dam_break" and "tolerance" in dict(j.axes)]
     assert len(tolerances) >= 4
-    substeps = {j.settings["substeps"] for j in jobs if j.problem == "case2"}
+    substeps = {j.settings["substeps"] for j in jobs if j.problem == "block2d"}
     assert substeps == {1, 2, 4}
     with pytest.raises(ValueError, match="nope"):
         study.make_jobs(only=["nope"])
@@ -80,14 +80,22 @@ def test_cheapest_picks_the_lowest_cost_within_the_target():
     assert study.cheapest(rows, 0.001) is None
 
 
-def test_case2_error_is_against_the_finest_run():
+def test_block_error_is_against_the_extrapolated_or_the_finest_run():
     def row(spacing, displacement, changed=()):
-        job = study.Job("case2", (("spacing", spacing),), changed)
+        job = study.Job("block2d", (("spacing", spacing),), changed)
         return study.Row(job, "ok", extra={"displacement (m)": displacement})
-    rows = [row(0.16, 1.2), row(0.125, 1.0, (("spacing", 0.125),)), row(0.16, 0.9)]
+    # two levels: the finest is the reference
+    rows = [row(0.1, 1.2, (("spacing", 0.1),)), row(0.05, 1.0),
+            row(0.05, 0.9, (("substeps", 2),))]
     study.score_self_convergence(rows)
     assert rows[1].extra["reference"] and math.isnan(rows[1].error)
     assert np.allclose([rows[0].error, rows[2].error], [0.2, 0.1])
+    # three levels converging at second order to 1.0: 1.4, 1.1, 1.025
+    rows = [row(0.1, 1.4, (("spacing", 0.1),)), row(0.05, 1.1),
+            row(0.025, 1.025, (("spacing", 0.025),))]
+    study.score_self_convergence(rows)
+    assert rows[0].extra["reference (m)"] == pytest.approx(1.0)
+    assert np.allclose([r.error for r in rows], [0.4, 0.1, 0.025])
 
 
 def test_command_line_rewrites_a_report_from_its_rows(tiny_rows, tmp_path, capsys):
