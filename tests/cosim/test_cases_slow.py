@@ -9,6 +9,7 @@ import pytest
 import cosim
 import rigid
 from cosim.cases import LOW_INTERFACE_FRICTION, resolve
+from cosim.findings import stack_outcome
 from fluid import Kind
 
 
@@ -104,12 +105,18 @@ def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property)
     floor = rigid.contact_stack(run.contacts(run.times[-1])).load_on("floor")
     record_property("end floor load / dry weight", round(floor / weight, 3))
     assert 0.3 * weight < floor < 1.05 * weight
+    # F4 at the Cases' friction: the upper blocks stay, and their margins say
+    # how close they came (docs/f4.md)
+    for upper in stack_outcome(run)["uppers"]:
+        for key in ("min_tipping", "min_lift_off", "max_utilisation"):
+            record_property(f"{upper['name']} {key}", round(upper[key], 3))
+        assert not upper["fell"] and upper["min_tipping"] > 1.0 and upper["min_lift_off"] > 1.0
 
 
 @pytest.mark.slow
 def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, record_property):
-    """F4 under LOW_INTERFACE_FRICTION (block–block 0.16 / 0.12; the floor pair
-    stays 0.4 / 0.3), in a 22 m channel run to 4.4 s: in the quick preset's
+    """F4 under LOW_INTERFACE_FRICTION (block–block 0.16 / 0.12 by [[friction]];
+    every other pair stays 0.4 / 0.3), in a 22 m channel run to 4.4 s: in the quick preset's
     16 m channel the bore reflected by the end wall is back at the stacks
     from ≈ 3 s, and two upper blocks stalled 0.22–0.24 m ahead of their bases.
     Measured: the upper blocks pass their bases' front edges at 2.66–3.66 s,
@@ -132,6 +139,9 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
         assert u.position[-1, 2] < 0.5  # …down to the floor
         assert ahead[-1] > 0.5  # …in front of its base
         assert b.position[-1, 2] == pytest.approx(0.25, abs=0.02)  # the base stays upright
+    for upper in stack_outcome(run)["uppers"]:  # the interface let go before it fell
+        record_property(f"{upper['name']} max utilisation", round(upper["max_utilisation"], 3))
+        assert upper["fell"] and upper["max_utilisation"] > 0.99
 
 
 @pytest.mark.slow
