@@ -15,6 +15,8 @@ Facts it rests on (pybullet 3.2.7; the measurements are in docs/rigid.md):
 - ``solverResidualThreshold=0``, 200 solver iterations and pyramid (not cone)
   friction stop static creep; damping is switched off; bodies use reduced
   (not maximal) coordinates;
+- a contact's friction force is Bullet's plus the correction, μd N on a
+  sliding pair;
 - external forces are cleared after every ``stepSimulation``; ``normalForce``
   is the last substep's value, so it is multiplied by the substep count;
 - contact queries are unfiltered; ``contactNormalOnB`` points from B to A.
@@ -203,7 +205,8 @@ class PyBulletBackend:
                                         pybullet.WORLD_FRAME, physicsClientId=self._c)
             pybullet.applyExternalTorque(body, -1, torque.tolist(), pybullet.WORLD_FRAME,
                                          physicsClientId=self._c)
-        for a, b, point, force_on_a in self._kinetic_corrections():
+        corrections = self._kinetic_corrections()
+        for a, b, point, force_on_a in corrections:
             for body, sign in ((a, 1.0), (b, -1.0)):
                 if not self._specs[body].fixed:
                     pybullet.applyExternalForce(body, -1, (sign * force_on_a).tolist(),
@@ -216,7 +219,8 @@ class PyBulletBackend:
         pybullet.stepSimulation(physicsClientId=self._c)
         if other:
             pybullet.setPhysicsEngineParameter(fixedTimeStep=self.dt, physicsClientId=self._c)
-        self._contacts = self._gather_contacts()
+        self._contacts = self._gather_contacts(
+            {(a, b): force_on_a for a, b, _, force_on_a in corrections})
 
     def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:
         """Velocity (m/s) of the body's material point at ``point``: v + ω × (p − c)."""
@@ -246,8 +250,11 @@ class PyBulletBackend:
                 out.append((a, b, c.point, (mu_s - mu_d) * c.normal_force * tangential / speed))
         return out
 
-    def _gather_contacts(self) -> list[Contact]:
-        """The contact points of the last step, summed per pair."""
+    def _gather_contacts(self, corrections: dict) -> list[Contact]:
+        """The contact points of the last step, summed per pair; a pair's friction
+        is Bullet's plus the kinetic correction applied through the step
+        (``corrections``: force on A by (A, B)), so that a sliding pair reports
+        the μd N it felt."""
         pairs: dict[tuple[int, int], list] = {}
         for pt in pybullet.getContactPoints(physicsClientId=self._c):
             a, b = pt[1], pt[2]
@@ -267,8 +274,9 @@ class PyBulletBackend:
             normal = sum(w * p[1] for w, p in zip(weights, points))
             normal = normal / np.linalg.norm(normal)
             slip = float(np.linalg.norm(self._slip(a, b, centroid, normal)))
+            friction = sum(p[3] for p in points) + corrections.get((a, b), 0.0)
             contacts.append(Contact(self._names[a], self._names[b], centroid, normal, total,
-                                    sum(p[3] for p in points), slip))
+                                    friction, slip))
         return contacts
 
     def contacts(self) -> list[Contact]:

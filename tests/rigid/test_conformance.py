@@ -164,6 +164,22 @@ def test_kinetic_friction_when_sliding(name, make, press, axis):
     assert v[-1][axis] > 1.0
     accel = (v[-1][axis] - v[99][axis]) / (300 * DT)
     assert accel == pytest.approx((1.01 * 0.4 - 0.3) * G, rel=0.01)
+    assert_reports_kinetic_friction(b, body, np.add(press, along(axis, 1.01 * 0.4 * MASS * G)),
+                                    0.3)
+
+
+def assert_reports_kinetic_friction(backend, body, force, mu_d, steps=40):
+    """A sliding pair's contacts report the friction it felt: μd N, summed over
+    ``steps`` more steps of ``force`` (a pair whose normal force chatters from
+    step to step gets its μs − μd correction from the step before)."""
+    friction = normal = 0.0
+    for _ in range(steps):
+        backend.apply_wrench(body, force, (0, 0, 0))
+        backend.step()
+        (c,) = [c for c in backend.contacts() if c.slip_speed > rigid.SLIP_SPEED]
+        friction += np.linalg.norm(c.friction_force)
+        normal += c.normal_force
+    assert friction == pytest.approx(mu_d * normal, rel=0.01)
 
 
 @pytest.mark.parametrize("name,make,press,axis", FRICTION_CASES)
@@ -219,6 +235,7 @@ def test_sliding_on_a_same_size_base(name, interface):
     accel = (v[-1][0] - v[39][0]) / (80 * DT)
     assert accel == pytest.approx((1.01 * mu_s - mu_d) * G, rel=0.01)
     assert abs(b.pose(base)[0][0] - 10.25) < 1e-5
+    assert_reports_kinetic_friction(b, top, (1.01 * mu_s * MASS * G, 0, 0), mu_d, steps=20)
 
 
 @pytest.mark.parametrize("name", backends_with("contact"))
