@@ -41,6 +41,8 @@ class UpperOutcome:
     fell: bool
     fall_time: float | None
     landing_x: float        # m, its final centre x minus its start
+    ahead: float            # m, how far its centre ends ahead of its base's
+    max_ahead: float        # m, the most it was ahead of its base while on it
     min_tipping: float
     tipping_edge: str
     tipping_time: float
@@ -91,13 +93,17 @@ def stack_outcome(run: Run) -> dict:
         tipping = body.tipping[on_base]
         k_tip = np.unravel_index(np.argmin(tipping), tipping.shape)
         k_lift = int(np.argmin(body.lift_off[on_base]))
+        lower = run.body(base)
+        ahead = (body.position[:, 0] - body.position[0, 0]) - \
+            (lower.position[:, 0] - lower.position[0, 0])
         pair = pairs.get((upper, base)) or pairs.get((base, upper))
         held = pair.time <= (t[-1] if t.size else -np.inf)
         k_use = int(np.argmax(pair.utilisation[held])) if held.any() else None
         uppers.append(UpperOutcome(
             upper, base, bool(down.size),
             float(body.time[down[0]] - arrival) if down.size else None,
-            float(body.position[-1, 0] - body.position[0, 0]),
+            float(body.position[-1, 0] - body.position[0, 0]), float(ahead[-1]),
+            float(ahead[on_base].max()) if t.size else 0.0,
             float(tipping[k_tip]), EDGES[k_tip[1]], float(t[k_tip[0]] - arrival),
             float(body.lift_off[on_base][k_lift]), float(t[k_lift] - arrival),
             float(pair.utilisation[held][k_use]) if k_use is not None else 0.0,
