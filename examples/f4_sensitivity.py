@@ -8,7 +8,7 @@ landed, and the smallest margins they had while on their base
 again; results go to --json as they come.
 
     python examples/f4_sensitivity.py --out runs/f4 [--preset quick] [--mu 0.16 0.4]
-                                      [--uplift on off] [--json f4.json]
+                                      [--uplift on off] [--json f4.json] [--table]
 """
 
 from __future__ import annotations
@@ -47,6 +47,31 @@ def run_one(preset: str, mu: float, uplift: bool, out_dir: str) -> dict:
     return result
 
 
+def table(results: list[dict]) -> str:
+    """The map as a markdown table: one row per run, the three upper blocks
+    summarised (their range, or how many fell)."""
+    lines = ["| preset | block–block μs / μd | uplift | upper blocks fallen | fall, s after arrival "
+             "| most ahead of base on it (m) | end ahead of base (m) | interface utilisation, "
+             "largest | tipping margin, smallest | lift-off margin, smallest |",
+             "|---" * 10 + "|"]
+
+    def span(values, digits=2):
+        lo, hi = min(values), max(values)
+        return f"{lo:.{digits}f}" if abs(hi - lo) < 10 ** -digits else \
+            f"{lo:.{digits}f}–{hi:.{digits}f}"
+
+    for r in results:
+        u = r["uppers"]
+        fallen = [x["fall_time"] for x in u if x["fell"]]
+        lines.append(
+            f"| {r['preset']} | {r['mu_s']:g} / {r['mu_d']:g} | {'on' if r['uplift'] else 'off'} "
+            f"| {len(fallen)} of {len(u)} | {span(fallen) if fallen else '–'} "
+            f"| {span([x['max_ahead'] for x in u], 3)} | {span([x['ahead'] for x in u], 3)} "
+            f"| {span([x['max_utilisation'] for x in u])} | {span([x['min_tipping'] for x in u])} "
+            f"| {span([x['min_lift_off'] for x in u])} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True, help="folder of the run files")
@@ -54,6 +79,7 @@ def main() -> None:
     parser.add_argument("--mu", type=float, nargs="+", default=list(MU))
     parser.add_argument("--uplift", nargs="+", default=["on", "off"], choices=["on", "off"])
     parser.add_argument("--json", help="file the results are written to, run by run")
+    parser.add_argument("--table", action="store_true", help="print the map as a markdown table")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     results = []
@@ -65,6 +91,8 @@ def main() -> None:
             if args.json:
                 with open(args.json, "w") as fh:
                     json.dump(results, fh, indent=1)
+    if args.table:
+        print(table(results))
 
 
 if __name__ == "__main__":
