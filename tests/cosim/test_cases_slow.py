@@ -161,3 +161,22 @@ def test_the_readme_python_example_runs_from_any_directory(tmp_path, record_prop
     record_property("seconds", round(seconds, 1))
     run = cosim.open_run(tmp_path / "case2.h5")
     assert run.complete and run.scene.info.end_time == 2.0
+
+
+@pytest.mark.slow
+def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
+    """F2: the water behind Case 2's moving block runs faster than behind
+    Case 1's fixed one at the same times (measured 1.8–2.6 s: 2.32–2.56 against
+    1.52–1.89 m/s); beside the blocks the gap speeds agree within 10 %
+    (docs/f4.md)."""
+    from cosim.findings import flow_speeds
+    _, fixed = run_quick("case1", tmp_path)
+    _, moving = run_quick("case2", tmp_path)
+    for t in (1.8, 2.2, 2.6):
+        a, b = flow_speeds(fixed, "b0", t), flow_speeds(moving, "b0", t)
+        record_property(f"wake m/s at {t} s fixed, moving", (round(a["wake"], 2),
+                                                             round(b["wake"], 2)))
+        record_property(f"gap m/s at {t} s fixed, moving", (round(a["gap"], 2),
+                                                            round(b["gap"], 2)))
+        assert b["wake"] > 1.2 * a["wake"]
+        assert b["gap"] == pytest.approx(a["gap"], rel=0.1)
