@@ -132,13 +132,10 @@ def supporters(name: str, contacts) -> list[str]:
     return [other for other, _, _, below in _split(name, contacts) if below]
 
 
-def contact_loads(name: str, contacts) -> tuple[list, list]:
-    """The contact forces on block ``name``, split into those of its supports
-    (the bodies it rests on) and the rest: each a list of (point (3,), force (3,))."""
-    supports, others = [], []
-    for _, point, force, below in _split(name, contacts):
-        (supports if below else others).append((point, force))
-    return supports, others
+def applied_contact_loads(name: str, contacts) -> list:
+    """The contact forces on block ``name`` of the bodies it does not rest on
+    (blocks above, walls, neighbours): (point (3,), force (3,)) each."""
+    return [(point, force) for _, point, force, below in _split(name, contacts) if not below]
 
 
 def block_margins(name: str, center, rotation, size, mass: float, gravity, force, torque,
@@ -162,7 +159,7 @@ def block_margins(name: str, center, rotation, size, mass: float, gravity, force
     weight = mass * gravity
     lift = force @ up
     apparent = weight + lift * up
-    _, others = contact_loads(name, contacts)
+    others = applied_contact_loads(name, contacts)
     tipping = np.empty(len(EDGES))
     for j, (_, point, axis) in enumerate(bottom_edges(center, rotation, size, up, support)):
         arm = center - point
