@@ -166,7 +166,8 @@ def yaw_history(run: Run, name: str) -> dict:
     spec = next(b for b in run.scene.block if b.name == name)
     size = block_size(run.scene, spec)
     mu = friction_table(run.scene)[frozenset((name, "floor"))].static
-    floor = run.pairs().get((name, "floor")) or run.pairs().get(("floor", name))
+    pairs = run.pairs()
+    floor = pairs.get((name, "floor")) or pairs.get(("floor", name))
     normal = np.zeros(body.time.size)
     if floor is not None:
         normal[np.searchsorted(body.time, floor.time)] = floor.normal_force
