@@ -1,4 +1,5 @@
-"""Slow validations: each Case's quick preset end to end (docs/cases.md, F1–F4).
+"""Slow validations: each Case's quick preset end to end (docs/cases.md, F1–F4), and the
+column load against Yeh & Petroff (docs/f4.md).
 
 Run with ``pytest -m slow``; each Case takes a few minutes on 2 cores.
 """
@@ -180,3 +181,18 @@ def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
                                                             round(b["gap"], 2)))
         assert b["wake"] > 1.2 * a["wake"]
         assert b["gap"] == pytest.approx(a["gap"], rel=0.1)
+
+
+@pytest.mark.slow
+def test_column_load_against_yeh_and_petroff(tmp_path, record_property):
+    """The bore on a square column at l0 = 0.014 m (≈ 6 min): peak within 20 %
+    and quasi-steady force within 15 % of the experiment once the clocks are
+    aligned at the onset (measured: −1.9 % and −11.4 %, docs/f4.md)."""
+    from cosim.loads import compare, yeh_petroff
+    summary = cosim.run(yeh_petroff(0.014), out=str(tmp_path / "yp.h5"), progress=False)
+    body = cosim.open_run(summary.path).body("column")
+    out = compare(body.time, body.force[:, 0])
+    for key in ("shift", "peak_error", "steady_error"):
+        record_property(key, round(out[key], 4))
+    assert abs(out["peak_error"]) < 0.20 and abs(out["steady_error"]) < 0.15
+    assert 0.0 < out["shift"] < 0.2
