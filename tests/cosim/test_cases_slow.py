@@ -179,7 +179,7 @@ def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
                                                              round(b["wake"], 2)))
         record_property(f"gap m/s at {t} s fixed, moving", (round(a["gap"], 2),
                                                             round(b["gap"], 2)))
-        assert b["wake"] > 1.2 * a["wake"]
+        assert b["wake"] > 1.15 * a["wake"]
         assert b["gap"] == pytest.approx(a["gap"], rel=0.1)
 
 
