@@ -451,8 +451,9 @@ class Run:
         k = self._nearest(t, self._file["contacts"]["time"][()], "steps")
         out = {}
         for name in self.body_names:
-            b = self.body(name)
-            out[name] = (b.tipping[k], float(b.lift_off[k]))
+            g = self._file["bodies"][name]
+            out[name] = ((g["tipping"][k], float(g["lift_off"][k])) if "tipping" in g
+                         else (np.full(4, np.nan), float("nan")))
         return out
 
     def utilisation(self, t: float) -> list[float]:

@@ -51,19 +51,18 @@ class Plan:
                          for s in self.stages)
 
 
-def _pairs_with_kinetic_friction(scene: Scene) -> list[str]:
-    """Names of the surface pairs a dynamic block can touch with μs ≠ μd."""
+def _pairs_with_kinetic_friction(scene: Scene, table: list) -> list[str]:
+    """Names of the surface pairs (of ``table``) a dynamic block can touch with μs ≠ μd."""
     dynamic = {b.name for b in scene.dynamic_blocks}
-    return [f"{p.a}–{p.b}" for p in friction_table(scene).values()
+    return [f"{p.a}–{p.b}" for p in table
             if (p.a in dynamic or p.b in dynamic) and p.static - p.dynamic > 1e-12]
 
 
-def _pair_friction_stage(scene: Scene) -> Stage:
-    """What each [[friction]] entry sets, on how many pairs."""
+def _pair_friction_stage(scene: Scene, table: list) -> Stage:
+    """What each [[friction]] entry sets, on how many pairs of ``table``."""
     if not scene.friction:
         return Stage("pair-friction", False, "no [[friction]]: every pair takes the geometric "
                                              "mean √(μA μB)")
-    table = list(friction_table(scene).values())
     parts = []
     for k, f in enumerate(scene.friction):
         count = sum(p.source == f"friction[{k}]" for p in table)
@@ -109,8 +108,9 @@ def make_plan(scene: Scene) -> Plan:
               (f"{len(dynamic)} dynamic block(s), {scene.rigid.substeps} substep(s)")
               if dynamic else "no dynamic block: no rigid engine"),
     ]
-    stages.append(_pair_friction_stage(scene))
-    kinetic = _pairs_with_kinetic_friction(scene)
+    table = list(friction_table(scene).values())
+    stages.append(_pair_friction_stage(scene, table))
+    kinetic = _pairs_with_kinetic_friction(scene, table)
     if not dynamic:
         why = "no dynamic block"
     elif kinetic:
