@@ -67,7 +67,7 @@ class RigidBackend(Protocol):
         """Return to a snapshot taken by :meth:`state`."""
 
 
-BACKENDS = ("pybullet", "reference")
+BACKENDS = ("pybullet", "mujoco", "reference")
 
 
 def make_backend(name: str, gravity=(0.0, 0.0, -9.81), dt: float = 0.005,
@@ -84,5 +84,8 @@ def make_backend(name: str, gravity=(0.0, 0.0, -9.81), dt: float = 0.005,
     if name == "pybullet":
         from .pybullet_backend import PyBulletBackend
         return PyBulletBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)
+    if name == "mujoco":
+        from .mujoco_backend import MuJoCoBackend
+        return MuJoCoBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)
     from .reference import ReferenceBackend
     return ReferenceBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)

@@ -227,15 +227,17 @@ def test_friction_onset_on_a_same_size_base(name, interface):
 @pytest.mark.parametrize("name", backends_with("contact"))
 @pytest.mark.parametrize("interface", INTERFACES, ids=str)
 def test_sliding_on_a_same_size_base(name, interface):
-    """Over 0.6 s the block slides 0.1–0.2 m: still on its 0.5 m base."""
+    """Over 0.5 s the block slides 0.05–0.13 m, short of the 0.25 − 0.25 μd m
+    ahead at which the push through its centre, less its inertia, tips it
+    about the base's front edge (both engines tip it there: 0.179 m at 0.4 / 0.3)."""
     mu_s, mu_d = interface
     b, base, top = upper_on_same_size_base(name, interface)
-    v = push(b, top, (1.01 * mu_s * MASS * G, 0, 0), 120)
-    assert b.pose(top)[0][0] - 10.25 < 0.25
-    accel = (v[-1][0] - v[39][0]) / (80 * DT)
+    v = push(b, top, (1.01 * mu_s * MASS * G, 0, 0), 80)
+    accel = (v[-1][0] - v[39][0]) / (40 * DT)
     assert accel == pytest.approx((1.01 * mu_s - mu_d) * G, rel=0.01)
     assert abs(b.pose(base)[0][0] - 10.25) < 1e-5
     assert_reports_kinetic_friction(b, top, (1.01 * mu_s * MASS * G, 0, 0), mu_d, steps=20)
+    assert b.pose(top)[0][0] - 10.25 < 0.25 - 0.25 * mu_d
 
 
 @pytest.mark.parametrize("name", backends_with("contact"))

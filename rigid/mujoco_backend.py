@@ -1,0 +1,388 @@
+"""The MuJoCo backend (the only module that imports mujoco).
+
+Facts it rests on (mujoco 4.1; the measurements are in docs/rigid.md):
+- the world is an MJCF model built in memory from the boxes added so far and
+  compiled again when a box is added (the moving bodies keep their pose and
+  velocity); each backend owns its model and data;
+- every pair of boxes that can touch (not both fixed) is an explicit
+  ``<pair>`` with its own friction and the geoms collide through those pairs
+  only, so each pair gets exactly its μs (the geometric mean √(μ_A μ_B) or a
+  ``set_pair_friction`` value) — no combination rule of the engine is used;
+- MuJoCo has one friction coefficient per contact. μd is given by switching:
+  a pair runs a step with μd when it slipped in the step before (tangential
+  speed at the contact centroid above ``slip_threshold``) and with μs when it
+  did not, so the engine's own friction constraint does the sliding and the
+  stopping (a pair with μs = μd never switches);
+- contacts are soft in MuJoCo: a resting box sinks until the constraint's
+  spring carries it. The defaults here (impedance 0.999, time constant twice
+  the substep, elliptic cones, impratio 10, noslip iterations) keep that sink
+  and the static creep below the conformance suite's 0.01 mm;
+- a moving box is a body with a free joint whose frame is its centre of mass:
+  ``qpos`` holds its centre and quaternion (w, x, y, z), ``qvel`` its linear
+  velocity in world axes and its angular velocity in body axes; a fixed box is
+  a static body (no joint);
+- ``xfrc_applied`` is a world-axes force and torque at the centre of mass, held
+  through every substep of a step and then cleared;
+- ``mj_contactForce`` gives a contact's force in its frame, whose first row is
+  the normal from geom1 to geom2: the force on geom2.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+
+import mujoco
+import numpy as np
+
+from .stack import SLIP_SPEED
+from .types import BoxSpec, Contact, FrictionPairs, check_step, check_wrench
+
+#: the parts of MuJoCo's state a snapshot carries: time, qpos, qvel, warm start,
+#: applied forces (mjSTATE_INTEGRATION)
+_STATE = mujoco.mjtState.mjSTATE_INTEGRATION
+
+
+class MuJoCoBackend:
+    """Boxes in a private MuJoCo model.
+
+    Args:
+        gravity: m/s², (3,).
+        dt: step (s) of :meth:`step`.
+        substeps: MuJoCo steps per step (each ``dt / substeps``).
+        solver_iterations: constraint-solver iterations.
+        tolerance: constraint-solver tolerance.
+        noslip_iterations: iterations of MuJoCo's no-slip post-solver, which
+            removes the soft friction constraint's creep.
+        impratio: friction-to-normal impedance ratio of the elliptic cone.
+        impedance: the contact constraints' impedance (solimp), < 1.
+        time_constant: the contacts' spring time constant (s); None gives
+            twice the substep, the stiffest MuJoCo keeps stable.
+        slip_threshold: tangential speed (m/s) above which a pair slips.
+    """
+
+    name = "mujoco"
+    features = frozenset({"free", "floor", "contact", "state"})
+
+    def __init__(self, gravity=(0.0, 0.0, -9.81), dt: float = 0.005, substeps: int = 1,
+                 solver_iterations: int = 100, tolerance: float = 1e-10,
+                 noslip_iterations: int = 20, impratio: float = 10.0, impedance: float = 0.999,
+                 time_constant: float | None = None, slip_threshold: float = SLIP_SPEED,
+                 cone: str = "elliptic", solver: str = "Newton", friction_reference: str = ""):
+        self.dt = float(dt)
+        self.substeps = int(substeps)
+        self.gravity = tuple(float(g) for g in gravity)
+        self.solver_iterations = int(solver_iterations)
+        self.tolerance = float(tolerance)
+        self.noslip_iterations = int(noslip_iterations)
+        self.impratio = float(impratio)
+        self.impedance = float(impedance)
+        self.time_constant = 2.0 * self.dt / self.substeps if time_constant is None \
+            else float(time_constant)
+        self.slip_threshold = float(slip_threshold)
+        self.cone, self.solver, self.friction_reference = cone, solver, friction_reference
+        self._specs: list[BoxSpec] = []
+        self._friction = FrictionPairs()
+        self._wrench: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._contacts: list[Contact] = []
+        self._model = None
+        self._data = None
+        self._pairs: list[tuple[int, int]] = []  # body handles of each <pair>, in order
+        self._dof: dict[int, int] = {}  # moving body → its first qpos index
+        self._dof_v: dict[int, int] = {}  # … and its first qvel index
+        self._sliding: set[tuple[int, int]] = set()
+
+    # ---------------------------------------------------------------- bodies
+    def add_box(self, spec: BoxSpec) -> int:
+        """Add a box with analytic inertia (compiled into the model at the next use)."""
+        name = spec.name or f"body{len(self._specs)}"
+        if any(s.name == name for s in self._specs):
+            raise ValueError(f"a body named '{name}' already exists")
+        self._specs.append(dataclasses.replace(spec, name=name))
+        self._compile()
+        return len(self._specs) - 1
+
+    def _check(self, body: int) -> None:
+        if not (isinstance(body, (int, np.integer)) and 0 <= body < len(self._specs)):
+            raise ValueError(f"unknown body handle {body!r}")
+
+    def name_of(self, body: int) -> str:
+        return self._specs[body].name
+
+    def set_pair_friction(self, pairs) -> None:
+        """Give pairs their own (μs, μd): ``pairs`` of (body_a, body_b, static,
+        dynamic). Every pair is an explicit MuJoCo pair, so any values can be given."""
+        before = self._friction.copy()
+        try:
+            for body_a, body_b, static, dynamic in pairs:
+                self._check(body_a)
+                self._check(body_b)
+                self._friction.set(self._specs[body_a].name, self._specs[body_b].name,
+                                   static, dynamic)
+        except ValueError:
+            self._friction = before
+            raise
+        self._set_pair_coefficients()
+
+    def _mu(self, a: int, b: int) -> tuple[float, float]:
+        return self._friction.of(self._specs[a], self._specs[b])
+
+    # ---------------------------------------------------------------- model
+    def _xml(self) -> str:
+        """The MJCF of the boxes added so far."""
+        sub = self.dt / self.substeps
+        solref = f"{self.time_constant:.17g} 1"
+        solimp = f"{self.impedance:.17g} {self.impedance:.17g} 0.001"
+        bodies = []
+        for k, s in enumerate(self._specs):
+            x, y, z, w = s.orientation
+            half = " ".join(f"{0.5 * v:.17g}" for v in s.size)
+            where = (f'pos="{" ".join(f"{v:.17g}" for v in s.center)}" '
+                     f'quat="{w:.17g} {x:.17g} {y:.17g} {z:.17g}"')
+            geom = f'<geom name="g{k}" type="box" size="{half}" contype="0" conaffinity="0"/>'
+            if s.fixed:
+                bodies.append(f'<body name="b{k}" {where}>{geom}</body>')
+            else:
+                inertia = " ".join(f"{v:.17g}" for v in s.inertia)
+                bodies.append(f'<body name="b{k}" {where}><freejoint/>'
+                              f'<inertial pos="0 0 0" mass="{s.body_mass:.17g}" '
+                              f'diaginertia="{inertia}"/>{geom}</body>')
+        self._pairs = [(i, j) for i, j in itertools.combinations(range(len(self._specs)), 2)
+                       if not (self._specs[i].fixed and self._specs[j].fixed)]
+        pairs = [f'<pair geom1="g{i}" geom2="g{j}" condim="3" friction="1 1 0 0 0" '
+                 f'solref="{solref}" solimp="{solimp}" '
+                 + (f'solreffriction="{self.friction_reference}" ' if self.friction_reference else '')
+                 + '/>' for i, j in self._pairs]
+        gravity = " ".join(f"{g:.17g}" for g in self.gravity)
+        return (f'<mujoco><option timestep="{sub:.17g}" gravity="{gravity}" integrator="Euler" '
+                f'cone="{self.cone}" solver="{self.solver}" impratio="{self.impratio:.17g}" '
+                f'iterations="{self.solver_iterations}" tolerance="{self.tolerance:.17g}" '
+                f'noslip_iterations="{self.noslip_iterations}"/>'
+                f'<worldbody>{"".join(bodies)}</worldbody>'
+                f'<contact>{"".join(pairs)}</contact></mujoco>')
+
+    def _compile(self) -> None:
+        """Build the model of every box; the moving boxes already simulated keep
+        their pose and velocity."""
+        kept = {k: (self._data.qpos[i:i + 7].copy(), self._data.qvel[self._dof_v[k]:
+                                                                     self._dof_v[k] + 6].copy())
+                for k, i in self._dof.items()} if self._data is not None else {}
+        self._model = mujoco.MjModel.from_xml_string(self._xml())
+        self._data = mujoco.MjData(self._model)
+        self._dof, self._dof_v = {}, {}
+        for k, s in enumerate(self._specs):
+            if s.fixed:
+                continue
+            joint = self._model.body_jntadr[self._model.body(f"b{k}").id]
+            self._dof[k] = int(self._model.jnt_qposadr[joint])
+            self._dof_v[k] = int(self._model.jnt_dofadr[joint])
+            if k in kept:
+                q, v = kept[k]
+                self._data.qpos[self._dof[k]:self._dof[k] + 7] = q
+                self._data.qvel[self._dof_v[k]:self._dof_v[k] + 6] = v
+        self._set_pair_coefficients()
+
+    def _set_pair_coefficients(self) -> None:
+        """Each pair's contact dimension for the next step: a pair that slid in
+        the last step is frictionless in MuJoCo (its μd N comes from
+        :meth:`_kinetic_friction`), the others have MuJoCo's friction at μs."""
+        if self._model is None:
+            return
+        for row, (a, b) in enumerate(self._pairs):
+            mu_s, _ = self._mu(a, b)
+            sticking = (a, b) not in self._sliding and mu_s > 0
+            self._model.pair_friction[row, :2] = mu_s
+            self._model.pair_dim[row] = 3 if sticking else 1
+
+    # ------------------------------------------------------------- kinematics
+    def apply_wrench(self, body: int, force, torque) -> None:
+        """World-axes force and torque about the COM, held through the next step."""
+        self._check(body)
+        self._wrench[body] = check_wrench(force, torque)
+
+    def pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        self._check(body)
+        if body not in self._dof:
+            model_body = self._model.body(f"b{body}")
+            w, x, y, z = model_body.quat
+            return model_body.pos.copy(), np.array([x, y, z, w])
+        q = self._data.qpos[self._dof[body]:self._dof[body] + 7]
+        return q[:3].copy(), np.array([q[4], q[5], q[6], q[3]])
+
+    def _rotation(self, body: int) -> np.ndarray:
+        _, quat = self.pose(body)
+        out = np.zeros(9)
+        mujoco.mju_quat2Mat(out, np.array([quat[3], quat[0], quat[1], quat[2]]))
+        return out.reshape(3, 3)
+
+    def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
+        self._check(body)
+        if body not in self._dof:
+            return np.zeros(3), np.zeros(3)
+        v = self._data.qvel[self._dof_v[body]:self._dof_v[body] + 6]
+        return v[:3].copy(), self._rotation(body) @ v[3:]
+
+    def set_pose(self, body: int, position, orientation) -> None:
+        self._check(body)
+        x, y, z, w = (float(v) for v in orientation)
+        if body not in self._dof:
+            model_body = self._model.body(f"b{body}")
+            model_body.pos[:] = position
+            model_body.quat[:] = (w, x, y, z)
+            return
+        i = self._dof[body]
+        self._data.qpos[i:i + 3] = position
+        self._data.qpos[i + 3:i + 7] = (w, x, y, z)
+
+    def set_velocity(self, body: int, linear, angular) -> None:
+        self._check(body)
+        if body not in self._dof:
+            return
+        i = self._dof_v[body]
+        self._data.qvel[i:i + 3] = linear
+        self._data.qvel[i + 3:i + 6] = self._rotation(body).T @ np.asarray(angular, float)
+
+    # ------------------------------------------------------------------ step
+    def step(self, dt: float | None = None) -> None:
+        """Apply the held wrenches and the kinetic friction of the sliding pairs;
+        advance ``dt`` (default :attr:`dt`) in ``substeps`` MuJoCo steps. A
+        step in which a sliding pair's slip would turn back is taken again with
+        that pair sticking, so kinetic friction stops a pair but never drives it
+        back."""
+        h = check_step(self.dt if dt is None else dt) / self.substeps
+        kinetic = self._kinetic_friction()
+        start = self._snapshot() if kinetic else None
+        while True:
+            self._advance(h, kinetic)
+            turned = [pair for pair, (point, _, direction) in kinetic.items()
+                      if self._slip(*pair, point) @ direction < 0.0]
+            if not turned:
+                break
+            self._restore_physics(start)
+            for pair in turned:
+                del kinetic[pair]
+        self._wrench.clear()
+        self._contacts = self._gather_contacts(kinetic)
+
+    def _advance(self, h: float, kinetic: dict) -> None:
+        """``substeps`` MuJoCo steps of ``h`` (s) with the held wrenches and the
+        kinetic friction forces; the sliding pairs frictionless in MuJoCo."""
+        self._sliding = set(kinetic)
+        self._set_pair_coefficients()
+        self._data.xfrc_applied[:] = 0.0
+        for body, (force, torque) in self._wrench.items():
+            if body in self._dof:
+                self._push(body, force, torque)
+        for (a, b), (point, force_on_a, _) in kinetic.items():
+            for body, force in ((a, force_on_a), (b, -force_on_a)):
+                if body in self._dof:
+                    self._push(body, force, np.cross(point - self.pose(body)[0], force))
+        default = self._model.opt.timestep
+        self._model.opt.timestep = h
+        for _ in range(self.substeps):
+            mujoco.mj_step(self._model, self._data)
+        self._model.opt.timestep = default
+        self._data.xfrc_applied[:] = 0.0
+
+    def _push(self, body: int, force, torque) -> None:
+        """Add a world-axes force and torque about the COM to the next step's."""
+        row = self._model.body(f"b{body}").id
+        self._data.xfrc_applied[row, :3] += force
+        self._data.xfrc_applied[row, 3:] += torque
+
+    def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:
+        """Velocity (m/s) of the body's material point at ``point``: v + ω × (p − c)."""
+        if body not in self._dof:
+            return np.zeros(3)
+        v, w = self.velocity(body)
+        return v + np.cross(w, point - self.pose(body)[0])
+
+    def _slip(self, a: int, b: int, point: np.ndarray, normal: np.ndarray | None = None
+              ) -> np.ndarray:
+        """Velocity (m/s) of A relative to B at ``point``; tangential to ``normal``
+        when given."""
+        relative = self._point_velocity(a, point) - self._point_velocity(b, point)
+        return relative if normal is None else relative - relative.dot(normal) * normal
+
+    def _kinetic_friction(self) -> dict:
+        """(point, force on A, slip direction) by (A, B) of every pair of the
+        last step's contacts that slips now (tangential speed above
+        ``slip_threshold`` at its centroid, from the velocities at the step's
+        start): μd N against A's slip on B, N from the last step."""
+        out = {}
+        index = {s.name: k for k, s in enumerate(self._specs)}
+        for c in self._contacts:
+            a, b = index[c.body_a], index[c.body_b]
+            slip = self._slip(a, b, c.point, c.normal)
+            speed = float(np.linalg.norm(slip))
+            if c.normal_force <= 0 or speed <= self.slip_threshold:
+                continue
+            direction = slip / speed
+            out[(a, b)] = (c.point, -self._mu(a, b)[1] * c.normal_force * direction, direction)
+        return out
+
+    def _gather_contacts(self, kinetic: dict) -> list[Contact]:
+        """The contact points of the last substep summed per pair of bodies, A
+        the body of lower handle (the force on A is minus MuJoCo's force on geom2
+        when A is geom1); a sliding pair's friction is the kinetic friction
+        applied through the step (``kinetic``: (point, force on A) by (A, B))."""
+        geom_body = {int(self._model.geom(f"g{k}").id): k for k in range(len(self._specs))}
+        pairs: dict[tuple[int, int], list] = {}
+        force6 = np.zeros(6)
+        for i in range(self._data.ncon):
+            con = self._data.contact[i]
+            g1, g2 = geom_body[int(con.geom1)], geom_body[int(con.geom2)]
+            mujoco.mj_contactForce(self._model, self._data, i, force6)
+            frame = con.frame.reshape(3, 3)
+            on_g2 = frame.T @ force6[:3]
+            a, b = (g1, g2) if g1 < g2 else (g2, g1)
+            on_a = -on_g2 if a == g1 else on_g2
+            normal = -frame[0] if a == g1 else frame[0]
+            pairs.setdefault((a, b), []).append((con.pos.copy(), normal, force6[0],
+                                                 on_a - on_a.dot(normal) * normal))
+        contacts = []
+        for (a, b), points in pairs.items():
+            forces = np.array([p[2] for p in points])
+            total = float(forces.sum())
+            weights = forces / total if total > 0 else np.full(len(points), 1 / len(points))
+            centroid = sum(w * p[0] for w, p in zip(weights, points))
+            normal = sum(w * p[1] for w, p in zip(weights, points))
+            normal = normal / np.linalg.norm(normal)
+            slip = float(np.linalg.norm(self._slip(a, b, centroid, normal)))
+            contacts.append(Contact(self._specs[a].name, self._specs[b].name, centroid, normal,
+                                    total, sum(p[3] for p in points)
+                                    + (kinetic[(a, b)][1] if (a, b) in kinetic else 0.0),
+                                    slip))
+        return contacts
+
+    def contacts(self) -> list[Contact]:
+        """The contacts of the last step, one per touching pair."""
+        return list(self._contacts)
+
+    # ------------------------------------------------------------- snapshots
+    def _snapshot(self) -> np.ndarray:
+        """MuJoCo's integration state (time, qpos, qvel, warm start, applied forces)."""
+        physics = np.zeros(mujoco.mj_stateSize(self._model, _STATE))
+        mujoco.mj_getState(self._model, self._data, physics, _STATE)
+        return physics
+
+    def _restore_physics(self, physics: np.ndarray) -> None:
+        mujoco.mj_setState(self._model, self._data, np.asarray(physics), _STATE)
+
+    def state(self) -> dict:
+        """A picklable snapshot: MuJoCo's integration state (time, qpos, qvel,
+        warm start), the fixed bodies' poses, the last
+        contacts and the held wrenches."""
+        return {"mujoco": self._snapshot(), "fixed": {k: self.pose(k) for k in range(len(self._specs))
+                                             if k not in self._dof},
+                "contacts": list(self._contacts),
+                "wrench": dict(self._wrench)}
+
+    def restore(self, state: dict) -> None:
+        """Return to a snapshot of a backend with the same bodies."""
+        self._restore_physics(state["mujoco"])
+        for k, (position, orientation) in state["fixed"].items():
+            self.set_pose(k, position, orientation)
+        self._contacts = list(state["contacts"])
+        self._wrench = dict(state["wrench"])
+        self._set_pair_coefficients()
