@@ -146,6 +146,8 @@ def rigid_world(scene: Scene):
     blocks; the pairs of [[friction]] get their coefficients (rigid.SpecError
     where the backend cannot give them)."""
     from .friction import friction_table
+    if rigid.unavailable(scene.rigid.backend):
+        raise SceneError(f"rigid.backend: {rigid.unavailable(scene.rigid.backend)}")
     backend = rigid.make_backend(scene.rigid.backend, gravity=scene.fluid.gravity,
                                  dt=scene.numerics.dt, substeps=scene.rigid.substeps)
     ids = {spec.name: backend.add_box(spec) for spec in channel_bodies(scene)}

@@ -391,6 +391,8 @@ def validate(scene: Scene) -> None:
     if scene.rigid.backend not in rigid.BACKENDS:
         raise SceneError(f"rigid.backend: must be one of {', '.join(rigid.BACKENDS)} "
                          f"(got {scene.rigid.backend!r})")
+    if scene.dynamic_blocks and rigid.unavailable(scene.rigid.backend):
+        raise SceneError(f"rigid.backend: {rigid.unavailable(scene.rigid.backend)}")
     if scene.rigid.substeps < 1:
         raise SceneError(f"rigid.substeps: must be >= 1 (got {scene.rigid.substeps})")
     _positive(scene.output.every, "output.every")

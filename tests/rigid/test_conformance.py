@@ -8,20 +8,12 @@ import pytest
 import rigid
 from rigid import BoxSpec
 
+from .engines import ALL, backend_param, backends_with, names_with
+
 G = 9.81
 DT = 0.005
 BLOCK = dict(size=(0.5, 1.5, 0.5), density=2300.0, static_friction=0.4, dynamic_friction=0.3)
 MASS = 0.5 * 1.5 * 0.5 * 2300.0
-
-
-def backends_with(feature):
-    return [name for name in rigid.BACKENDS
-            if feature in _features(name)]
-
-
-def _features(name):
-    backend = rigid.make_backend(name)
-    return backend.features
 
 
 def floor(backend, **kw):
@@ -139,8 +131,8 @@ def cube_against_side_wall(name):
 SCENES = [("floor", block_on_floor, (0, 0, 0), 0), ("contact", block_on_block, (0, 0, 0), 0),
           ("contact", block_against_wall, (-MASS * G, 0, 0), 1),
           ("contact", cube_against_side_wall, (0, -MASS * G, 0), 0)]
-FRICTION_CASES = [pytest.param(name, make, press, axis, id=f"{name}-{make.__name__}")
-                  for feature, make, press, axis in SCENES for name in backends_with(feature)]
+FRICTION_CASES = [backend_param(name, make, press, axis, id=f"{name}-{make.__name__}")
+                  for feature, make, press, axis in SCENES for name in names_with(feature)]
 
 
 def along(axis, value):
@@ -270,7 +262,7 @@ def test_pybullet_refuses_pair_friction_a_product_law_cannot_give():
     b.set_pair_friction(every)  # all block pairs at once: blocks √0.2, floor 0.4 / √0.2
 
 
-@pytest.mark.parametrize("name", rigid.BACKENDS)
+@pytest.mark.parametrize("name", ALL)
 def test_pair_friction_rejects_bad_values(name):
     b = rigid.make_backend(name, dt=DT)
     one = b.add_box(BoxSpec(center=(0, 0, 0.25), name="one", **BLOCK))

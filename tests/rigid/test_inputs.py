@@ -1,4 +1,5 @@
-"""Bad input raises ValueError naming the field; pybullet stays unimported unless asked."""
+"""Bad input raises ValueError naming the field; an engine stays unimported unless its
+backend is asked for, and a missing one is named."""
 
 import subprocess
 import sys
@@ -8,6 +9,8 @@ import pytest
 
 import rigid
 from rigid import BoxSpec
+
+from .engines import ALL
 
 BAD_SPECS = [
     (dict(size=(0.0, 1.0, 1.0)), "size"), (dict(size=(1.0, -1.0, 1.0)), "size"),
@@ -26,7 +29,7 @@ def test_bad_box_spec_is_named(change, field):
         BoxSpec(**spec)
 
 
-@pytest.mark.parametrize("name", rigid.BACKENDS)
+@pytest.mark.parametrize("name", ALL)
 @pytest.mark.parametrize("force,torque,field", [
     ((np.nan, 0, 0), (0, 0, 0), "force"), ((0, 0, 0), (0, np.inf, 0), "torque"),
     ((0, 0), (0, 0, 0), "force")])
@@ -46,7 +49,7 @@ def test_unknown_backend_and_bad_settings():
         rigid.make_backend("reference", dt=-1.0)
 
 
-@pytest.mark.parametrize("name", rigid.BACKENDS)
+@pytest.mark.parametrize("name", ALL)
 def test_duplicate_names_are_refused(name):
     backend = rigid.make_backend(name)
     backend.add_box(BoxSpec(size=(1, 1, 1), center=(0, 0, 1), name="b0"))
@@ -54,13 +57,23 @@ def test_duplicate_names_are_refused(name):
         backend.add_box(BoxSpec(size=(1, 1, 1), center=(3, 0, 1), name="b0"))
 
 
-def test_reference_backend_never_imports_pybullet():
-    code = ("import sys, rigid; b = rigid.make_backend('reference'); "
+@pytest.mark.parametrize("name", ALL)
+def test_each_backend_imports_only_its_own_engine(name):
+    code = (f"import sys, rigid; b = rigid.make_backend({name!r}); "
             "b.add_box(rigid.BoxSpec(size=(1, 1, 1), center=(0, 0, 1))); b.step(); "
-            "print('pybullet' in sys.modules)")
+            "print(' '.join(e for e in rigid.ENGINES if e in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
-    assert out.stdout.strip() == "False"
+    assert out.stdout.split() == ([name] if name in rigid.ENGINES else [])
+
+
+def test_a_missing_engine_is_named_with_how_to_install_it(monkeypatch):
+    monkeypatch.setitem(rigid.ENGINES, "mujoco", ("no_such_engine_pkg", "pip install -e '.[mujoco]'"))
+    assert "no_such_engine_pkg" in rigid.unavailable("mujoco")
+    with pytest.raises(ImportError, match=r"'mujoco' needs the no_such_engine_pkg package.*"
+                                          r"\[mujoco\]"):
+        rigid.make_backend("mujoco")
+    assert rigid.unavailable("pybullet") is None and rigid.unavailable("reference") is None
 
 
 def test_contact_stack_orients_supports_by_the_normal():
