@@ -110,13 +110,27 @@ def make_plan(scene: Scene) -> Plan:
     ]
     table = list(friction_table(scene).values())
     stages.append(_pair_friction_stage(scene, table))
-    kinetic = _pairs_with_kinetic_friction(scene, table)
-    if not dynamic:
-        why = "no dynamic block"
-    elif kinetic:
-        shown = ", ".join(kinetic[:3]) + (", …" if len(kinetic) > 3 else "")
-        why = f"μs ≠ μd on {len(kinetic)} pair(s): {shown}"
-    else:
-        why = "μs = μd on every pair: Bullet's Coulomb friction is exact"
-    stages.append(Stage("kinetic-friction", bool(dynamic) and bool(kinetic), why))
+    stages.append(_kinetic_friction_stage(scene, table))
     return Plan(tuple(stages))
+
+
+def _kinetic_friction_stage(scene: Scene, table: list) -> Stage:
+    """Whether the backend adds kinetic friction of its own (docs/rigid.md):
+    PyBullet on the pairs with μs ≠ μd, MuJoCo on every sliding pair (its own
+    sliding friction lifts a box), the reference backend never (its Coulomb law
+    is exact)."""
+    if not scene.dynamic_blocks:
+        return Stage("kinetic-friction", False, "no dynamic block")
+    backend = scene.rigid.backend
+    if backend == "mujoco":
+        return Stage("kinetic-friction", True, "every sliding pair: μd N from the backend "
+                                               "(MuJoCo's sliding friction lifts a box)")
+    kinetic = _pairs_with_kinetic_friction(scene, table)
+    if backend == "reference":
+        return Stage("kinetic-friction", False, "the reference backend's Coulomb law gives "
+                                                "μs and μd itself")
+    if not kinetic:
+        return Stage("kinetic-friction", False,
+                     "μs = μd on every pair: Bullet's Coulomb friction is exact")
+    shown = ", ".join(kinetic[:3]) + (", …" if len(kinetic) > 3 else "")
+    return Stage("kinetic-friction", True, f"μs ≠ μd on {len(kinetic)} pair(s): {shown}")

@@ -9,6 +9,8 @@ from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
 from cosim.validation import tank_with_block, water_level
 
+from ..rigid.engines import backend_param
+
 RHO_G = 1000.0 * 9.81
 SIDE = 0.5
 VOLUME = SIDE * SIDE  # per metre of width (2D)
@@ -52,16 +54,17 @@ def test_light_box_settles_half_submerged():
     assert abs(sim.orientation[0][1]) < 0.02
 
 
-def test_backends_agree_on_a_resting_block():
+@pytest.mark.parametrize("engine", [backend_param("pybullet"), backend_param("mujoco")])
+def test_backends_agree_on_a_resting_block(engine):
     def settle(backend):
         sim = Simulation(tank_with_block(SIDE, SIDE / 2), backend=backend)
         for _ in range(200):
             sim.step()
         return sim.frames.center[0].copy(), sim.last_force[0].copy()
 
-    (p_bullet, f_bullet), (p_ref, f_ref) = settle("pybullet"), settle("reference")
-    assert np.allclose(p_bullet, p_ref, atol=1e-3)
-    assert np.allclose(f_bullet, f_ref, rtol=0.05, atol=0.05 * RHO_G * VOLUME)
+    (p_engine, f_engine), (p_ref, f_ref) = settle(engine), settle("reference")
+    assert np.allclose(p_engine, p_ref, atol=1e-3)
+    assert np.allclose(f_engine, f_ref, rtol=0.05, atol=0.05 * RHO_G * VOLUME)
 
 
 def test_one_sided_water_load_gives_force_and_torque():

@@ -43,6 +43,17 @@ def test_equal_friction_needs_no_kinetic_correction():
     assert "rigid-pybullet" in on(make_plan(scene))
 
 
+def test_the_mujoco_plan_names_its_engine_and_its_kinetic_friction():
+    """MuJoCo's sliding friction lifts a box, so the backend gives every sliding
+    pair its μd N — μs = μd included; the reference backend never needs it."""
+    for equal in ([], ["channel.dynamic_friction=0.4", "block.b0.dynamic_friction=0.4"]):
+        plan = make_plan(resolve("case2", "paper", ['rigid.backend="mujoco"', *equal]))
+        assert {"rigid-mujoco", "kinetic-friction"} <= on(plan)
+        assert "rigid-pybullet" not in on(plan)
+    plan = make_plan(resolve("case2", "paper", ['rigid.backend="reference"']))
+    assert "kinetic-friction" not in on(plan) and "rigid-reference" in on(plan)
+
+
 def test_running_case1_never_imports_pybullet(tmp_path):
     code = ("import sys, cosim; from cosim.cases import resolve; "
             "s = resolve('case1', 'quick', ['scene.end_time=0.01']); "

@@ -13,6 +13,8 @@ from cosim.cli import main
 from cosim.scene import to_toml
 from cosim.validation import tank_with_block
 
+from ..rigid.engines import backend_param
+
 
 def test_run_writes_a_file_users_can_read(tmp_path):
     scene = tank_with_block(0.5, 0.25, end_time=0.05)
@@ -101,8 +103,9 @@ def test_plots_are_written_and_not_blank(tmp_path, capsys):
         assert pixels.std() > 0.05
 
 
-def test_killed_run_resumes_to_the_same_final_state(tmp_path):
-    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.6),
+@pytest.mark.parametrize("backend", [backend_param("pybullet"), backend_param("mujoco")])
+def test_killed_run_resumes_to_the_same_final_state(tmp_path, backend):
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.6, backend=backend),
                            ["output.every=0.1", "output.checkpoint_every=0.05"])
     reference = cosim.run(scene, out=str(tmp_path / "ref.h5"), progress=False)
     scene_file = tmp_path / "s.toml"
