@@ -1,8 +1,9 @@
 """Cost of one rigid step: the Case 4 stack (six blocks two high on the floor).
 
 Prints the median time per ``step()`` (contact gathering and the kinetic
-friction correction included) over repeated runs, at rest and while the upper
-blocks are pushed sliding, for each backend with contact.
+friction included) over repeated runs, at rest and while the upper blocks are
+pushed sliding, for each backend with contact, and its ratio to PyBullet's
+measured in the same run.
 
     python benchmarks/rigid_step.py [--steps 2000] [--repeats 5]
 """
@@ -50,16 +51,23 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
-    print(f"{'backend':10} {'substeps':>8} {'state':>8} {'median ms/step':>15} {'min':>7}")
+    print(f"{'backend':10} {'substeps':>8} {'state':>8} {'median ms/step':>15} {'min':>7} "
+          f"{'/ pybullet':>10}")
+    first = {}
     for name in rigid.BACKENDS:
+        if rigid.unavailable(name):
+            print(f"{name:10} skipped: {rigid.unavailable(name)}")
+            continue
         if "contact" not in rigid.make_backend(name).features:
             continue
         for substeps in (1, 2, 4):
             for sliding in (False, True):
                 runs = [time_steps(name, args.steps, substeps, sliding)
                         for _ in range(args.repeats)]
+                median = statistics.median(runs)
+                base = first.setdefault((substeps, sliding), median)
                 print(f"{name:10} {substeps:8d} {'sliding' if sliding else 'rest':>8} "
-                      f"{1e3 * statistics.median(runs):15.3f} {1e3 * min(runs):7.3f}")
+                      f"{1e3 * median:15.3f} {1e3 * min(runs):7.3f} {median / base:10.2f}")
 
 
 if __name__ == "__main__":

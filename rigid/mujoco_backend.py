@@ -8,15 +8,22 @@ Facts it rests on (mujoco 4.1; the measurements are in docs/rigid.md):
   ``<pair>`` with its own friction and the geoms collide through those pairs
   only, so each pair gets exactly its μs (the geometric mean √(μ_A μ_B) or a
   ``set_pair_friction`` value) — no combination rule of the engine is used;
-- MuJoCo has one friction coefficient per contact. μd is given by switching:
-  a pair runs a step with μd when it slipped in the step before (tangential
-  speed at the contact centroid above ``slip_threshold``) and with μs when it
-  did not, so the engine's own friction constraint does the sliding and the
-  stopping (a pair with μs = μd never switches);
+- MuJoCo has one friction coefficient per contact, and its sliding friction
+  is not Coulomb's: the convex contact model gives a sliding contact a
+  separating velocity of about μ times the slip speed, so a box pushed
+  sliding hops off the floor in every other step and feels a fraction of
+  μd N. So the engine's friction (at μs) acts only on pairs that stick; a
+  pair that slips at the start of a step (tangential speed above
+  ``slip_threshold`` at its contact centroid) is frictionless in MuJoCo for
+  that step and gets μd N against its slip from the backend (N from the last
+  step), and a step in which that force would turn a slip back is taken
+  again with the pair sticking — so a pair stops where Coulomb's law stops
+  it and holds with μs afterwards. This applies where μs = μd as well;
 - contacts are soft in MuJoCo: a resting box sinks until the constraint's
-  spring carries it. The defaults here (impedance 0.999, time constant twice
-  the substep, elliptic cones, impratio 10, noslip iterations) keep that sink
-  and the static creep below the conformance suite's 0.01 mm;
+  spring carries it, and static friction creeps. The defaults (impedance
+  0.999, time constant twice the substep, elliptic cones with impratio 10, 20
+  no-slip iterations) keep the sink and the creep far below the conformance
+  suite's 0.01 mm (benchmarks/mujoco_settings.py measures them);
 - a moving box is a body with a free joint whose frame is its centre of mass:
   ``qpos`` holds its centre and quaternion (w, x, y, z), ``qvel`` its linear
   velocity in world axes and its angular velocity in body axes; a fixed box is
@@ -59,6 +66,9 @@ class MuJoCoBackend:
         time_constant: the contacts' spring time constant (s); None gives
             twice the substep, the stiffest MuJoCo keeps stable.
         slip_threshold: tangential speed (m/s) above which a pair slips.
+        cone: MuJoCo's friction cone, "elliptic" or "pyramidal" (under a load
+            just below μs the pyramid creeps past ``slip_threshold``, and the
+            box then slides).
     """
 
     name = "mujoco"
@@ -68,7 +78,7 @@ class MuJoCoBackend:
                  solver_iterations: int = 100, tolerance: float = 1e-10,
                  noslip_iterations: int = 20, impratio: float = 10.0, impedance: float = 0.999,
                  time_constant: float | None = None, slip_threshold: float = SLIP_SPEED,
-                 cone: str = "elliptic", solver: str = "Newton", friction_reference: str = ""):
+                 cone: str = "elliptic"):
         self.dt = float(dt)
         self.substeps = int(substeps)
         self.gravity = tuple(float(g) for g in gravity)
@@ -80,7 +90,9 @@ class MuJoCoBackend:
         self.time_constant = 2.0 * self.dt / self.substeps if time_constant is None \
             else float(time_constant)
         self.slip_threshold = float(slip_threshold)
-        self.cone, self.solver, self.friction_reference = cone, solver, friction_reference
+        if cone not in ("elliptic", "pyramidal"):
+            raise ValueError(f"'cone' must be 'elliptic' or 'pyramidal' (got {cone!r})")
+        self.cone = cone
         self._specs: list[BoxSpec] = []
         self._friction = FrictionPairs()
         self._wrench: dict[int, tuple[np.ndarray, np.ndarray]] = {}
@@ -88,8 +100,11 @@ class MuJoCoBackend:
         self._model = None
         self._data = None
         self._pairs: list[tuple[int, int]] = []  # body handles of each <pair>, in order
+        self._row: dict[tuple[int, int], int] = {}  # … and back
         self._dof: dict[int, int] = {}  # moving body → its first qpos index
         self._dof_v: dict[int, int] = {}  # … and its first qvel index
+        self._body_id: list[int] = []  # MuJoCo body id of each box
+        self._geom_body: dict[int, int] = {}  # MuJoCo geom id → box
         self._sliding: set[tuple[int, int]] = set()
 
     # ---------------------------------------------------------------- bodies
@@ -150,12 +165,10 @@ class MuJoCoBackend:
         self._pairs = [(i, j) for i, j in itertools.combinations(range(len(self._specs)), 2)
                        if not (self._specs[i].fixed and self._specs[j].fixed)]
         pairs = [f'<pair geom1="g{i}" geom2="g{j}" condim="3" friction="1 1 0 0 0" '
-                 f'solref="{solref}" solimp="{solimp}" '
-                 + (f'solreffriction="{self.friction_reference}" ' if self.friction_reference else '')
-                 + '/>' for i, j in self._pairs]
+                 f'solref="{solref}" solimp="{solimp}"/>' for i, j in self._pairs]
         gravity = " ".join(f"{g:.17g}" for g in self.gravity)
         return (f'<mujoco><option timestep="{sub:.17g}" gravity="{gravity}" integrator="Euler" '
-                f'cone="{self.cone}" solver="{self.solver}" impratio="{self.impratio:.17g}" '
+                f'cone="{self.cone}" impratio="{self.impratio:.17g}" '
                 f'iterations="{self.solver_iterations}" tolerance="{self.tolerance:.17g}" '
                 f'noslip_iterations="{self.noslip_iterations}"/>'
                 f'<worldbody>{"".join(bodies)}</worldbody>'
@@ -169,11 +182,13 @@ class MuJoCoBackend:
                 for k, i in self._dof.items()} if self._data is not None else {}
         self._model = mujoco.MjModel.from_xml_string(self._xml())
         self._data = mujoco.MjData(self._model)
+        self._body_id = [int(self._model.body(f"b{k}").id) for k in range(len(self._specs))]
+        self._geom_body = {int(self._model.geom(f"g{k}").id): k for k in range(len(self._specs))}
         self._dof, self._dof_v = {}, {}
         for k, s in enumerate(self._specs):
             if s.fixed:
                 continue
-            joint = self._model.body_jntadr[self._model.body(f"b{k}").id]
+            joint = self._model.body_jntadr[self._body_id[k]]
             self._dof[k] = int(self._model.jnt_qposadr[joint])
             self._dof_v[k] = int(self._model.jnt_dofadr[joint])
             if k in kept:
@@ -183,16 +198,21 @@ class MuJoCoBackend:
         self._set_pair_coefficients()
 
     def _set_pair_coefficients(self) -> None:
-        """Each pair's contact dimension for the next step: a pair that slid in
-        the last step is frictionless in MuJoCo (its μd N comes from
-        :meth:`_kinetic_friction`), the others have MuJoCo's friction at μs."""
+        """Each pair's μs in MuJoCo's pair table."""
         if self._model is None:
             return
-        for row, (a, b) in enumerate(self._pairs):
-            mu_s, _ = self._mu(a, b)
-            sticking = (a, b) not in self._sliding and mu_s > 0
-            self._model.pair_friction[row, :2] = mu_s
-            self._model.pair_dim[row] = 3 if sticking else 1
+        self._row = {pair: row for row, pair in enumerate(self._pairs)}
+        self._model.pair_friction[:, :2] = np.array(
+            [self._mu(a, b)[0] for a, b in self._pairs]).reshape(-1, 1)
+        self._set_contact_dimensions()
+
+    def _set_contact_dimensions(self) -> None:
+        """Each pair's contact dimension for the next step: a sliding pair is
+        frictionless in MuJoCo (its μd N comes from :meth:`_kinetic_friction`),
+        the others have MuJoCo's friction at μs (none where μs = 0)."""
+        dims = np.where(self._model.pair_friction[:, 0] > 0, 3, 1)
+        dims[[self._row[pair] for pair in self._sliding]] = 1
+        self._model.pair_dim[:] = dims
 
     # ------------------------------------------------------------- kinematics
     def apply_wrench(self, body: int, force, torque) -> None:
@@ -203,32 +223,34 @@ class MuJoCoBackend:
     def pose(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         self._check(body)
         if body not in self._dof:
-            model_body = self._model.body(f"b{body}")
-            w, x, y, z = model_body.quat
-            return model_body.pos.copy(), np.array([x, y, z, w])
+            w, x, y, z = self._model.body_quat[self._body_id[body]]
+            return self._model.body_pos[self._body_id[body]].copy(), np.array([x, y, z, w])
         q = self._data.qpos[self._dof[body]:self._dof[body] + 7]
         return q[:3].copy(), np.array([q[4], q[5], q[6], q[3]])
-
-    def _rotation(self, body: int) -> np.ndarray:
-        _, quat = self.pose(body)
-        out = np.zeros(9)
-        mujoco.mju_quat2Mat(out, np.array([quat[3], quat[0], quat[1], quat[2]]))
-        return out.reshape(3, 3)
 
     def velocity(self, body: int) -> tuple[np.ndarray, np.ndarray]:
         self._check(body)
         if body not in self._dof:
             return np.zeros(3), np.zeros(3)
         v = self._data.qvel[self._dof_v[body]:self._dof_v[body] + 6]
-        return v[:3].copy(), self._rotation(body) @ v[3:]
+        return v[:3].copy(), self._rotate(body, v[3:])
+
+    def _rotate(self, body: int, vector, inverse: bool = False) -> np.ndarray:
+        """A moving body's body-axes vector in world axes (or back, ``inverse``)."""
+        i = self._dof[body]
+        quat = self._data.qpos[i + 3:i + 7].copy()
+        if inverse:
+            quat[1:] *= -1.0
+        out = np.zeros(3)
+        mujoco.mju_rotVecQuat(out, np.asarray(vector, dtype=np.float64), quat)
+        return out
 
     def set_pose(self, body: int, position, orientation) -> None:
         self._check(body)
         x, y, z, w = (float(v) for v in orientation)
         if body not in self._dof:
-            model_body = self._model.body(f"b{body}")
-            model_body.pos[:] = position
-            model_body.quat[:] = (w, x, y, z)
+            self._model.body_pos[self._body_id[body]] = position
+            self._model.body_quat[self._body_id[body]] = (w, x, y, z)
             return
         i = self._dof[body]
         self._data.qpos[i:i + 3] = position
@@ -240,7 +262,7 @@ class MuJoCoBackend:
             return
         i = self._dof_v[body]
         self._data.qvel[i:i + 3] = linear
-        self._data.qvel[i + 3:i + 6] = self._rotation(body).T @ np.asarray(angular, float)
+        self._data.qvel[i + 3:i + 6] = self._rotate(body, angular, inverse=True)
 
     # ------------------------------------------------------------------ step
     def step(self, dt: float | None = None) -> None:
@@ -268,7 +290,7 @@ class MuJoCoBackend:
         """``substeps`` MuJoCo steps of ``h`` (s) with the held wrenches and the
         kinetic friction forces; the sliding pairs frictionless in MuJoCo."""
         self._sliding = set(kinetic)
-        self._set_pair_coefficients()
+        self._set_contact_dimensions()
         self._data.xfrc_applied[:] = 0.0
         for body, (force, torque) in self._wrench.items():
             if body in self._dof:
@@ -286,7 +308,7 @@ class MuJoCoBackend:
 
     def _push(self, body: int, force, torque) -> None:
         """Add a world-axes force and torque about the COM to the next step's."""
-        row = self._model.body(f"b{body}").id
+        row = self._body_id[body]
         self._data.xfrc_applied[row, :3] += force
         self._data.xfrc_applied[row, 3:] += torque
 
@@ -294,8 +316,12 @@ class MuJoCoBackend:
         """Velocity (m/s) of the body's material point at ``point``: v + ω × (p − c)."""
         if body not in self._dof:
             return np.zeros(3)
-        v, w = self.velocity(body)
-        return v + np.cross(w, point - self.pose(body)[0])
+        (vx, vy, vz), (wx, wy, wz) = self.velocity(body)
+        i = self._dof[body]
+        rx, ry, rz = point - self._data.qpos[i:i + 3]
+        # written out: np.cross dominated a step's overhead (docs/rigid.md)
+        return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz,
+                         vz + wx * ry - wy * rx])
 
     def _slip(self, a: int, b: int, point: np.ndarray, normal: np.ndarray | None = None
               ) -> np.ndarray:
@@ -326,12 +352,11 @@ class MuJoCoBackend:
         the body of lower handle (the force on A is minus MuJoCo's force on geom2
         when A is geom1); a sliding pair's friction is the kinetic friction
         applied through the step (``kinetic``: (point, force on A) by (A, B))."""
-        geom_body = {int(self._model.geom(f"g{k}").id): k for k in range(len(self._specs))}
         pairs: dict[tuple[int, int], list] = {}
         force6 = np.zeros(6)
         for i in range(self._data.ncon):
             con = self._data.contact[i]
-            g1, g2 = geom_body[int(con.geom1)], geom_body[int(con.geom2)]
+            g1, g2 = self._geom_body[int(con.geom1)], self._geom_body[int(con.geom2)]
             mujoco.mj_contactForce(self._model, self._data, i, force6)
             frame = con.frame.reshape(3, 3)
             on_g2 = frame.T @ force6[:3]
@@ -371,11 +396,10 @@ class MuJoCoBackend:
 
     def state(self) -> dict:
         """A picklable snapshot: MuJoCo's integration state (time, qpos, qvel,
-        warm start), the fixed bodies' poses, the last
-        contacts and the held wrenches."""
-        return {"mujoco": self._snapshot(), "fixed": {k: self.pose(k) for k in range(len(self._specs))
-                                             if k not in self._dof},
-                "contacts": list(self._contacts),
+        warm start), the fixed bodies' poses, the last contacts (the next step's
+        slip and kinetic friction come from them) and the held wrenches."""
+        fixed = {k: self.pose(k) for k in range(len(self._specs)) if k not in self._dof}
+        return {"mujoco": self._snapshot(), "fixed": fixed, "contacts": list(self._contacts),
                 "wrench": dict(self._wrench)}
 
     def restore(self, state: dict) -> None:
@@ -385,4 +409,3 @@ class MuJoCoBackend:
             self.set_pose(k, position, orientation)
         self._contacts = list(state["contacts"])
         self._wrench = dict(state["wrench"])
-        self._set_pair_coefficients()
