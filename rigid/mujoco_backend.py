@@ -15,8 +15,9 @@ Facts it rests on (mujoco 4.1; the measurements are in docs/rigid.md):
   μd N. So the engine's friction (at μs) acts only on pairs that stick; a
   pair that slips at the start of a step (tangential speed above
   ``slip_threshold`` at its contact centroid) is frictionless in MuJoCo for
-  that step and gets μd N against its slip from the backend (N from the last
-  step), and a step in which that force would turn a slip back is taken
+  that step and gets, at each contact point, μd N_i against the slip there
+  from the backend (N_i from the last step; point by point, so that friction
+  resists turning as well as sliding), and a step in which that force would turn a slip back is taken
   again with the pair sticking — so a pair stops where Coulomb's law stops
   it and holds with μs afterwards. This applies where μs = μd as well;
 - contacts are soft in MuJoCo: a resting box sinks until the constraint's
@@ -106,6 +107,8 @@ class MuJoCoBackend:
         self._body_id: list[int] = []  # MuJoCo body id of each box
         self._geom_body: dict[int, int] = {}  # MuJoCo geom id → box
         self._sliding: set[tuple[int, int]] = set()
+        #: the last step's contact points by pair: (point, normal from B to A, N)
+        self._points: dict[tuple[int, int], list] = {}
 
     # ---------------------------------------------------------------- bodies
     def add_box(self, spec: BoxSpec) -> int:
@@ -276,7 +279,7 @@ class MuJoCoBackend:
         start = self._snapshot() if kinetic else None
         while True:
             self._advance(h, kinetic)
-            turned = [pair for pair, (point, _, direction) in kinetic.items()
+            turned = [pair for pair, (point, direction, _) in kinetic.items()
                       if self._slip(*pair, point) @ direction < 0.0]
             if not turned:
                 break
@@ -295,10 +298,11 @@ class MuJoCoBackend:
         for body, (force, torque) in self._wrench.items():
             if body in self._dof:
                 self._push(body, force, torque)
-        for (a, b), (point, force_on_a, _) in kinetic.items():
-            for body, force in ((a, force_on_a), (b, -force_on_a)):
-                if body in self._dof:
-                    self._push(body, force, np.cross(point - self.pose(body)[0], force))
+        for (a, b), (_, _, forces) in kinetic.items():
+            for point, force_on_a in forces:
+                for body, force in ((a, force_on_a), (b, -force_on_a)):
+                    if body in self._dof:
+                        self._push(body, force, np.cross(point - self.pose(body)[0], force))
         default = self._model.opt.timestep
         self._model.opt.timestep = h
         for _ in range(self.substeps):
@@ -331,10 +335,12 @@ class MuJoCoBackend:
         return relative if normal is None else relative - relative.dot(normal) * normal
 
     def _kinetic_friction(self) -> dict:
-        """(point, force on A, slip direction) by (A, B) of every pair of the
-        last step's contacts that slips now (tangential speed above
-        ``slip_threshold`` at its centroid, from the velocities at the step's
-        start): μd N against A's slip on B, N from the last step."""
+        """(centroid, slip direction there, [(point, force on A)]) by (A, B) of
+        every pair of the last step's contacts that slips now (tangential speed
+        above ``slip_threshold`` at its centroid, from the velocities at the
+        step's start): at each of its contact points μd N_i against the slip of
+        A on B there, N_i from the last step — point by point, so that the
+        friction also resists the pair's turning."""
         out = {}
         index = {s.name: k for k, s in enumerate(self._specs)}
         for c in self._contacts:
@@ -343,15 +349,23 @@ class MuJoCoBackend:
             speed = float(np.linalg.norm(slip))
             if c.normal_force <= 0 or speed <= self.slip_threshold:
                 continue
-            direction = slip / speed
-            out[(a, b)] = (c.point, -self._mu(a, b)[1] * c.normal_force * direction, direction)
+            mu_d = self._mu(a, b)[1]
+            forces = []
+            for point, normal, load in self._points[(a, b)]:
+                local = self._slip(a, b, point, normal)
+                size = float(np.linalg.norm(local))
+                if load > 0 and size > 0:
+                    forces.append((point, -mu_d * load * local / size))
+            out[(a, b)] = (c.point, slip / speed, forces)
         return out
 
     def _gather_contacts(self, kinetic: dict) -> list[Contact]:
         """The contact points of the last substep summed per pair of bodies, A
         the body of lower handle (the force on A is minus MuJoCo's force on geom2
         when A is geom1); a sliding pair's friction is the kinetic friction
-        applied through the step (``kinetic``: (point, force on A) by (A, B))."""
+        applied through the step (``kinetic``, :meth:`_kinetic_friction`).
+        Keeps each pair's points with their normal forces for the next step's
+        kinetic friction."""
         pairs: dict[tuple[int, int], list] = {}
         force6 = np.zeros(6)
         for i in range(self._data.ncon):
@@ -365,6 +379,9 @@ class MuJoCoBackend:
             normal = -frame[0] if a == g1 else frame[0]
             pairs.setdefault((a, b), []).append((con.pos.copy(), normal, force6[0],
                                                  on_a - on_a.dot(normal) * normal))
+        self._points = {pair: [(p[0], p[1], p[2]) for p in points]
+                        for pair, points in pairs.items()}
+        applied = {pair: sum(f for _, f in forces) for pair, (_, _, forces) in kinetic.items()}
         contacts = []
         for (a, b), points in pairs.items():
             forces = np.array([p[2] for p in points])
@@ -376,7 +393,7 @@ class MuJoCoBackend:
             slip = float(np.linalg.norm(self._slip(a, b, centroid, normal)))
             contacts.append(Contact(self._specs[a].name, self._specs[b].name, centroid, normal,
                                     total, sum(p[3] for p in points)
-                                    + (kinetic[(a, b)][1] if (a, b) in kinetic else 0.0),
+                                    + applied.get((a, b), 0.0),
                                     slip))
         return contacts
 
@@ -396,11 +413,12 @@ class MuJoCoBackend:
 
     def state(self) -> dict:
         """A picklable snapshot: MuJoCo's integration state (time, qpos, qvel,
-        warm start), the fixed bodies' poses, the last contacts (the next step's
-        slip and kinetic friction come from them) and the held wrenches."""
+        warm start), the fixed bodies' poses, the last contacts and their points
+        (the next step's slip and kinetic friction come from them) and the held
+        wrenches."""
         fixed = {k: self.pose(k) for k in range(len(self._specs)) if k not in self._dof}
         return {"mujoco": self._snapshot(), "fixed": fixed, "contacts": list(self._contacts),
-                "wrench": dict(self._wrench)}
+                "points": dict(self._points), "wrench": dict(self._wrench)}
 
     def restore(self, state: dict) -> None:
         """Return to a snapshot of a backend with the same bodies."""
@@ -408,4 +426,5 @@ class MuJoCoBackend:
         for k, (position, orientation) in state["fixed"].items():
             self.set_pose(k, position, orientation)
         self._contacts = list(state["contacts"])
+        self._points = dict(state["points"])
         self._wrench = dict(state["wrench"])

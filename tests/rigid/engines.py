@@ -6,11 +6,13 @@ import pytest
 import rigid
 
 
-def backend_param(name, *values, id=None):
-    """``pytest.param(name, *values)``, skipped where the engine of ``name`` is missing."""
+def backend_param(name, *values, id=None, marks=()):
+    """``pytest.param(name, *values)``, skipped where the engine of ``name`` is
+    missing; ``marks`` are added."""
     why = rigid.unavailable(name)
-    return pytest.param(name, *values, id=id,
-                        marks=pytest.mark.skipif(why is not None, reason=why or ""))
+    skip = pytest.mark.skipif(why is not None, reason=why or "")
+    extra = marks if isinstance(marks, (tuple, list)) else (marks,)
+    return pytest.param(name, *values, id=id, marks=(skip, *extra))
 
 
 def names_with(feature):

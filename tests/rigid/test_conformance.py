@@ -187,6 +187,52 @@ def test_sliding_block_stops_at_the_coulomb_distance(name, make, press, axis):
     assert b.pose(body)[0][axis] - x0 == pytest.approx(2.0 ** 2 / (2 * 0.3 * G), rel=0.01)
 
 
+def coulomb_turn(v0, w0, mu_d, size, dt=1e-4):
+    """Degrees a box sliding at ``v0`` (m/s, along x) and spinning at ``w0``
+    (rad/s) on its four bottom corners, each carrying a quarter of its weight,
+    turns before it stops, under Coulomb friction μd at each corner (explicit
+    Euler at ``dt``; 1e-4 s is within 0.01 % of 2e-5 s)."""
+    a, b = size[0], size[1]
+    rho2 = (a * a + b * b) / 12.0
+    corners = [(sx * a / 2, sy * b / 2) for sx in (-1, 1) for sy in (-1, 1)]
+    v, w, turned = np.array([v0, 0.0]), w0, 0.0
+    while np.hypot(*v) > 1e-3 or abs(w) > 1e-3:
+        force, moment = np.zeros(2), 0.0
+        for x, y in corners:
+            slip = np.array([v[0] - w * y, v[1] + w * x])
+            f = -mu_d * G / 4 * slip / np.linalg.norm(slip)
+            force += f
+            moment += x * f[1] - y * f[0]
+        v, w = v + dt * force, w + dt * moment / rho2
+        turned += dt * w
+    return math.degrees(turned)
+
+
+TURN_CASES = [backend_param(name, marks=(pytest.mark.xfail(
+    strict=True, reason="Bullet resists the slip across a sliding block's path too "
+                        "strongly (μs at each corner, the μs − μd correction at the centroid, "
+                        "a pyramid clamping each tangent apart): it turns 7.1° of 26.0° "
+                        "(docs/rigid.md)") if name == "pybullet"
+    else ())) for name in names_with("contact")]
+
+
+@pytest.mark.parametrize("name", TURN_CASES)
+def test_a_sliding_spinning_block_turns_the_coulomb_angle(name):
+    """Sliding at 2 m/s and spinning at 1 rad/s, the block's friction resists
+    its turning only through the slip across its path at each corner: it turns
+    26.0° while it stops (the yaw of Case 3's blocks, F3, rests on this)."""
+    b, body = block_on_floor(name)
+    b.set_velocity(body, (2.0, 0, 0), (0, 0, 1.0))
+    for _ in range(1000):
+        b.step()
+        v, w = b.velocity(body)
+        if np.linalg.norm(v) < 1e-4 and abs(w[2]) < 1e-4:
+            break
+    q = b.pose(body)[1]
+    turned = math.degrees(2 * math.atan2(q[2], q[3]))
+    assert turned == pytest.approx(coulomb_turn(2.0, 1.0, 0.3, BLOCK["size"]), rel=0.02)
+
+
 # ------------------------------------------- Case 4's interface: a same-size base
 #: block–block (μs, μd): the Cases' 0.4 / 0.3, and the sensitivity runs' lowest
 #: (docs/f4.md) given to the interface alone, the floor kept at 0.4 / 0.3

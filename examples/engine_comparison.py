@@ -1,0 +1,139 @@
+"""What the rigid engine changes: a Case under PyBullet and MuJoCo side by side (docs/rigid.md).
+
+Runs each Case with each engine (or reads the finished run file
+``CASE_PRESET_ENGINE.h5`` in --out) and prints, per block and engine, its
+displacement at the end, when it started to move (1 cm), its largest
+rotation, and — for stacked blocks — F4's outcome and smallest margins
+(cosim.findings.stack_outcome); then the engines' differences.
+
+    python examples/engine_comparison.py --out runs/engines [--cases case2 case4]
+                                         [--preset quick] [--engines pybullet mujoco]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+
+import numpy as np
+
+import cosim
+from cosim.cases import CASES
+from cosim.findings import stack_outcome
+from cosim.run import checkpoint_path
+
+#: a block has started to move once its centre is this far (m) from its start
+ONSET = 0.01
+
+
+def run_file(case: str, preset: str, engine: str, out_dir: str) -> str:
+    """The finished run file of a Case with an engine, run (or resumed) if needed."""
+    path = os.path.join(out_dir, f"{case}_{preset}_{engine}.h5")
+    if os.path.exists(path) and cosim.open_run(path).complete:
+        return path
+    if os.path.exists(checkpoint_path(path)):  # a run cut short goes on
+        cosim.run(None, out=path, progress=False, resume=True)
+    else:
+        scene = cosim.case(case, preset, [f'rigid.backend="{engine}"'])
+        cosim.run(scene, out=path, progress=False)
+    return path
+
+
+def block_motion(run) -> dict:
+    """Per block: displacement (m, (3,)) at the end, onset time (s; None if it
+    never moved 1 cm) and largest rotation (degrees) from its start."""
+    out = {}
+    for name in run.body_names:
+        body = run.body(name)
+        moved = np.linalg.norm(body.position - body.position[0], axis=1)
+        started = np.flatnonzero(moved > ONSET)
+        w = np.abs(body.orientation[:, 3]).clip(max=1.0)
+        out[name] = {"displacement": (body.position[-1] - body.position[0]).tolist(),
+                     "onset": float(body.time[started[0]]) if started.size else None,
+                     "max_rotation_deg": float(np.degrees(2 * np.arccos(w)).max())}
+    return out
+
+
+def compare(case: str, preset: str, engines: list[str], out_dir: str) -> dict:
+    """Motion (and, with stacks, F4's outcome) of a Case under each engine."""
+    result = {}
+    for engine in engines:
+        run = cosim.open_run(run_file(case, preset, engine, out_dir))
+        entry = {"blocks": block_motion(run)}
+        if any(b.center[2] > b.size[2] for b in run.scene.block):
+            entry["stack"] = stack_outcome(run)
+        result[engine] = entry
+        run.close()
+    return result
+
+
+def table(case: str, preset: str, result: dict) -> str:
+    """Markdown: a row per block and engine."""
+    lines = [f"{case} ({preset})", "",
+             "| block | engine | Δx (m) | Δy (m) | onset (s) | largest rotation (°) |",
+             "|---|---|---|---|---|---|"]
+    engines = list(result)
+    for name in result[engines[0]]["blocks"]:
+        for engine in engines:
+            b = result[engine]["blocks"][name]
+            onset = "–" if b["onset"] is None else f"{b['onset']:.3f}"
+            lines.append(f"| {name} | {engine} | {b['displacement'][0]:.3f} "
+                         f"| {b['displacement'][1]:.3f} | {onset} | {b['max_rotation_deg']:.2f} |")
+    if all("stack" in result[e] for e in engines):
+        lines += ["", "| upper | engine | fell | interface utilisation, largest (s) "
+                      "| tipping margin, smallest (edge, s) | lift-off margin, smallest (s) |",
+                  "|---|---|---|---|---|---|"]
+        for k, upper in enumerate(result[engines[0]]["stack"]["uppers"]):
+            for engine in engines:
+                u = result[engine]["stack"]["uppers"][k]
+                lines.append(
+                    f"| {u['name']} | {engine} | {'yes' if u['fell'] else 'no'} "
+                    f"| {u['max_utilisation']:.2f} ({u['utilisation_time']:.2f}) "
+                    f"| {u['min_tipping']:.2f} ({u['tipping_edge']}, {u['tipping_time']:.2f}) "
+                    f"| {u['min_lift_off']:.2f} ({u['lift_off_time']:.2f}) |")
+    return "\n".join(lines)
+
+
+def differences(result: dict) -> str:
+    """The largest difference between the first two engines: displacement (m
+    and % of the first's) and rotation (degrees)."""
+    first, second = list(result)[:2]
+    worst = max(result[first]["blocks"], key=lambda n: abs(
+        np.linalg.norm(result[first]["blocks"][n]["displacement"])
+        - np.linalg.norm(result[second]["blocks"][n]["displacement"])))
+    a = np.linalg.norm(result[first]["blocks"][worst]["displacement"])
+    b = np.linalg.norm(result[second]["blocks"][worst]["displacement"])
+    turn = max(abs(result[first]["blocks"][n]["max_rotation_deg"]
+                   - result[second]["blocks"][n]["max_rotation_deg"])
+               for n in result[first]["blocks"])
+    share = f" ({100 * (b - a) / a:+.1f} %)" if a > 0 and math.isfinite(a) else ""
+    return (f"largest displacement difference {second} − {first}: {worst} {b - a:+.3f} m"
+            f"{share}; largest rotation difference {turn:.2f}°")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, help="folder of the run files")
+    parser.add_argument("--cases", nargs="+", default=["case2", "case4"],
+                        choices=list(CASES))
+    parser.add_argument("--preset", default="quick", choices=["quick", "paper"])
+    parser.add_argument("--engines", nargs="+", default=["pybullet", "mujoco"])
+    parser.add_argument("--json", help="write the results here")
+    args = parser.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    results = {}
+    for case in args.cases:
+        results[case] = compare(case, args.preset, args.engines, args.out)
+        print(table(case, args.preset, results[case]))
+        if len(args.engines) > 1:
+            print(differences(results[case]))
+        print(flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(results, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
