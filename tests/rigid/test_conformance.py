@@ -401,9 +401,10 @@ def test_determinism_and_state_restore(name):
     assert all(np.array_equal(p, q) for p, q in zip(after, run(first, 200)))
 
 
-def test_two_pybullet_backends_do_not_share_a_world():
-    a = rigid.make_backend("pybullet", dt=DT)
-    b = rigid.make_backend("pybullet", dt=DT)
+@pytest.mark.parametrize("name", [backend_param("pybullet"), backend_param("mujoco")])
+def test_two_backends_of_an_engine_do_not_share_a_world(name):
+    a = rigid.make_backend(name, dt=DT)
+    b = rigid.make_backend(name, dt=DT)
     a.add_box(BoxSpec(center=(0, 0, 5.0), **BLOCK))
     b.add_box(BoxSpec(center=(0, 0, 5.0), **BLOCK))
     b.add_box(BoxSpec(center=(3, 0, 5.0), name="extra", **BLOCK))

@@ -1,0 +1,128 @@
+"""Case 1's load and Case 2's motion over spacings, in the quick preset's 16 m channel (docs/f4.md).
+
+For each spacing l0 runs (or reads the finished ``CASE_lL0.h5`` in --out) the
+Case at the quick preset with that spacing; from l0 = 0.1 m down the still
+film is the paper's 0.1 m (at 0.125 m it is one 0.125 m layer). Prints, with
+times after the bore's arrival at the blocks (cosim.findings.arrival_time):
+
+- Case 1 (fixed block, its load recorded): the peak of the streamwise force
+  (10 ms mean), its mean over 0.5–1.5 s, and its impulse over 0–1.5 s;
+- Case 2 (movable block): the displacement at --at (default: the earliest
+  end time among the runs) and the onset (the first time the block is 1 cm
+  from its start);
+
+and the change of each between consecutive spacings.
+
+    python examples/block_convergence_3d.py --out runs/conv3d [--spacings 0.125 0.1 0.05]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+
+import numpy as np
+
+import cosim
+from cosim.findings import arrival_time
+from cosim.loads import running_mean
+from cosim.run import checkpoint_path
+
+#: the quick preset's own film is one particle layer; finer spacings get the paper's
+FILM = 0.1
+#: a block has started to move once its centre is this far (m) from its start
+ONSET = 0.01
+
+
+def run_file(case: str, spacing: float, out_dir: str) -> str:
+    """The finished run of ``case`` at ``spacing`` (run or resumed if needed)."""
+    path = os.path.join(out_dir, f"{case}_l{spacing:g}.h5")
+    if os.path.exists(path) and cosim.open_run(path).complete:
+        return path
+    if os.path.exists(checkpoint_path(path)):
+        cosim.run(None, out=path, progress=False, resume=True)
+        return path
+    changes = [f"numerics.spacing={spacing}"]
+    if spacing <= FILM:
+        changes.append(f"water.0.max=[16.0, 5.0, {FILM}]")
+    if case == "case1":
+        changes.append("numerics.fixed_block_forces=true")
+    cosim.run(cosim.case(case, "quick", changes), out=path, progress=False)
+    return path
+
+
+def load(run) -> dict:
+    """Case 1's streamwise load on b0 (N, N s; times in s after arrival)."""
+    body = run.body("b0")
+    t0 = arrival_time(run)
+    t, fx = body.time - t0, body.force[:, 0]
+    smooth = running_mean(body.time, fx, 0.01)
+    after = t >= 0
+    peak = int(np.argmax(np.where(after, smooth, -np.inf)))
+    steady = (t >= 0.5) & (t <= 1.5)
+    window = (t >= 0) & (t <= 1.5)
+    return {"arrival": t0, "peak": float(smooth[peak]), "peak_time": float(t[peak]),
+            "steady": float(fx[steady].mean()),
+            "impulse": float(np.trapezoid(fx[window], body.time[window]))}
+
+
+def motion(run, at: float) -> dict:
+    """Case 2's b0: displacement (m) at ``at`` (s), onset (s after arrival)."""
+    body = run.body("b0")
+    moved = np.linalg.norm(body.position - body.position[0], axis=1)
+    started = np.flatnonzero(moved > ONSET)
+    return {"arrival": arrival_time(run), "time": at,
+            "displacement": float(np.interp(at, body.time, moved)),
+            "onset": float(body.time[started[0]] - arrival_time(run)) if started.size else None}
+
+
+def changes(rows: list[dict], keys: list[str]) -> list[str]:
+    """The relative change of each key between consecutive spacings."""
+    out = []
+    for a, b in zip(rows, rows[1:]):
+        parts = [f"{k} {100 * (b[k] - a[k]) / abs(a[k]):+.1f} %" for k in keys
+                 if a.get(k) and b.get(k) is not None]
+        out.append(f"  l0 {a['spacing']:g} → {b['spacing']:g}: " + ", ".join(parts))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, help="folder of the run files")
+    parser.add_argument("--spacings", type=float, nargs="+", default=[0.125, 0.1, 0.05])
+    parser.add_argument("--cases", nargs="+", default=["case1", "case2"],
+                        choices=["case1", "case2"])
+    parser.add_argument("--at", type=float, help="time (s) of Case 2's displacement")
+    parser.add_argument("--json", help="write the results here")
+    args = parser.parse_args()
+    os.makedirs(args.out, exist_ok=True)
+    results = {}
+    for case in args.cases:
+        runs = [cosim.open_run(run_file(case, spacing, args.out))
+                for spacing in sorted(args.spacings, reverse=True)]
+        at = args.at or min(float(r.body("b0").time[-1]) for r in runs)
+        rows = [{"spacing": spacing, **(load(run) if case == "case1" else motion(run, at))}
+                for spacing, run in zip(sorted(args.spacings, reverse=True), runs)]
+        for run in runs:
+            run.close()
+        results[case] = rows
+        print(case)
+        for r in rows:
+            if case == "case1":
+                print(f"  l0 {r['spacing']:g}: Fx peak {r['peak'] / 1e3:.2f} kN at "
+                      f"{r['peak_time']:.3f} s, mean 0.5–1.5 s {r['steady'] / 1e3:.2f} kN, "
+                      f"impulse 0–1.5 s {r['impulse'] / 1e3:.2f} kN s (arrival {r['arrival']:.3f} s)")
+            else:
+                onset = "never" if r["onset"] is None else f"{r['onset']:.3f} s"
+                print(f"  l0 {r['spacing']:g}: displacement {r['displacement']:.3f} m at "
+                      f"{r['time']:.2f} s, onset {onset} (arrival {r['arrival']:.3f} s)")
+        print("\n".join(changes(rows, ["peak", "steady", "impulse"] if case == "case1"
+                                else ["displacement", "onset"])), flush=True)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(results, fh, indent=1)
+
+
+if __name__ == "__main__":
+    main()
