@@ -44,7 +44,7 @@ import mujoco
 import numpy as np
 
 from .stack import SLIP_SPEED
-from .types import BoxSpec, Contact, FrictionPairs, check_step, check_wrench
+from .types import BoxSpec, Contact, FrictionPairs, check_step, check_wrench, sum_points
 
 #: the parts of MuJoCo's state a snapshot carries: time, qpos, qvel, warm start,
 #: applied forces (mjSTATE_INTEGRATION)
@@ -384,17 +384,10 @@ class MuJoCoBackend:
         applied = {pair: sum(f for _, f in forces) for pair, (_, _, forces) in kinetic.items()}
         contacts = []
         for (a, b), points in pairs.items():
-            forces = np.array([p[2] for p in points])
-            total = float(forces.sum())
-            weights = forces / total if total > 0 else np.full(len(points), 1 / len(points))
-            centroid = sum(w * p[0] for w, p in zip(weights, points))
-            normal = sum(w * p[1] for w, p in zip(weights, points))
-            normal = normal / np.linalg.norm(normal)
+            centroid, normal, total, friction = sum_points(points)
             slip = float(np.linalg.norm(self._slip(a, b, centroid, normal)))
             contacts.append(Contact(self._specs[a].name, self._specs[b].name, centroid, normal,
-                                    total, sum(p[3] for p in points)
-                                    + applied.get((a, b), 0.0),
-                                    slip))
+                                    total, friction + applied.get((a, b), 0.0), slip))
         return contacts
 
     def contacts(self) -> list[Contact]:

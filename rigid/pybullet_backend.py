@@ -35,7 +35,8 @@ import numpy as np
 import pybullet
 
 from .stack import SLIP_SPEED
-from .types import (BoxSpec, Contact, FrictionPairs, SpecError, check_step, check_wrench)
+from .types import (BoxSpec, Contact, FrictionPairs, SpecError, check_step, check_wrench,
+                    sum_points)
 
 
 class PyBulletBackend:
@@ -267,16 +268,10 @@ class PyBulletBackend:
                 (np.array(pt[6]), normal, pt[9] * self.substeps, friction * self.substeps))
         contacts = []
         for (a, b), points in pairs.items():
-            forces = np.array([p[2] for p in points])
-            total = float(forces.sum())
-            weights = forces / total if total > 0 else np.full(len(points), 1 / len(points))
-            centroid = sum(w * p[0] for w, p in zip(weights, points))
-            normal = sum(w * p[1] for w, p in zip(weights, points))
-            normal = normal / np.linalg.norm(normal)
+            centroid, normal, total, friction = sum_points(points)
             slip = float(np.linalg.norm(self._slip(a, b, centroid, normal)))
-            friction = sum(p[3] for p in points) + corrections.get((a, b), 0.0)
             contacts.append(Contact(self._names[a], self._names[b], centroid, normal, total,
-                                    friction, slip))
+                                    friction + corrections.get((a, b), 0.0), slip))
         return contacts
 
     def contacts(self) -> list[Contact]:

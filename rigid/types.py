@@ -124,6 +124,18 @@ class Contact:
     slip_speed: float
 
 
+def sum_points(points) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """A pair's contact points summed: ``points`` of (point (3,), normal (3,)
+    from B to A, normal force N, friction force on A (3,)) → (force-weighted
+    centroid, weighted unit normal, total normal force, total friction)."""
+    forces = np.array([p[2] for p in points])
+    total = float(forces.sum())
+    weights = forces / total if total > 0 else np.full(len(points), 1 / len(points))
+    centroid = sum(w * p[0] for w, p in zip(weights, points))
+    normal = sum(w * p[1] for w, p in zip(weights, points))
+    return centroid, normal / np.linalg.norm(normal), total, sum(p[3] for p in points)
+
+
 def pair_friction(a: BoxSpec, b: BoxSpec) -> tuple[float, float]:
     """(μs, μd) of a pair of boxes (:func:`combine_friction`)."""
     return combine_friction((a.static_friction, a.dynamic_friction),
