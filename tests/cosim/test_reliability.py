@@ -355,6 +355,20 @@ def test_scene_gaps_are_refused_naming_the_key(change, message, tmp_path, capsys
     assert not os.path.exists(tmp_path / "r.h5")
 
 
+@pytest.mark.parametrize("how", [["--set", 'rigid.backend="mujoco"'], ["--backend", "mujoco"]])
+def test_a_missing_engine_is_one_line_saying_how_to_install_it(how, tmp_path, capsys,
+                                                              monkeypatch):
+    import rigid
+    monkeypatch.setitem(rigid.ENGINES, "mujoco", ("no_such_engine_pkg",
+                                                  "pip install -e '.[mujoco]'"))
+    scene = _scene_file(tmp_path, tank_with_block(0.5, 0.25, end_time=0.05))
+    assert main(["run", scene, *how, "--quiet", "--out", str(tmp_path / "r.h5")]) == 2
+    err = capsys.readouterr().err
+    assert "rigid.backend: rigid backend 'mujoco' needs the no_such_engine_pkg package" in err
+    assert "[mujoco]" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not os.path.exists(tmp_path / "r.h5")
+
+
 @pytest.mark.parametrize("change, message", [
     ("inflow.x=17.0", "inflow.x: 17.0 m is outside the channel [0, 16.0)"),
     ("inflow.x=-1.0", "inflow.x: -1.0 m is outside the channel"),
