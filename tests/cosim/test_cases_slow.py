@@ -92,6 +92,37 @@ def test_case3_blocks_move(tmp_path, record_property):
         assert b.position[-1, 0] > 10.25 + 0.3
 
 
+def largest_yaw(body) -> float:
+    """Degrees: the largest turn about the vertical over a body's history."""
+    x, y, z, w = body.orientation.T
+    return float(np.degrees(np.abs(np.arctan2(2 * (w * z + x * y),
+                                              1 - 2 * (y * y + z * z)))).max())
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(rigid.unavailable("mujoco") is not None,
+                    reason=rigid.unavailable("mujoco") or "")
+def test_case3_under_both_engines(tmp_path, record_property):
+    """The engines agree on how far Case 3's blocks go (measured within 2.1 %)
+    and differ on how much they turn while sliding: MuJoCo's Coulomb friction
+    lets them (measured 2.2–5.1°), PyBullet's holds them (≤ 0.2°; docs/rigid.md)."""
+    runs = {}
+    for engine in ("pybullet", "mujoco"):
+        (tmp_path / engine).mkdir()
+        runs[engine] = run_quick("case3", tmp_path / engine, [f'rigid.backend="{engine}"'])[1]
+    for name in ("b0", "b1", "b2"):
+        moved = {e: float(r.body(name).position[-1, 0] - r.body(name).position[0, 0])
+                 for e, r in runs.items()}
+        yaw = {e: largest_yaw(r.body(name)) for e, r in runs.items()}
+        record_property(f"{name} displacement pybullet / mujoco m",
+                        f"{moved['pybullet']:.3f} / {moved['mujoco']:.3f}")
+        record_property(f"{name} largest yaw pybullet / mujoco deg",
+                        f"{yaw['pybullet']:.2f} / {yaw['mujoco']:.2f}")
+        assert moved["mujoco"] == pytest.approx(moved["pybullet"], rel=0.04)
+        assert yaw["pybullet"] < 0.5
+        assert yaw["mujoco"] > 1.0
+
+
 @pytest.mark.slow
 def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property):
     summary, run = run_quick("case4", tmp_path)
