@@ -10,7 +10,6 @@ from .stack import SLIP_SPEED, ContactStack, contact_stack
 from .types import (BoxSpec, Contact, FrictionPairs, SpecError, check_friction,
                     combine_friction, pair_friction)
 
-__all__ = ["BACKENDS", "ENGINES", "FEATURES", "SLIP_SPEED", "BoxSpec", "Contact", "ContactStack", "FrictionPairs",
-           "RigidBackend",
-           "SpecError", "check_friction", "combine_friction", "contact_stack", "make_backend",
-           "pair_friction", "unavailable"]
+__all__ = ["BACKENDS", "ENGINES", "FEATURES", "SLIP_SPEED", "BoxSpec", "Contact", "ContactStack",
+           "FrictionPairs", "RigidBackend", "SpecError", "check_friction", "combine_friction",
+           "contact_stack", "make_backend", "pair_friction", "unavailable"]
