@@ -423,6 +423,12 @@ class Run:
         """The time (s) of the saved frame nearest ``t``: what :meth:`frame` returns."""
         return float(self.times[self._nearest(t, self.times, "frames")])
 
+    def reaches(self, t: float) -> bool:
+        """Whether the run is finished or holds its steps up to ``t`` (s): a run
+        stopped early can still answer for the times it has."""
+        steps = self._file["contacts"]["time"]
+        return self.complete or (len(steps) > 0 and float(steps[-1]) >= t - 1e-9)
+
     def step_time(self, t: float) -> float:
         """The time (s) of the step nearest ``t``: what :meth:`contacts` returns."""
         times = self._file["contacts"]["time"][()]

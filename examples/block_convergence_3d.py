@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 
 import numpy as np
@@ -35,10 +36,11 @@ FILM = 0.1
 ONSET = 0.01
 
 
-def run_file(case: str, spacing: float, out_dir: str) -> str:
-    """The finished run of ``case`` at ``spacing`` (run or resumed if needed)."""
+def run_file(case: str, spacing: float, out_dir: str, until: float | None = None) -> str:
+    """The run of ``case`` at ``spacing``: finished or reaching ``until`` (s),
+    else run (or resumed)."""
     path = os.path.join(out_dir, f"{case}_l{spacing:g}.h5")
-    if os.path.exists(path) and cosim.open_run(path).complete:
+    if os.path.exists(path) and cosim.open_run(path).reaches(until or math.inf):
         return path
     if os.path.exists(checkpoint_path(path)):
         cosim.run(None, out=path, progress=False, resume=True)
@@ -93,13 +95,14 @@ def main() -> None:
     parser.add_argument("--spacings", type=float, nargs="+", default=[0.125, 0.1, 0.05])
     parser.add_argument("--cases", nargs="+", default=["case1", "case2"],
                         choices=["case1", "case2"])
-    parser.add_argument("--at", type=float, help="time (s) of Case 2's displacement")
+    parser.add_argument("--at", type=float, help="time (s) of Case 2's displacement; a run "
+                        "stopped after it is read as it is")
     parser.add_argument("--json", help="write the results here")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     results = {}
     for case in args.cases:
-        runs = [cosim.open_run(run_file(case, spacing, args.out))
+        runs = [cosim.open_run(run_file(case, spacing, args.out, args.at))
                 for spacing in sorted(args.spacings, reverse=True)]
         at = args.at or min(float(r.body("b0").time[-1]) for r in runs)
         rows = [{"spacing": spacing, **(load(run) if case == "case1" else motion(run, at))}

@@ -28,10 +28,12 @@ from cosim.run import checkpoint_path
 ONSET = 0.01
 
 
-def run_file(case: str, preset: str, engine: str, out_dir: str) -> str:
-    """The finished run file of a Case with an engine, run (or resumed) if needed."""
+def run_file(case: str, preset: str, engine: str, out_dir: str,
+             until: float | None = None) -> str:
+    """The run file of a Case with an engine: finished or reaching ``until``
+    (s), else run (or resumed)."""
     path = os.path.join(out_dir, f"{case}_{preset}_{engine}.h5")
-    if os.path.exists(path) and cosim.open_run(path).complete:
+    if os.path.exists(path) and cosim.open_run(path).reaches(until or math.inf):
         return path
     if os.path.exists(checkpoint_path(path)):  # a run cut short goes on
         cosim.run(None, out=path, progress=False, resume=True)
@@ -41,27 +43,33 @@ def run_file(case: str, preset: str, engine: str, out_dir: str) -> str:
     return path
 
 
-def block_motion(run) -> dict:
-    """Per block: displacement (m, (3,)) at the end, onset time (s; None if it
-    never moved 1 cm) and largest rotation (degrees) from its start."""
+def block_motion(run, at: float) -> dict:
+    """Per block, up to ``at`` (s): displacement (m, (3,)) at ``at``, onset
+    time (s; None if it never moved 1 cm) and largest rotation (degrees) from
+    its start."""
     out = {}
     for name in run.body_names:
         body = run.body(name)
-        moved = np.linalg.norm(body.position - body.position[0], axis=1)
+        upto = body.time <= at + 1e-9
+        position, time = body.position[upto], body.time[upto]
+        moved = np.linalg.norm(position - position[0], axis=1)
         started = np.flatnonzero(moved > ONSET)
-        w = np.abs(body.orientation[:, 3]).clip(max=1.0)
-        out[name] = {"displacement": (body.position[-1] - body.position[0]).tolist(),
-                     "onset": float(body.time[started[0]]) if started.size else None,
+        w = np.abs(body.orientation[upto, 3]).clip(max=1.0)
+        out[name] = {"displacement": (position[-1] - position[0]).tolist(),
+                     "onset": float(time[started[0]]) if started.size else None,
                      "max_rotation_deg": float(np.degrees(2 * np.arccos(w)).max())}
     return out
 
 
-def compare(case: str, preset: str, engines: list[str], out_dir: str) -> dict:
-    """Motion (and, with stacks, F4's outcome) of a Case under each engine."""
+def compare(case: str, preset: str, engines: list[str], out_dir: str,
+            at: float | None = None) -> dict:
+    """Motion up to ``at`` (s; default the earliest end among the runs) and, with
+    stacks, F4's outcome of a Case under each engine."""
+    runs = {e: cosim.open_run(run_file(case, preset, e, out_dir, at)) for e in engines}
+    at = at or min(float(r.body(r.body_names[0]).time[-1]) for r in runs.values())
     result = {}
-    for engine in engines:
-        run = cosim.open_run(run_file(case, preset, engine, out_dir))
-        entry = {"blocks": block_motion(run)}
+    for engine, run in runs.items():
+        entry = {"time": at, "blocks": block_motion(run, at)}
         if any(b.center[2] > b.size[2] for b in run.scene.block):
             entry["stack"] = stack_outcome(run)
         result[engine] = entry
@@ -71,7 +79,8 @@ def compare(case: str, preset: str, engines: list[str], out_dir: str) -> dict:
 
 def table(case: str, preset: str, result: dict) -> str:
     """Markdown: a row per block and engine."""
-    lines = [f"{case} ({preset})", "",
+    at = next(iter(result.values()))["time"]
+    lines = [f"{case} ({preset}), motion up to t = {at:g} s", "",
              "| block | engine | Δx (m) | Δy (m) | onset (s) | largest rotation (°) |",
              "|---|---|---|---|---|---|"]
     engines = list(result)
@@ -120,12 +129,14 @@ def main() -> None:
                         choices=list(CASES))
     parser.add_argument("--preset", default="quick", choices=["quick", "paper"])
     parser.add_argument("--engines", nargs="+", default=["pybullet", "mujoco"])
+    parser.add_argument("--at", type=float, help="compare the motion up to this time (s; "
+                        "default: the earliest end); a run stopped after it is read as it is")
     parser.add_argument("--json", help="write the results here")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     results = {}
     for case in args.cases:
-        results[case] = compare(case, args.preset, args.engines, args.out)
+        results[case] = compare(case, args.preset, args.engines, args.out, args.at)
         print(table(case, args.preset, results[case]))
         if len(args.engines) > 1:
             print(differences(results[case]))

@@ -65,6 +65,8 @@ def test_ctrl_c_stops_cleanly_and_leaves_a_valid_file(tmp_path):
     assert proc.returncode == 130 and "interrupted" in stdout
     run = cosim.open_run(out)
     assert not run.complete and run.body("b0").time.size > 0
+    last = float(run.body("b0").time[-1])
+    assert run.reaches(last) and not run.reaches(100.0)  # it answers for what it holds
 
 
 def test_xdmf_points_at_datasets_of_the_right_shape(tmp_path):
