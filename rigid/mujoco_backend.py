@@ -112,7 +112,7 @@ class MuJoCoBackend:
 
     # ---------------------------------------------------------------- bodies
     def add_box(self, spec: BoxSpec) -> int:
-        """Add a box with analytic inertia (compiled into the model at the next use)."""
+        """Add a box with analytic inertia; the model is compiled again with it."""
         name = spec.name or f"body{len(self._specs)}"
         if any(s.name == name for s in self._specs):
             raise ValueError(f"a body named '{name}' already exists")
