@@ -84,12 +84,13 @@ def build_parser() -> argparse.ArgumentParser:
                        help="replace an earlier study's report in --out")
     study.add_argument("--notes", metavar="FILE",
                        help="Markdown to append under 'Reading the results'")
-    study.add_argument("--from-rows", metavar="JSON",
-                       help="rewrite the report from a study's rows instead of running")
+    study.add_argument("--from-rows", metavar="JSON", nargs="+",
+                       help="rewrite the report from studies' rows instead of running; "
+                       "of several, a problem's rows come from the last that has it")
     study.add_argument("--quick", action="store_true",
                        help="a smoke-test sweep (coarse, two levels per axis, ≈ 1 min)")
     study.add_argument("--only", nargs="+", metavar="PROBLEM",
-                       help="dam_break, still_water, submerged_box and/or case2")
+                       help="dam_break, still_water, submerged_box and/or block2d")
     study.add_argument("--scheduler", metavar="ADDRESS",
                        help="a running dask scheduler (default: a LocalCluster)")
     study.add_argument("--workers", type=int, default=1,
@@ -276,9 +277,11 @@ def _study(args) -> int:
             raise ValueError(f"--notes {args.notes}: no such file")
         with open(args.notes, encoding="utf-8") as fh:
             notes = fh.read()
-    if args.from_rows and not os.path.isfile(args.from_rows):
-        raise ValueError(f"--from-rows {args.from_rows}: no such file")
-    loaded = study.load_rows(args.from_rows) if args.from_rows else None
+    for path in args.from_rows or ():
+        if not os.path.isfile(path):
+            raise ValueError(f"--from-rows {path}: no such file")
+    loaded = (study.merge_rows([study.load_rows(p) for p in args.from_rows])
+              if args.from_rows else None)
     out = study.report_path(args.out or time.strftime("study-%Y%m%d-%H%M%S"), args.overwrite)
     if loaded is not None:
         header, rows = loaded

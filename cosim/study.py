@@ -417,6 +417,27 @@ def load_rows(path: str) -> tuple[str, list[Row]]:
                          f"fields: {err})") from None
 
 
+def merge_rows(studies: list[tuple[str, list[Row]]]) -> tuple[str, list[Row]]:
+    """One report's (header, rows) from several studies' (header, rows), in order:
+    a problem's rows come from the last study that ran it, so a problem re-run
+    alone replaces its rows in an earlier sweep. The header says which
+    measurement each problem's rows come from when the studies' headers differ."""
+    source: dict[str, int] = {}
+    for index, (_, rows) in enumerate(studies):
+        for row in rows:
+            source[row.job.problem] = index
+    rows = [row for index, (_, rows) in enumerate(studies) for row in rows
+            if source[row.job.problem] == index]
+    headers = list(dict.fromkeys(studies[i][0] for i in sorted(set(source.values()))))
+    if len(headers) <= 1:
+        return (headers[0] if headers else ""), rows
+    parts = []
+    for index in sorted(set(source.values())):
+        problems = ", ".join(p for p, i in source.items() if i == index)
+        parts.append(f"{problems}: {studies[index][0]}")
+    return " ".join(parts), rows
+
+
 #: the files a study writes in its folder
 REPORT_NAMES = ("accuracy_cost.md", "accuracy_cost.png", "accuracy_cost.json")
 

@@ -115,6 +115,25 @@ def test_command_line_rewrites_a_report_from_its_rows(tiny_rows, tmp_path, capsy
     assert main(["study", "--workers", "0"]) == 2
 
 
+def test_a_problem_rerun_alone_replaces_its_rows_in_the_report(tiny_rows, tmp_path):
+    from cosim.cli import main
+    _, _, sweep = study.write_report(tiny_rows, str(tmp_path / "sweep.md"), "Measured there.")
+    again = [study.Row(r.job, r.status, error=0.5, cost=r.cost) for r in tiny_rows[:1]]
+    block = [study.Row(study.Job("block2d", (("spacing", 0.05),)), "ok", error=0.03, cost=9.0)]
+    _, _, rerun = study.write_report(again + block, str(tmp_path / "rerun.md"), "Measured here.")
+    header, rows = study.merge_rows([study.load_rows(sweep), study.load_rows(rerun)])
+    assert [(r.job.problem, r.error) for r in rows] == [("still_water", 0.5), ("block2d", 0.03)]
+    assert header == "Measured here."  # every problem from the re-run
+    header, rows = study.merge_rows([("Measured here.", block), study.load_rows(sweep)])
+    assert [r.job.problem for r in rows] == ["block2d"] + ["still_water"] * len(tiny_rows)
+    assert header == "block2d: Measured here. still_water: Measured there."
+    out = tmp_path / "merged"
+    assert main(["study", "--from-rows", sweep, rerun, "--out", str(out)]) == 0
+    text = (out / "accuracy_cost.md").read_text(encoding="utf-8")
+    assert "## still_water" in text and "## block2d" in text and "Measured there." not in text
+    assert main(["study", "--from-rows", sweep, str(tmp_path / "none.json")]) == 2
+
+
 def test_a_study_never_writes_over_an_earlier_report(tiny_rows, tmp_path, capsys, monkeypatch):
     from cosim.cli import main
     _, _, rows_json = study.write_report(tiny_rows, str(tmp_path / "first.md"), "Measured here.")
