@@ -7,7 +7,8 @@ fluid's Courant substeps follow the spacing). For each level: the block's
 displacement at T_END, its onset time (displacement first above 1 mm), the
 peak streamwise fluid force, particles and wall time; then the observed order
 and the extrapolated value of displacement and onset (cosim.convergence).
-Run files go to --out and a finished one is read, not run again.
+Run files go to --out; a finished one is read, not run again, and a stopped
+one (killed, or Ctrl-C) is resumed from its checkpoint.
 
     python examples/block_convergence_2d.py --out runs/conv2d [--spacings 0.1 0.05 0.025]
 """
@@ -23,6 +24,7 @@ import numpy as np
 
 import cosim
 from cosim.convergence import observed_order
+from cosim.run import checkpoint_path
 from cosim.validation import bore_on_block
 
 T_END = 2.5
@@ -30,17 +32,24 @@ ONSET = 1e-3  # m
 
 
 def level(spacing: float, out_dir: str) -> dict:
+    """One level: its run file read, or run (resumed from its checkpoint when a
+    run was stopped); wall_s is this call's part of the run (None when read)."""
     path = os.path.join(out_dir, f"bore_block_2d_{spacing:g}.h5")
-    wall = None
+    wall = particles = None
+    resumed = False
     if not (os.path.exists(path) and cosim.open_run(path).complete):
-        scene = cosim.override(bore_on_block(spacing, 0.002, T_END, motion="dynamic"),
-                               ["output.every=0.5"])
+        resumed = os.path.exists(checkpoint_path(path))
+        # the finest level runs for hours: a checkpoint every 0.1 s loses little to a kill
+        scene = None if resumed else cosim.override(
+            bore_on_block(spacing, 0.002, T_END, motion="dynamic"),
+            ["output.every=0.5", "output.checkpoint_every=0.1"])
         started = time.perf_counter()
-        summary = cosim.run(scene, out=path, progress=False, overwrite=os.path.exists(path))
+        summary = cosim.run(scene, out=path, progress=False, resume=resumed,
+                            overwrite=os.path.exists(path) and not resumed)
         wall = time.perf_counter() - started
+        if summary.interrupted:
+            raise SystemExit(f"{path}: stopped at t = {summary.time:.3f} s; run again to resume")
         particles = summary.particles
-    else:
-        particles = None
     run = cosim.open_run(path)
     body = run.body("b0")
     moved = np.abs(body.position[:, 0] - body.position[0, 0])
@@ -49,7 +58,7 @@ def level(spacing: float, out_dir: str) -> dict:
               "onset": float(body.time[onset[0]]) if onset.size else None,
               "peak_force": float(body.force[:, 0].max()),
               "rotation_deg": float(np.degrees(2 * np.arccos(min(1.0, abs(body.orientation[-1, 3]))))),
-              "particles": particles, "wall_s": wall}
+              "particles": particles, "wall_s": wall, "resumed": resumed}
     run.close()
     return result
 

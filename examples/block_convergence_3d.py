@@ -43,14 +43,16 @@ def run_file(case: str, spacing: float, out_dir: str, until: float | None = None
     if os.path.exists(path) and cosim.open_run(path).reaches(until or math.inf):
         return path
     if os.path.exists(checkpoint_path(path)):
-        cosim.run(None, out=path, progress=False, resume=True)
-        return path
-    changes = [f"numerics.spacing={spacing}"]
-    if spacing <= FILM:
-        changes.append(f"water.0.max=[16.0, 5.0, {FILM}]")
-    if case == "case1":
-        changes.append("numerics.fixed_block_forces=true")
-    cosim.run(cosim.case(case, "quick", changes), out=path, progress=False)
+        summary = cosim.run(None, out=path, progress=False, resume=True)
+    else:
+        changes = [f"numerics.spacing={spacing}", "output.checkpoint_every=0.1"]
+        if spacing <= FILM:
+            changes.append(f"water.0.max=[16.0, 5.0, {FILM}]")
+        if case == "case1":
+            changes.append("numerics.fixed_block_forces=true")
+        summary = cosim.run(cosim.case(case, "quick", changes), out=path, progress=False)
+    if summary.interrupted:
+        raise SystemExit(f"{path}: stopped at t = {summary.time:.3f} s; run again to resume")
     return path
 
 
