@@ -77,32 +77,36 @@ def arrival_time(run: Run) -> float:
     return first if np.isfinite(first) else 0.0
 
 
-def stack_outcome(run: Run) -> dict:
-    """{"arrival": s, "uppers": [UpperOutcome as dict, …]} of a run."""
+def stack_outcome(run: Run, until: float | None = None) -> dict:
+    """{"arrival": s, "uppers": [UpperOutcome as dict, …]} of a run, read up to
+    ``until`` (s on the run's clock; None: to its end) — so that runs of
+    different lengths are compared over the same time."""
     arrival = arrival_time(run)
     pairs = run.pairs()
     uppers = []
     for upper, base in _stacked(run):
-        body = run.body(upper)
+        body, lower = run.body(upper), run.body(base)
+        end = body.time.size if until is None else \
+            int(np.searchsorted(body.time, until + 1e-9, side="right"))
+        position, lower_position = body.position[:end], lower.position[:end]
         spec = next(b for b in run.scene.block if b.name == upper)
         height = block_size(run.scene, spec)[2]
-        drop = body.position[0, 2] - body.position[:, 2]
+        drop = position[0, 2] - position[:, 2]
         down = np.flatnonzero(drop > DROP * height)
-        on_base = slice(None, down[0] if down.size else None)
+        on_base = slice(None, down[0] if down.size else end)
         t = body.time[on_base]
         tipping = body.tipping[on_base]
         k_tip = np.unravel_index(np.argmin(tipping), tipping.shape)
         k_lift = int(np.argmin(body.lift_off[on_base]))
-        lower = run.body(base)
-        ahead = (body.position[:, 0] - body.position[0, 0]) - \
-            (lower.position[:, 0] - lower.position[0, 0])
+        ahead = (position[:, 0] - position[0, 0]) - \
+            (lower_position[:, 0] - lower_position[0, 0])
         pair = pairs.get((upper, base)) or pairs.get((base, upper))
         held = pair.time <= (t[-1] if t.size else -np.inf)
         k_use = int(np.argmax(pair.utilisation[held])) if held.any() else None
         uppers.append(UpperOutcome(
             upper, base, bool(down.size),
             float(body.time[down[0]] - arrival) if down.size else None,
-            float(body.position[-1, 0] - body.position[0, 0]), float(ahead[-1]),
+            float(position[-1, 0] - position[0, 0]), float(ahead[-1]),
             float(ahead[on_base].max()) if t.size else 0.0,
             float(tipping[k_tip]), EDGES[k_tip[1]], float(t[k_tip[0]] - arrival),
             float(body.lift_off[on_base][k_lift]), float(t[k_lift] - arrival),

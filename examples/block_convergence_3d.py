@@ -1,4 +1,4 @@
-"""Case 1's load and Case 2's motion over spacings, in the quick preset's 16 m channel (docs/f4.md).
+"""Case 1's load, Case 2's motion and Case 4's margins over spacings, in the quick preset's 16 m channel (docs/f4.md).
 
 For each spacing l0 runs (or reads the finished ``CASE_lL0.h5`` in --out) the
 Case at the quick preset with that spacing; from l0 = 0.1 m down the still
@@ -10,6 +10,10 @@ times after the bore's arrival at the blocks (cosim.findings.arrival_time):
 - Case 2 (movable block): the displacement at --at (default: the earliest
   end time among the runs) and the onset (the first time the block is 1 cm
   from its start);
+- Case 4 (three stacks, Case friction 0.4 / 0.3, uplift on): up to --at, each
+  stack's displacement and, for its upper block while on its base, the
+  largest friction utilisation of the interface and the smallest tipping
+  and lift-off margins, with their times (cosim.findings.stack_outcome);
 
 and the change of each between consecutive spacings.
 
@@ -26,7 +30,7 @@ import os
 import numpy as np
 
 import cosim
-from cosim.findings import arrival_time
+from cosim.findings import arrival_time, stack_outcome
 from cosim.loads import running_mean
 from cosim.run import checkpoint_path
 
@@ -81,6 +85,47 @@ def motion(run, at: float) -> dict:
             "onset": float(body.time[started[0]] - arrival_time(run)) if started.size else None}
 
 
+def stacks(run, at: float) -> dict:
+    """Case 4 up to ``at`` (s): per upper block, its stack's displacement (m)
+    and its margins while on its base (times after arrival)."""
+    outcome = stack_outcome(run, until=at)
+    uppers = []
+    for upper in outcome["uppers"]:
+        base = run.body(upper["base"])
+        moved = np.interp(at, base.time, base.position[:, 0] - base.position[0, 0])
+        uppers.append({"stack": float(moved), **upper})
+    return {"arrival": outcome["arrival"], "time": at, "uppers": uppers,
+            "stack_min": min(u["stack"] for u in uppers),
+            "utilisation_max": max(u["max_utilisation"] for u in uppers),
+            "tipping_min": min(u["min_tipping"] for u in uppers),
+            "lift_off_min": min(u["min_lift_off"] for u in uppers)}
+
+
+def print_rows(case: str, rows: list[dict]) -> None:
+    """One line per spacing (and per upper block in Case 4), then the changes."""
+    print(case)
+    for r in rows:
+        if case == "case1":
+            print(f"  l0 {r['spacing']:g}: Fx peak {r['peak'] / 1e3:.2f} kN at "
+                  f"{r['peak_time']:.3f} s, mean 0.5–1.5 s {r['steady'] / 1e3:.2f} kN, "
+                  f"impulse 0–1.5 s {r['impulse'] / 1e3:.2f} kN s (arrival {r['arrival']:.3f} s)")
+        elif case == "case2":
+            onset = "never" if r["onset"] is None else f"{r['onset']:.3f} s"
+            print(f"  l0 {r['spacing']:g}: displacement {r['displacement']:.3f} m at "
+                  f"{r['time']:.2f} s, onset {onset} (arrival {r['arrival']:.3f} s)")
+        else:
+            print(f"  l0 {r['spacing']:g} (to {r['time']:.2f} s, arrival {r['arrival']:.3f} s):")
+            for u in r["uppers"]:
+                print(f"    {u['name']} on {u['base']}: stack moved {u['stack']:.3f} m, "
+                      f"{'FELL' if u['fell'] else 'on its base'}, utilisation "
+                      f"{u['max_utilisation']:.3f} ({u['utilisation_time']:.2f} s), tipping "
+                      f"{u['min_tipping']:.2f} {u['tipping_edge']} ({u['tipping_time']:.2f} s), "
+                      f"lift-off {u['min_lift_off']:.2f} ({u['lift_off_time']:.2f} s)")
+    keys = {"case1": ["peak", "steady", "impulse"], "case2": ["displacement", "onset"],
+            "case4": ["stack_min", "utilisation_max", "tipping_min", "lift_off_min"]}[case]
+    print("\n".join(changes(rows, keys)), flush=True)
+
+
 def changes(rows: list[dict], keys: list[str]) -> list[str]:
     """The relative change of each key between consecutive spacings."""
     out = []
@@ -96,8 +141,8 @@ def main() -> None:
     parser.add_argument("--out", required=True, help="folder of the run files")
     parser.add_argument("--spacings", type=float, nargs="+", default=[0.125, 0.1, 0.05])
     parser.add_argument("--cases", nargs="+", default=["case1", "case2"],
-                        choices=["case1", "case2"])
-    parser.add_argument("--at", type=float, help="time (s) of Case 2's displacement; a run "
+                        choices=["case1", "case2", "case4"])
+    parser.add_argument("--at", type=float, help="time (s) Cases 2 and 4 are read to; a run "
                         "stopped after it is read as it is")
     parser.add_argument("--json", help="write the results here")
     args = parser.parse_args()
@@ -107,23 +152,14 @@ def main() -> None:
         runs = [cosim.open_run(run_file(case, spacing, args.out, args.at))
                 for spacing in sorted(args.spacings, reverse=True)]
         at = args.at or min(float(r.body("b0").time[-1]) for r in runs)
-        rows = [{"spacing": spacing, **(load(run) if case == "case1" else motion(run, at))}
+        measure = {"case1": lambda run: load(run), "case2": lambda run: motion(run, at),
+                   "case4": lambda run: stacks(run, at)}[case]
+        rows = [{"spacing": spacing, **measure(run)}
                 for spacing, run in zip(sorted(args.spacings, reverse=True), runs)]
         for run in runs:
             run.close()
         results[case] = rows
-        print(case)
-        for r in rows:
-            if case == "case1":
-                print(f"  l0 {r['spacing']:g}: Fx peak {r['peak'] / 1e3:.2f} kN at "
-                      f"{r['peak_time']:.3f} s, mean 0.5–1.5 s {r['steady'] / 1e3:.2f} kN, "
-                      f"impulse 0–1.5 s {r['impulse'] / 1e3:.2f} kN s (arrival {r['arrival']:.3f} s)")
-            else:
-                onset = "never" if r["onset"] is None else f"{r['onset']:.3f} s"
-                print(f"  l0 {r['spacing']:g}: displacement {r['displacement']:.3f} m at "
-                      f"{r['time']:.2f} s, onset {onset} (arrival {r['arrival']:.3f} s)")
-        print("\n".join(changes(rows, ["peak", "steady", "impulse"] if case == "case1"
-                                else ["displacement", "onset"])), flush=True)
+        print_rows(case, rows)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(results, fh, indent=1)

@@ -125,6 +125,14 @@ def test_the_stack_outcome_says_whether_and_where_an_upper_block_fell(tmp_path, 
     if falls:
         assert upper["landing_x"] > 0.1 and upper["min_tipping"] < 1.0
         assert upper["tipping_edge"] == "x+" and upper["fall_time"] < 1.0
+        run = cosim.open_run(summary.path)
+        before = upper["fall_time"] - 0.05  # read only up to just before it fell
+        (early,) = stack_outcome(run, until=before)["uppers"]
+        body = run.body("b3")
+        k = np.flatnonzero(body.time <= before + 1e-9)[-1]
+        assert not early["fell"] and early["fall_time"] is None
+        assert early["landing_x"] == pytest.approx(body.position[k, 0] - body.position[0, 0])
+        assert early["min_tipping"] >= upper["min_tipping"]
     else:
         assert upper["fall_time"] is None and abs(upper["landing_x"] - 0.0) < 1e-3
         assert upper["min_tipping"] == math.inf and upper["max_utilisation"] < 0.01
