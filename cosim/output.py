@@ -367,11 +367,17 @@ class BodyHistory(BlockRecord):
 
 
 def _open_h5(path: str) -> h5py.File:
-    """A run file opened for reading; ValueError naming it when it cannot be."""
+    """A run file opened for reading; ValueError naming it when it cannot be.
+
+    A run still being written holds HDF5's file lock; since every step is
+    flushed, it is read without the lock (what was flushed so far)."""
     if os.path.isdir(path):
         raise ValueError(f"{path} is a directory, not a run file")
     try:
-        f = h5py.File(path, "r")
+        try:
+            f = h5py.File(path, "r")
+        except BlockingIOError:
+            f = h5py.File(path, "r", locking=False)
     except OSError as err:
         raise ValueError(f"{path}: not a readable run file ({err})") from None
     if "frames" not in f or "bodies" not in f:

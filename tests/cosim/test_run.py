@@ -60,6 +60,9 @@ def test_ctrl_c_stops_cleanly_and_leaves_a_valid_file(tmp_path):
     while time.time() < deadline and not out.exists():
         time.sleep(0.2)
     time.sleep(3.0)  # some steps into the run
+    live = cosim.open_run(out)  # the writer holds HDF5's lock: read what it flushed
+    assert not live.complete and live.body("b0").time.size > 0
+    live.close()
     proc.send_signal(signal.SIGINT)
     stdout, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "interrupted" in stdout
