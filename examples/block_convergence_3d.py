@@ -8,8 +8,10 @@ times after the bore's arrival at the blocks (cosim.findings.arrival_time):
 - Case 1 (fixed block, its load recorded): the peak of the streamwise force
   (10 ms mean), its mean over 0.5–1.5 s, and its impulse over 0–1.5 s;
 - Case 2 (movable block): the displacement at --at (default: the earliest
-  end time among the runs) and the onset (the first time the block is 1 cm
-  from its start);
+  end time among the runs), the onset (the first time the block is 1 cm
+  from its start) and the displacement 0.5 and 0.7 s after the onset (the
+  onset itself scatters by tenths of a second between runs that differ by
+  round-off, docs/f4.md; the motion after it much less);
 - Case 4 (three stacks, Case friction 0.4 / 0.3, uplift on): up to --at, each
   stack's displacement and, for its upper block while on its base, the
   largest friction utilisation of the interface and the smallest tipping
@@ -38,6 +40,8 @@ from cosim.run import checkpoint_path
 FILM = 0.1
 #: a block has started to move once its centre is this far (m) from its start
 ONSET = 0.01
+#: Case 2's displacement is also read this long (s) after its onset
+AFTER_ONSET = (0.5, 0.7)
 
 
 def run_file(case: str, spacing: float, out_dir: str, until: float | None = None) -> str:
@@ -76,13 +80,18 @@ def load(run) -> dict:
 
 
 def motion(run, at: float) -> dict:
-    """Case 2's b0: displacement (m) at ``at`` (s), onset (s after arrival)."""
+    """Case 2's b0: displacement (m) at ``at`` (s), onset (s after arrival) and
+    displacement (m) 0.5 and 0.7 s after the onset (None where the run ends first)."""
     body = run.body("b0")
     moved = np.linalg.norm(body.position - body.position[0], axis=1)
     started = np.flatnonzero(moved > ONSET)
+    onset = float(body.time[started[0]]) if started.size else None
+    after = {f"after_{lag}": float(np.interp(onset + lag, body.time, moved))
+             if onset is not None and onset + lag <= body.time[-1] else None
+             for lag in AFTER_ONSET}
     return {"arrival": arrival_time(run), "time": at,
             "displacement": float(np.interp(at, body.time, moved)),
-            "onset": float(body.time[started[0]] - arrival_time(run)) if started.size else None}
+            "onset": onset - arrival_time(run) if onset is not None else None, **after}
 
 
 def stacks(run, at: float) -> dict:
@@ -111,8 +120,11 @@ def print_rows(case: str, rows: list[dict]) -> None:
                   f"impulse 0–1.5 s {r['impulse'] / 1e3:.2f} kN s (arrival {r['arrival']:.3f} s)")
         elif case == "case2":
             onset = "never" if r["onset"] is None else f"{r['onset']:.3f} s"
+            after = ", ".join(f"{r[f'after_{lag}']:.3f} m {lag:g} s after it"
+                              for lag in AFTER_ONSET if r[f"after_{lag}"] is not None)
             print(f"  l0 {r['spacing']:g}: displacement {r['displacement']:.3f} m at "
-                  f"{r['time']:.2f} s, onset {onset} (arrival {r['arrival']:.3f} s)")
+                  f"{r['time']:.2f} s, onset {onset} (arrival {r['arrival']:.3f} s)"
+                  + (f"; {after}" if after else ""))
         else:
             print(f"  l0 {r['spacing']:g} (to {r['time']:.2f} s, arrival {r['arrival']:.3f} s):")
             for u in r["uppers"]:
@@ -121,7 +133,8 @@ def print_rows(case: str, rows: list[dict]) -> None:
                       f"{u['max_utilisation']:.3f} ({u['utilisation_time']:.2f} s), tipping "
                       f"{u['min_tipping']:.2f} {u['tipping_edge']} ({u['tipping_time']:.2f} s), "
                       f"lift-off {u['min_lift_off']:.2f} ({u['lift_off_time']:.2f} s)")
-    keys = {"case1": ["peak", "steady", "impulse"], "case2": ["displacement", "onset"],
+    keys = {"case1": ["peak", "steady", "impulse"], "case2": ["displacement", "onset",
+                                                   *(f"after_{lag}" for lag in AFTER_ONSET)],
             "case4": ["stack_min", "utilisation_max", "tipping_min", "lift_off_min"]}[case]
     print("\n".join(changes(rows, keys)), flush=True)
 
