@@ -5,8 +5,8 @@ Runs the 2D analogue of Case 2 (cosim.validation.bore_on_block, the block free,
 sums changes with the thread count; each count alone is bit-reproducible) and
 with the block shifted downstream by 0, 1 and 2 µm (a change no measurement
 could see). Prints each run's displacement at 2.5 s and, per spacing, the
-spread (max − min) as a fraction of the mean: the floor below which a change
-between spacings says nothing about convergence.
+spread (max − min) and standard deviation as fractions of the mean: the floor
+below which a change between spacings says nothing about convergence.
 
     python examples/motion_noise_2d.py [--spacings 0.1 0.05] [--shifts 0 1e-6 2e-6]
 """
@@ -51,9 +51,10 @@ def main() -> None:
                 values.append(displacement(spacing, shift, threads))
                 print(f"l0 {spacing:g} m, {threads} thread(s), block shifted {shift * 1e6:g} µm: "
                       f"{values[-1]:.4f} m", flush=True)
-        spread = max(values) - min(values)
-        print(f"l0 {spacing:g} m: mean {np.mean(values):.4f} m, spread {spread:.4f} m "
-              f"({100 * spread / np.mean(values):.2f} %) over {len(values)} runs", flush=True)
+        mean, spread = np.mean(values), max(values) - min(values)
+        print(f"l0 {spacing:g} m: mean {mean:.4f} m, spread {spread:.4f} m "
+              f"({100 * spread / mean:.2f} %), standard deviation "
+              f"{100 * np.std(values, ddof=1) / mean:.2f} % over {len(values)} runs", flush=True)
 
 
 if __name__ == "__main__":
