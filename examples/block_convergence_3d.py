@@ -9,7 +9,7 @@ times after the bore's arrival at the blocks (cosim.findings.arrival_time):
   (10 ms mean), its mean over 0.5–1.5 s, and its impulse over 0–1.5 s;
 - Case 2 (movable block): the displacement at --at (default: the earliest
   end time among the runs), the onset (the first time the block is 1 cm
-  from its start) and the displacement 0.5 and 0.7 s after the onset (the
+  from its start) and the displacement 0.3, 0.5 and 0.7 s after the onset (the
   onset itself scatters by tenths of a second between runs that differ by
   round-off, docs/f4.md; the motion after it much less);
 - Case 4 (three stacks, Case friction 0.4 / 0.3, uplift on): up to --at, each
@@ -41,7 +41,7 @@ FILM = 0.1
 #: a block has started to move once its centre is this far (m) from its start
 ONSET = 0.01
 #: Case 2's displacement is also read this long (s) after its onset
-AFTER_ONSET = (0.5, 0.7)
+AFTER_ONSET = (0.3, 0.5, 0.7)
 
 
 def run_file(case: str, spacing: float, out_dir: str, until: float | None = None) -> str:
@@ -81,7 +81,7 @@ def load(run) -> dict:
 
 def motion(run, at: float) -> dict:
     """Case 2's b0: displacement (m) at ``at`` (s), onset (s after arrival) and
-    displacement (m) 0.5 and 0.7 s after the onset (None where the run ends first)."""
+    displacement (m) AFTER_ONSET s after the onset (None where the run ends first)."""
     body = run.body("b0")
     moved = np.linalg.norm(body.position - body.position[0], axis=1)
     started = np.flatnonzero(moved > ONSET)
@@ -89,9 +89,10 @@ def motion(run, at: float) -> dict:
     after = {f"after_{lag}": float(np.interp(onset + lag, body.time, moved))
              if onset is not None and onset + lag <= body.time[-1] else None
              for lag in AFTER_ONSET}
-    return {"arrival": arrival_time(run), "time": at,
+    arrival = arrival_time(run)
+    return {"arrival": arrival, "time": at,
             "displacement": float(np.interp(at, body.time, moved)),
-            "onset": onset - arrival_time(run) if onset is not None else None, **after}
+            "onset": onset - arrival if onset is not None else None, **after}
 
 
 def stacks(run, at: float) -> dict:
