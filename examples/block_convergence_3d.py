@@ -17,9 +17,10 @@ times after the bore's arrival at the blocks (cosim.findings.arrival_time):
   largest friction utilisation of the interface and the smallest tipping
   and lift-off margins, with their times (cosim.findings.stack_outcome);
 
-and the change of each between consecutive spacings.
+and the change of each between consecutive spacings; --plot writes Case 1's
+force histories (10 ms means, times after arrival) at every spacing.
 
-    python examples/block_convergence_3d.py --out runs/conv3d [--spacings 0.125 0.1 0.05]
+    python examples/block_convergence_3d.py --out runs/conv3d [--spacings 0.125 0.1 0.05] [--plot fx.png]
 """
 
 from __future__ import annotations
@@ -111,6 +112,27 @@ def stacks(run, at: float) -> dict:
             "lift_off_min": min(u["min_lift_off"] for u in uppers)}
 
 
+def plot_loads(runs: dict, path: str) -> None:
+    """Case 1's F_x (kN, 10 ms mean) and F_z on b0 against the time after
+    arrival (s), one line per spacing of ``runs`` ({spacing: Run})."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    for spacing, run in runs.items():
+        body = run.body("b0")
+        t = body.time - arrival_time(run)
+        for ax, axis in zip(axes, (0, 2)):
+            ax.plot(t, running_mean(body.time, body.force[:, axis], 0.01) / 1e3, lw=1,
+                    label=f"l0 = {spacing:g} m")
+    axes[0].set(ylabel="F_x on the block (kN)", title="Case 1, fixed block, 16 m channel")
+    axes[1].set(ylabel="F_z on the block (kN)", xlabel="t after the bore's arrival (s)",
+                xlim=(-0.1, 1.5))
+    axes[0].legend(fontsize=8)
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
 def print_rows(case: str, rows: list[dict]) -> None:
     """One line per spacing (and per upper block in Case 4), then the changes."""
     print(case)
@@ -159,6 +181,7 @@ def main() -> None:
     parser.add_argument("--at", type=float, help="time (s) Cases 2 and 4 are read to; a run "
                         "stopped after it is read as it is")
     parser.add_argument("--json", help="write the results here")
+    parser.add_argument("--plot", help="write Case 1's force histories here (PNG)")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     results = {}
@@ -170,6 +193,8 @@ def main() -> None:
                    "case4": lambda run: stacks(run, at)}[case]
         rows = [{"spacing": spacing, **measure(run)}
                 for spacing, run in zip(sorted(args.spacings, reverse=True), runs)]
+        if case == "case1" and args.plot:
+            plot_loads(dict(zip(sorted(args.spacings, reverse=True), runs)), args.plot)
         for run in runs:
             run.close()
         results[case] = rows
