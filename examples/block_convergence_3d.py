@@ -185,16 +185,17 @@ def main() -> None:
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     results = {}
+    spacings = sorted(args.spacings, reverse=True)
     for case in args.cases:
         runs = [cosim.open_run(run_file(case, spacing, args.out, args.at))
-                for spacing in sorted(args.spacings, reverse=True)]
+                for spacing in spacings]
         at = args.at or min(float(r.body("b0").time[-1]) for r in runs)
         measure = {"case1": lambda run: load(run), "case2": lambda run: motion(run, at),
                    "case4": lambda run: stacks(run, at)}[case]
         rows = [{"spacing": spacing, **measure(run)}
-                for spacing, run in zip(sorted(args.spacings, reverse=True), runs)]
+                for spacing, run in zip(spacings, runs)]
         if case == "case1" and args.plot:
-            plot_loads(dict(zip(sorted(args.spacings, reverse=True), runs)), args.plot)
+            plot_loads(dict(zip(spacings, runs)), args.plot)
         for run in runs:
             run.close()
         results[case] = rows
