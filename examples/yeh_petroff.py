@@ -1,12 +1,13 @@
 """A bore over a thin film hits a square column: the force against Yeh & Petroff's experiment (docs/f4.md).
 
-Runs the flume of cosim.loads at each spacing (run files in --out; a finished
-one is read, not run again) and prints the clock shift, the peak and the
-quasi-steady streamwise force against the experiment's, the impulse over the
-first second, and the change between levels; --plot writes the force
-histories beside the experiment.
+Runs the flume of cosim.loads at each spacing (run files in --out,
+checkpointed every 0.1 s; a finished one, or one that reaches --until s, is
+read, not run again; a stopped one is resumed) and prints the clock shift, the
+peak and the quasi-steady streamwise force against the experiment's, the
+impulse over the first second, and the change between levels; --plot writes
+the force histories beside the experiment.
 
-    python examples/yeh_petroff.py --out runs/yp [--spacings 0.02 0.014 0.01] [--plot yp.png]
+    python examples/yeh_petroff.py --out runs/yp [--spacings 0.02 0.014 0.01] [--until 1.35] [--plot yp.png]
 """
 
 from __future__ import annotations
@@ -18,15 +19,28 @@ import time
 
 import cosim
 from cosim.loads import compare, experiment, yeh_petroff
+from cosim.run import checkpoint_path
+
+#: s of simulated time between checkpoints: a stopped level loses at most this
+CHECKPOINT_EVERY = 0.1
 
 
-def level(spacing: float, out_dir: str) -> tuple[dict, tuple]:
+def level(spacing: float, out_dir: str, until: float) -> tuple[dict, tuple]:
+    """The comparison row and the (time, F_x) history (s, N) of the run at
+    ``spacing``: read where its file reaches ``until`` (s), else run or resumed
+    (``wall_s`` is then the wall time of this call's part)."""
     path = os.path.join(out_dir, f"yeh_petroff_{spacing:g}.h5")
     wall = particles = None
-    if not (os.path.exists(path) and cosim.open_run(path).complete):
+    if not (os.path.exists(path) and cosim.open_run(path).reaches(until)):
         started = time.perf_counter()
-        summary = cosim.run(yeh_petroff(spacing), out=path, progress=False,
-                            overwrite=os.path.exists(path))
+        if os.path.exists(checkpoint_path(path)):
+            summary = cosim.run(None, out=path, progress=False, resume=True)
+        else:
+            scene = cosim.override(yeh_petroff(spacing),
+                                   [f"output.checkpoint_every={CHECKPOINT_EVERY}"])
+            summary = cosim.run(scene, out=path, progress=False)
+        if summary.interrupted:
+            raise SystemExit(f"{path}: stopped at t = {summary.time:.3f} s; run again to resume")
         wall, particles = time.perf_counter() - started, summary.particles
     run = cosim.open_run(path)
     body = run.body("column")
@@ -57,13 +71,16 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", required=True)
     parser.add_argument("--spacings", type=float, nargs="+", default=[0.02, 0.014, 0.01])
+    parser.add_argument("--until", type=float, default=1.5,
+                        help="s: a run file that reaches this time is read as it is "
+                             "(the comparison needs about 1.3 s)")
     parser.add_argument("--json")
     parser.add_argument("--plot")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     histories = {}
     for h in sorted(args.spacings, reverse=True):
-        row, history = level(h, args.out)
+        row, history = level(h, args.out, args.until)
         histories[h] = (row, history)
         print(json.dumps(row), flush=True)
         if args.json:
