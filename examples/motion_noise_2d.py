@@ -4,16 +4,30 @@ Runs the 2D analogue of Case 2 (cosim.validation.bore_on_block, the block free,
 2.5 s) at each spacing with 1 and 2 Numba threads (the order of the parallel
 sums changes with the thread count; each count alone is bit-reproducible) and
 with the block shifted downstream by 0, 1 and 2 µm (a change no measurement
-could see). Prints each run's displacement at 2.5 s and, per spacing, the
-spread (max − min) and standard deviation as fractions of the mean: the floor
-below which a change between spacings says nothing about convergence.
+could see). Prints each run's displacement at 2.5 s and onset (the first step
+at which it exceeds 1 mm, as examples/block_convergence_2d.py) and, per
+spacing, the spread (max − min) and standard deviation of the displacement as
+fractions of the mean: the floor below which a change between spacings says
+nothing about convergence.
+
+An ensemble at a fine spacing takes longer than one sitting (six runs of
+20–40 minutes at l0 = 0.0125 m on 2 cores): with --record FILE every run is
+added to FILE (JSON) when it ends, a run already in FILE is read, not run
+again, and the statistics are over FILE's runs of each spacing; the runs
+measured for docs/f4.md are in docs/motion_noise_2d.json.
 
     python examples/motion_noise_2d.py [--spacings 0.1 0.05] [--shifts 0 1e-6 2e-6]
+        [--threads 1 2] [--record docs/motion_noise_2d.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
+import json
+import math
+import os
+import time
 
 import numba
 import numpy as np
@@ -23,38 +37,91 @@ from cosim.simulation import Simulation
 from cosim.validation import bore_on_block
 
 T_END = 2.5
+#: m: the block has started to move once it is this far from its start
+ONSET = 1e-3
 
 
-def displacement(spacing: float, shift: float, threads: int) -> float:
-    """The block's streamwise displacement (m) at T_END with its start moved by
-    ``shift`` (m) downstream, on ``threads`` Numba threads."""
+def measure(spacing: float, shift: float, threads: int) -> dict:
+    """One run on ``threads`` Numba threads with the block's start moved by
+    ``shift`` (m) downstream: its streamwise displacement (m) at T_END, its
+    onset (s) and the wall time (s)."""
     numba.set_num_threads(threads)
     base = bore_on_block(spacing, 0.002, T_END, motion="dynamic")
     x, y, z = base.block[0].center
     sim = Simulation(cosim.override(base, [f"block.b0.center=[{x + shift!r}, {y}, {z}]"]))
     start = sim.frames.center[0][0]
+    onset = None
+    started = time.perf_counter()
     while sim.time < T_END - 1e-9:
         sim.step()
-    return float(sim.frames.center[0][0] - start)
+        if onset is None and sim.frames.center[0][0] - start > ONSET:
+            onset = sim.time
+    return {"spacing": spacing, "threads": threads, "shift": shift,
+            "displacement": float(sim.frames.center[0][0] - start), "onset": onset,
+            "wall_s": round(time.perf_counter() - started, 1),
+            "date": datetime.date.today().isoformat(), "version": cosim.__version__}
+
+
+def same_run(a: dict, spacing: float, threads: int, shift: float) -> bool:
+    return (a["threads"] == threads and abs(a["spacing"] - spacing) < 1e-12
+            and abs(a["shift"] - shift) < 1e-12)
+
+
+def read_record(path: str | None) -> list[dict]:
+    """The runs in ``path`` (none if there is no such file)."""
+    if path is None or not os.path.exists(path):
+        return []
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def write_record(path: str, runs: list[dict]) -> None:
+    """``runs`` into ``path``, replaced whole only once written (a run stopped
+    mid-write leaves the previous record)."""
+    runs = sorted(runs, key=lambda r: (-r["spacing"], r["threads"], r["shift"]))
+    with open(path + ".tmp", "w") as fh:
+        json.dump(runs, fh, indent=1)
+    os.replace(path + ".tmp", path)
+
+
+def summarise(spacing: float, runs: list[dict]) -> str:
+    """The ensemble of ``runs`` at ``spacing``: mean, spread and σ of the
+    displacement, the onsets' range."""
+    values = [r["displacement"] for r in runs]
+    onsets = [r["onset"] for r in runs if r["onset"] is not None]
+    mean, spread = np.mean(values), max(values) - min(values)
+    sigma = 100 * np.std(values, ddof=1) / mean if len(values) > 1 else float("nan")
+    started = f"onset {min(onsets):.3f}–{max(onsets):.3f} s" if onsets else "no onset"
+    return (f"l0 {spacing:g} m: mean {mean:.4f} m, spread {spread:.4f} m "
+            f"({100 * spread / mean:.2f} %), standard deviation {sigma:.2f} % over "
+            f"{len(values)} runs; {started}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spacings", type=float, nargs="+", default=[0.1, 0.05])
     parser.add_argument("--shifts", type=float, nargs="+", default=[0.0, 1e-6, 2e-6])
+    parser.add_argument("--threads", type=int, nargs="+",
+                        default=sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)}))
+    parser.add_argument("--record", help="JSON file of runs, read and added to")
     args = parser.parse_args()
-    counts = sorted({1, min(2, numba.config.NUMBA_NUM_THREADS)})
+    if max(args.threads) > numba.config.NUMBA_NUM_THREADS or min(args.threads) < 1:
+        parser.error(f"--threads: between 1 and {numba.config.NUMBA_NUM_THREADS} on this machine")
+    record = read_record(args.record)
     for spacing in args.spacings:
-        values = []
-        for threads in counts:
+        for threads in args.threads:
             for shift in args.shifts:
-                values.append(displacement(spacing, shift, threads))
+                known = [r for r in record if same_run(r, spacing, threads, shift)]
+                run = known[0] if known else measure(spacing, shift, threads)
+                if not known:
+                    record.append(run)
+                    if args.record:
+                        write_record(args.record, record)
                 print(f"l0 {spacing:g} m, {threads} thread(s), block shifted {shift * 1e6:g} µm: "
-                      f"{values[-1]:.4f} m", flush=True)
-        mean, spread = np.mean(values), max(values) - min(values)
-        print(f"l0 {spacing:g} m: mean {mean:.4f} m, spread {spread:.4f} m "
-              f"({100 * spread / mean:.2f} %), standard deviation "
-              f"{100 * np.std(values, ddof=1) / mean:.2f} % over {len(values)} runs", flush=True)
+                      f"{run['displacement']:.4f} m, onset {run['onset'] or math.nan:.3f} s"
+                      f"{' (recorded)' if known else ''}", flush=True)
+        ensemble = [r for r in record if abs(r["spacing"] - spacing) < 1e-12]
+        print(summarise(spacing, ensemble), flush=True)
 
 
 if __name__ == "__main__":
