@@ -25,7 +25,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import math
 import os
 import time
 
@@ -84,6 +83,10 @@ def write_record(path: str, runs: list[dict]) -> None:
     os.replace(path + ".tmp", path)
 
 
+def onset_text(onset: float | None) -> str:
+    return f"onset {onset:.3f} s" if onset is not None else "no onset recorded"
+
+
 def summarise(spacing: float, runs: list[dict]) -> str:
     """The ensemble of ``runs`` at ``spacing``: mean, spread and σ of the
     displacement, the onsets' range."""
@@ -91,7 +94,7 @@ def summarise(spacing: float, runs: list[dict]) -> str:
     onsets = [r["onset"] for r in runs if r["onset"] is not None]
     mean, spread = np.mean(values), max(values) - min(values)
     sigma = 100 * np.std(values, ddof=1) / mean if len(values) > 1 else float("nan")
-    started = f"onset {min(onsets):.3f}–{max(onsets):.3f} s" if onsets else "no onset"
+    started = f"onset {min(onsets):.3f}–{max(onsets):.3f} s" if onsets else "no onset recorded"
     return (f"l0 {spacing:g} m: mean {mean:.4f} m, spread {spread:.4f} m "
             f"({100 * spread / mean:.2f} %), standard deviation {sigma:.2f} % over "
             f"{len(values)} runs; {started}")
@@ -118,7 +121,7 @@ def main() -> None:
                     if args.record:
                         write_record(args.record, record)
                 print(f"l0 {spacing:g} m, {threads} thread(s), block shifted {shift * 1e6:g} µm: "
-                      f"{run['displacement']:.4f} m, onset {run['onset'] or math.nan:.3f} s"
+                      f"{run['displacement']:.4f} m, {onset_text(run['onset'])}"
                       f"{' (recorded)' if known else ''}", flush=True)
         ensemble = [r for r in record if abs(r["spacing"] - spacing) < 1e-12]
         print(summarise(spacing, ensemble), flush=True)
