@@ -8,7 +8,11 @@ pressure is spread linearly across the face, p(u, v) = a + b u + c v, fitted by
 least squares to the fluid particles within 1.5 l0 of the face plane and
 2 l0 of its outline, each brought hydrostatically to the plane. The mean gives
 the force −a A n̂; the slopes give the moment of a pressure that is higher at
-one edge (b ∫u² dA …).
+one edge (b ∫u² dA …). A slope is fitted only along an axis on which the
+water reaches both halves of the face: water at one edge only (the bore's
+front reaching the top of a base) gives no slope there, since extrapolating
+from a band a few l0 wide across the whole face turned one impact's pressure
+noise into moments of 12 kN m on a 0.5 m block (docs/f4.md).
 """
 
 from __future__ import annotations
@@ -19,6 +23,9 @@ import numpy as np
 PLANE_REACH = 1.5
 #: how far beyond the face's outline (in l0) a fluid particle counts
 OUTLINE_REACH = 2.0
+#: a slope is fitted along an axis only where the water lies beyond this
+#: fraction of the face's length on both sides of its centre
+SPAN = 0.25
 
 
 def face_uplift(centre: np.ndarray, rotation: np.ndarray, size: np.ndarray, face: int,
@@ -52,7 +59,7 @@ def face_uplift(centre: np.ndarray, rotation: np.ndarray, size: np.ndarray, face
     if not near.any():
         return np.zeros(3), np.zeros(3)
     p = fluid_pressure[near] + density * (face_centre - fluid_position[near]) @ gravity
-    mean, slopes = linear_fit(local[near][:, tangents], p)
+    mean, slopes = linear_fit(local[near][:, tangents], p, SPAN * size[tangents])
     force = -max(mean, 0.0) * area * (rotation @ normal)
     torque = np.cross(face_centre - centre, force)
     for a, slope in zip(tangents, slopes):
@@ -71,15 +78,20 @@ def face_geometry(size: np.ndarray, face: int):
     return 0.5 * size[axis] * normal, normal, float(size[others[0]] * size[others[1]])
 
 
-def linear_fit(uv: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
-    """Least-squares p ≈ a + Σ slope_i uv_i over points ``uv`` (M, m); slopes
-    are 0 where the points do not span an axis (fewer than four points, or all
-    on one side)."""
-    m = uv.shape[1]
-    if p.size < 4 or m == 0:
-        return float(np.mean(p)), np.zeros(m)
-    design = np.column_stack([np.ones(p.size), uv])
+def linear_fit(uv: np.ndarray, p: np.ndarray, span: np.ndarray) -> tuple[float, np.ndarray]:
+    """Least-squares p ≈ a + Σ slope_i uv_i over points ``uv`` (M, m) about
+    the face centre; slope i is 0 unless the points reach beyond ±``span[i]``
+    (m, (m,)) on both sides of the centre, and all are 0 where the points
+    left do not determine a plane (fewer than four, or collinear)."""
+    slopes = np.zeros(uv.shape[1])
+    if p.size < 4:
+        return float(np.mean(p)), slopes
+    spanned = np.flatnonzero((uv.min(axis=0) < -span) & (uv.max(axis=0) > span))
+    if not spanned.size:
+        return float(np.mean(p)), slopes
+    design = np.column_stack([np.ones(p.size), uv[:, spanned]])
     coef, _, rank, _ = np.linalg.lstsq(design, p, rcond=None)
-    if rank < m + 1:
-        return float(np.mean(p)), np.zeros(m)
-    return float(coef[0]), coef[1:]
+    if rank < spanned.size + 1:
+        return float(np.mean(p)), slopes
+    slopes[spanned] = coef[1:]
+    return float(coef[0]), slopes

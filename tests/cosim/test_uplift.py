@@ -65,8 +65,33 @@ def test_in_2d_the_face_spans_x_only():
 
 
 def test_the_fit_falls_back_to_the_mean_where_points_do_not_span_an_axis():
-    mean, slopes = linear_fit(np.array([[0.1, 0.0], [0.2, 0.0], [0.3, 0.0], [0.4, 0.0]]),
-                              np.array([1.0, 2.0, 3.0, 4.0]))
-    assert mean == 2.5 and not slopes.any()
-    mean, slopes = linear_fit(np.zeros((2, 1)), np.array([1.0, 3.0]))
+    span = np.array([0.1, 0.1])
+    mean, slopes = linear_fit(np.array([[-0.3, 0.0], [-0.1, 0.0], [0.1, 0.0], [0.3, 0.0]]),
+                              np.array([1.0, 2.0, 3.0, 4.0]), span)
+    assert slopes[0] == pytest.approx(5.0) and slopes[1] == 0.0
+    assert mean == pytest.approx(2.5)
+    mean, slopes = linear_fit(np.zeros((2, 1)), np.array([1.0, 3.0]), span[:1])
     assert mean == 2.0 and not slopes.any()
+
+
+def test_points_on_one_side_of_the_face_give_no_slope_along_it():
+    uv = np.array([[u, v] for u in (-0.35, -0.3, -0.25) for v in (-0.6, 0.0, 0.6)])
+    p = 1e4 + 5e5 * uv[:, 0] + 100.0 * uv[:, 1]
+    mean, slopes = linear_fit(uv, p, np.array([0.125, 0.375]))
+    assert slopes[0] == 0.0  # an extrapolation from one edge across the face
+    assert slopes[1] == pytest.approx(100.0)
+    assert mean == pytest.approx(np.mean(p))
+
+
+def test_water_at_the_upstream_edge_of_a_top_face_gives_no_moment():
+    """The bore's front reaches the top of a base at its upstream edge only: a
+    steep pressure across that band is not spread over the face as a moment."""
+    centre = np.array([0.0, 0.0, 0.25])
+    xs = np.arange(-0.25 - 2 * L0, -0.25, L0) + 0.5 * L0
+    ys = np.arange(-0.75, 0.75, L0) + 0.5 * L0
+    pos = np.array([(x, y, z) for x in xs for y in ys for z in (0.5 - 0.5 * L0, 0.5 + 0.5 * L0)])
+    p = 2e4 - 4e5 * (pos[:, 0] + 0.25)  # 40 kPa more at the band's outer row
+    force, torque = face_uplift(centre, np.eye(3), SIZE, 5, pos, p, GRAVITY, RHO, L0, 3)
+    hydro = p + RHO * G * (pos[:, 2] - 0.5)
+    assert force[2] == pytest.approx(-hydro.mean() * SIZE[0] * SIZE[1], rel=1e-9)
+    assert np.allclose(torque, 0.0, atol=1e-6)
