@@ -9,7 +9,8 @@ least squares to the fluid particles within 1.5 l0 of the face plane and
 2 l0 of its outline, each brought hydrostatically to the plane. The mean gives
 the force −a A n̂; the slopes give the moment of a pressure that is higher at
 one edge (b ∫u² dA …). A slope is fitted only along an axis on which the
-water reaches both halves of the face: water at one edge only (the bore's
+water lies beyond a quarter of the face's length on both sides of its
+centre: water at one edge only (the bore's
 front reaching the top of a base) gives no slope there, since extrapolating
 from a band a few l0 wide across the whole face turned one impact's pressure
 noise into moments of 12 kN m on a 0.5 m block (docs/f4.md).
