@@ -6,7 +6,6 @@ import numpy as np
 
 import fluid
 import rigid
-from fluid import Kind
 
 from .scene import Scene, SceneError
 

@@ -24,12 +24,11 @@ import signal
 import sys
 import time as clock
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-import fluid
-
 from . import estimate
-from .output import FRAME_BYTES_PER_PARTICLE, RunWriter, read_identity, xdmf_path
+from .output import FRAME_BYTES_PER_PARTICLE, RunWriter, open_run, read_identity, xdmf_path
 from .scene import Scene, changed_keys, scene_hash
 from .simulation import Simulation
 
@@ -39,6 +38,10 @@ EXTENSIBLE = ("scene.end_time", "output.")
 
 class RunError(ValueError):
     """A run that cannot start or go on; the message names the file and what to do."""
+
+
+class RunStopped(RunError):
+    """A run stopped (Ctrl-C, SIGTERM) before its end; its checkpoint resumes it."""
 
 
 @dataclass
@@ -276,6 +279,32 @@ def run(scene: Scene | None, out: str | None = None, progress: bool = True,
             snapshot = None
             identity = {"run_id": uuid.uuid4().hex, "scene_hash": scene_hash(scene)}
         return _loop(scene, path, backend, progress, callback, snapshot, identity)
+
+
+def run_or_resume(path: str, make_scene: Callable[[], Scene],
+                  until: float = math.inf) -> RunSummary | None:
+    """Make the run file ``path`` cover ``until`` (s; by default its end): for
+    studies that gather many runs over several sittings.
+
+    Returns None where the file already does (finished, or holding the steps
+    up to ``until``), else the summary of this call's part: the run resumed
+    from its checkpoint when there is one, else run from ``make_scene()`` (to
+    its own end time, without progress output).
+
+    Raises:
+        RunStopped: the run was stopped before its end; calling again resumes it.
+        RunError: as :func:`run`; an unfinished file without a checkpoint is
+            refused, not overwritten.
+    """
+    if os.path.exists(path):
+        with contextlib.closing(open_run(path)) as done:
+            if done.reaches(until):
+                return None
+    resume = os.path.exists(checkpoint_path(path))
+    summary = run(None if resume else make_scene(), out=path, progress=False, resume=resume)
+    if summary.interrupted:
+        raise RunStopped(f"{path}: stopped at t = {summary.time:.3f} s; run it again to resume")
+    return summary
 
 
 def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSummary:

@@ -45,15 +45,13 @@ from fluid.validation import run_dam_break, run_still_water, run_submerged_box
 from .convergence import observed_order
 from .scene import override
 from .simulation import Simulation
-from .validation import bore_on_block
+from .validation import BLOCK_ONSET, bore_on_block
 
 #: relative errors the report's recommendation asks for
 TARGETS = (0.05, 0.01)
 #: the 2D block is compared at this time (s): the bore reaches it at ≈ 0.43 s,
 #: so it has been sliding for ≈ 2 s.
 BLOCK_TIME = 2.5
-#: m: the block has started to move once it has moved this far
-ONSET = 1e-3
 
 
 @dataclass(frozen=True)
@@ -127,7 +125,7 @@ def _block2d(spacing=0.05, substeps=1, dt=0.002, end_time=BLOCK_TIME, **settings
     while sim.time < end_time - 1e-9:
         sim.step()
         inside = max(inside, sim.particles_inside_blocks())
-        if math.isnan(onset) and abs(sim.frames.center[0][0] - start[0]) > ONSET:
+        if math.isnan(onset) and abs(sim.frames.center[0][0] - start[0]) > BLOCK_ONSET:
             onset = sim.time
     seconds = time.perf_counter() - clock
     moved = sim.frames.center[0] - start

@@ -20,6 +20,10 @@ from fluid import Kind, SimulationError
 from .scene import scene_from_dict
 from .simulation import Simulation
 
+#: m: :func:`bore_on_block`'s block has started to move once it is this far
+#: from its start (its onset time is the first step beyond it)
+BLOCK_ONSET = 1e-3
+
 
 def tank_with_block(depth, block_z, density=2300.0, motion="dynamic", uplift=True,
                     backend="pybullet", size=0.5, end_time=1.0, fixed_forces=False,

@@ -18,42 +18,32 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
 
 import numpy as np
 
 import cosim
 from cosim.convergence import observed_order
 from cosim.run import checkpoint_path
-from cosim.validation import bore_on_block
+from cosim.validation import BLOCK_ONSET, bore_on_block
 
 T_END = 2.5
-ONSET = 1e-3  # m
 
 
 def level(spacing: float, out_dir: str) -> dict:
     """One level: its run file read, or run (resumed from its checkpoint when a
     run was stopped); wall_s is this call's part of the run (None when read)."""
     path = os.path.join(out_dir, f"bore_block_2d_{spacing:g}.h5")
-    wall = particles = None
-    resumed = False
-    if not (os.path.exists(path) and cosim.open_run(path).complete):
-        resumed = os.path.exists(checkpoint_path(path))
-        # the finest level runs for hours: a checkpoint every 0.1 s loses little to a kill
-        scene = None if resumed else cosim.override(
-            bore_on_block(spacing, 0.002, T_END, motion="dynamic"),
-            ["output.every=0.5", "output.checkpoint_every=0.1"])
-        started = time.perf_counter()
-        summary = cosim.run(scene, out=path, progress=False, resume=resumed,
-                            overwrite=os.path.exists(path) and not resumed)
-        wall = time.perf_counter() - started
-        if summary.interrupted:
-            raise SystemExit(f"{path}: stopped at t = {summary.time:.3f} s; run again to resume")
-        particles = summary.particles
+    resumed = os.path.exists(checkpoint_path(path))
+    # the finest level runs for hours: a checkpoint every 0.1 s loses little to a kill
+    summary = cosim.run_or_resume(path, lambda: cosim.override(
+        bore_on_block(spacing, 0.002, T_END, motion="dynamic"),
+        ["output.every=0.5", "output.checkpoint_every=0.1"]))
+    wall, particles = (summary.wall_seconds, summary.particles) if summary else (None, None)
+    resumed = resumed and summary is not None
     run = cosim.open_run(path)
     body = run.body("b0")
     moved = np.abs(body.position[:, 0] - body.position[0, 0])
-    onset = np.flatnonzero(moved > ONSET)
+    onset = np.flatnonzero(moved > BLOCK_ONSET)
     result = {"spacing": spacing, "displacement": float(moved[-1]),
               "onset": float(body.time[onset[0]]) if onset.size else None,
               "peak_force": float(body.force[:, 0].max()),
@@ -91,4 +81,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except cosim.RunStopped as stopped:
+        raise SystemExit(str(stopped)) from None

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 
 import numpy as np
@@ -35,7 +34,6 @@ import numpy as np
 import cosim
 from cosim.findings import arrival_time, stack_outcome
 from cosim.loads import running_mean
-from cosim.run import checkpoint_path
 
 #: the quick preset's own film is one particle layer; finer spacings get the paper's
 FILM = 0.1
@@ -49,19 +47,16 @@ def run_file(case: str, spacing: float, out_dir: str, until: float | None = None
     """The run of ``case`` at ``spacing``: finished or reaching ``until`` (s),
     else run (or resumed)."""
     path = os.path.join(out_dir, f"{case}_l{spacing:g}.h5")
-    if os.path.exists(path) and cosim.open_run(path).reaches(until or math.inf):
-        return path
-    if os.path.exists(checkpoint_path(path)):
-        summary = cosim.run(None, out=path, progress=False, resume=True)
-    else:
+
+    def scene():
         changes = [f"numerics.spacing={spacing}", "output.checkpoint_every=0.1"]
         if spacing <= FILM:
             changes.append(f"water.0.max=[16.0, 5.0, {FILM}]")
         if case == "case1":
             changes.append("numerics.fixed_block_forces=true")
-        summary = cosim.run(cosim.case(case, "quick", changes), out=path, progress=False)
-    if summary.interrupted:
-        raise SystemExit(f"{path}: stopped at t = {summary.time:.3f} s; run again to resume")
+        return cosim.case(case, "quick", changes)
+
+    cosim.run_or_resume(path, scene, until)
     return path
 
 
@@ -206,4 +201,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except cosim.RunStopped as stopped:
+        raise SystemExit(str(stopped)) from None

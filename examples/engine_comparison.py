@@ -22,7 +22,6 @@ import numpy as np
 import cosim
 from cosim.cases import CASES
 from cosim.findings import stack_outcome
-from cosim.run import checkpoint_path
 
 #: a block has started to move once its centre is this far (m) from its start
 ONSET = 0.01
@@ -33,13 +32,8 @@ def run_file(case: str, preset: str, engine: str, out_dir: str,
     """The run file of a Case with an engine: finished or reaching ``until``
     (s), else run (or resumed)."""
     path = os.path.join(out_dir, f"{case}_{preset}_{engine}.h5")
-    if os.path.exists(path) and cosim.open_run(path).reaches(until or math.inf):
-        return path
-    if os.path.exists(checkpoint_path(path)):  # a run cut short goes on
-        cosim.run(None, out=path, progress=False, resume=True)
-    else:
-        scene = cosim.case(case, preset, [f'rigid.backend="{engine}"'])
-        cosim.run(scene, out=path, progress=False)
+    cosim.run_or_resume(path, lambda: cosim.case(case, preset, [f'rigid.backend="{engine}"']),
+                        until)
     return path
 
 
@@ -147,4 +141,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except cosim.RunStopped as stopped:
+        raise SystemExit(str(stopped)) from None

@@ -16,11 +16,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
 
 import cosim
 from cosim.findings import stack_outcome
-from cosim.run import checkpoint_path
 
 MU = (0.16, 0.25, 0.3, 0.4, 0.6)
 
@@ -29,17 +27,10 @@ def run_one(preset: str, mu: float, uplift: bool, out_dir: str) -> dict:
     """One Case 4 run (or its finished file) and its outcome."""
     label = f"case4_{preset}_mu{mu:g}_uplift-{'on' if uplift else 'off'}"
     path = os.path.join(out_dir, f"{label}.h5")
-    wall = None
-    if not (os.path.exists(path) and cosim.open_run(path).complete):
-        scene = cosim.case("case4", preset, [f"friction.0.static={mu}",
-                                             f"friction.0.dynamic={0.75 * mu}",
-                                             f"numerics.uplift={'true' if uplift else 'false'}"])
-        started = time.perf_counter()
-        if os.path.exists(checkpoint_path(path)):  # a run cut short goes on
-            cosim.run(None, out=path, progress=False, resume=True)
-        else:
-            cosim.run(scene, out=path, progress=False)
-        wall = time.perf_counter() - started
+    summary = cosim.run_or_resume(path, lambda: cosim.case("case4", preset, [
+        f"friction.0.static={mu}", f"friction.0.dynamic={0.75 * mu}",
+        f"numerics.uplift={'true' if uplift else 'false'}"]))
+    wall = summary.wall_seconds if summary else None
     run = cosim.open_run(path)
     result = {"label": label, "preset": preset, "mu_s": mu, "mu_d": 0.75 * mu,
               "uplift": uplift, "wall_s": wall, **stack_outcome(run)}
@@ -96,4 +87,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except cosim.RunStopped as stopped:
+        raise SystemExit(str(stopped)) from None

@@ -33,11 +33,9 @@ import numpy as np
 
 import cosim
 from cosim.simulation import Simulation
-from cosim.validation import bore_on_block
+from cosim.validation import BLOCK_ONSET, bore_on_block
 
 T_END = 2.5
-#: m: the block has started to move once it is this far from its start
-ONSET = 1e-3
 
 
 def measure(spacing: float, shift: float, threads: int) -> dict:
@@ -53,7 +51,7 @@ def measure(spacing: float, shift: float, threads: int) -> dict:
     started = time.perf_counter()
     while sim.time < T_END - 1e-9:
         sim.step()
-        if onset is None and sim.frames.center[0][0] - start > ONSET:
+        if onset is None and sim.frames.center[0][0] - start > BLOCK_ONSET:
             onset = sim.time
     return {"spacing": spacing, "threads": threads, "shift": shift,
             "displacement": float(sim.frames.center[0][0] - start), "onset": onset,

@@ -15,11 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import time
 
 import cosim
 from cosim.loads import compare, experiment, yeh_petroff
-from cosim.run import checkpoint_path
 
 #: s of simulated time between checkpoints: a stopped level loses at most this
 CHECKPOINT_EVERY = 0.1
@@ -30,18 +28,9 @@ def level(spacing: float, out_dir: str, until: float) -> tuple[dict, tuple]:
     ``spacing``: read where its file reaches ``until`` (s), else run or resumed
     (``wall_s`` is then the wall time of this call's part)."""
     path = os.path.join(out_dir, f"yeh_petroff_{spacing:g}.h5")
-    wall = particles = None
-    if not (os.path.exists(path) and cosim.open_run(path).reaches(until)):
-        started = time.perf_counter()
-        if os.path.exists(checkpoint_path(path)):
-            summary = cosim.run(None, out=path, progress=False, resume=True)
-        else:
-            scene = cosim.override(yeh_petroff(spacing),
-                                   [f"output.checkpoint_every={CHECKPOINT_EVERY}"])
-            summary = cosim.run(scene, out=path, progress=False)
-        if summary.interrupted:
-            raise SystemExit(f"{path}: stopped at t = {summary.time:.3f} s; run again to resume")
-        wall, particles = time.perf_counter() - started, summary.particles
+    summary = cosim.run_or_resume(path, lambda: cosim.override(
+        yeh_petroff(spacing), [f"output.checkpoint_every={CHECKPOINT_EVERY}"]), until)
+    wall, particles = (summary.wall_seconds, summary.particles) if summary else (None, None)
     run = cosim.open_run(path)
     body = run.body("column")
     t, fx = body.time, body.force[:, 0]
@@ -91,4 +80,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except cosim.RunStopped as stopped:
+        raise SystemExit(str(stopped)) from None

@@ -1,5 +1,6 @@
 """Running from Python and from the command line; output read back; Ctrl-C."""
 
+import os
 import signal
 import subprocess
 import sys
@@ -150,6 +151,49 @@ def test_resume_errors_leave_files_alone(tmp_path):
     with pytest.raises(ValueError, match="no run file"):
         cosim.run(None, out=str(tmp_path / "none.h5"), resume=True)
     assert out.read_bytes() == before
+
+
+def test_run_or_resume_runs_resumes_and_reads(tmp_path, monkeypatch):
+    run_module = sys.modules["cosim.run"]
+    out = str(tmp_path / "study.h5")
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.06),
+                           ["output.checkpoint_every=0.01"])
+    steps = []
+
+    def stop_at_step_10(sim, report):  # Ctrl-C, as a user would press it
+        steps.append(sim.time)
+        if len(steps) == 10:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    full_run = run_module.run
+    monkeypatch.setattr(run_module, "run",
+                        lambda *a, **k: full_run(*a, callback=stop_at_step_10, **k))
+    with pytest.raises(cosim.RunStopped, match="study.h5: stopped at t = 0.020 s"):
+        cosim.run_or_resume(out, lambda: scene)
+    monkeypatch.undo()
+    stopped = cosim.open_run(out)
+    assert not stopped.complete and stopped.reaches(0.02) and not stopped.reaches(0.03)
+    stopped.close()
+    assert cosim.run_or_resume(out, lambda: scene, until=0.02) is None  # it holds 0.02 s
+    made = []
+    summary = cosim.run_or_resume(out, lambda: made.append(1) or scene)
+    assert summary.time == pytest.approx(0.06) and not made  # resumed, not run anew
+    assert cosim.open_run(out).complete
+    assert cosim.run_or_resume(out, lambda: made.append(1) or scene) is None and not made
+    monkeypatch.setattr(run_module, "run",
+                        lambda *a, **k: full_run(*a, callback=stop_at_step_10, **k))
+    steps.clear()
+    other = str(tmp_path / "other.h5")
+    with pytest.raises(cosim.RunStopped):
+        cosim.run_or_resume(other, lambda: scene)
+    monkeypatch.undo()
+    os.remove(other + ".ckpt")  # lost: the unfinished file cannot go on
+    with open(other, "rb") as fh:
+        before = fh.read()
+    with pytest.raises(cosim.RunError, match="other.h5 exists"):
+        cosim.run_or_resume(other, lambda: scene)
+    with open(other, "rb") as fh:
+        assert fh.read() == before  # refused, not overwritten
 
 
 def test_every_field_round_trips(tmp_path):
