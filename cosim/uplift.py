@@ -4,16 +4,23 @@ A face in contact with the floor, a wall or another block has no fluid in
 front of it, yet on a wet bed the water reaches under its edges. Coastal
 engineers take such a face to carry the surrounding water pressure (a block on
 a wet bed feels buoyancy: its submerged weight presses on the floor). Here the
-pressure is spread linearly across the face, p(u, v) = a + b u + c v, fitted by
-least squares to the fluid particles within 1.5 l0 of the face plane and
-2 l0 of its outline, each brought hydrostatically to the plane. The mean gives
-the force −a A n̂; the slopes give the moment of a pressure that is higher at
-one edge (b ∫u² dA …). A slope is fitted only along an axis on which the
-water lies beyond a quarter of the face's length on both sides of its
-centre: water at one edge only (the bore's
-front reaching the top of a base) gives no slope there, since extrapolating
-from a band a few l0 wide across the whole face turned one impact's pressure
-noise into moments of 12 kN m on a 0.5 m block (docs/f4.md).
+pressure is known on the face's outline and spread linearly across it:
+
+- the outline is sampled every l0 (in 2D its two ends); a sample is wet where
+  fluid particles lie within 2 l0 of it (and 1.5 l0 of the face plane), and
+  takes their mean pressure, each brought hydrostatically to the plane; a dry
+  sample is at atmospheric pressure (0), since air, not water, reaches the
+  face there; suction is not passed on (a sample's pressure is at least 0);
+- p(u, v) = a + b u + c v is fitted to the samples by least squares; the mean
+  gives the force −a A n̂, the slopes the moment of a pressure higher at one
+  edge (b ∫u² dA …).
+
+Fitted to the outline, the plane interpolates between edges and never
+extrapolates: water at one edge only (the bore's front reaching the top of a
+base) gives a pressure falling from that edge to the dry one, not the
+band's pressure over the whole face nor a slope extrapolated from the band
+(which once turned one impact's pressure noise into moments of 12 kN m on a
+0.5 m block, docs/f4.md).
 """
 
 from __future__ import annotations
@@ -22,11 +29,8 @@ import numpy as np
 
 #: how far from the face plane (in l0) a fluid particle counts
 PLANE_REACH = 1.5
-#: how far beyond the face's outline (in l0) a fluid particle counts
+#: how far from an outline sample (in l0, in the face plane) a fluid particle counts
 OUTLINE_REACH = 2.0
-#: a slope is fitted along an axis only where the water lies beyond this
-#: fraction of the face's length on both sides of its centre
-SPAN = 0.25
 
 
 def face_uplift(centre: np.ndarray, rotation: np.ndarray, size: np.ndarray, face: int,
@@ -60,8 +64,10 @@ def face_uplift(centre: np.ndarray, rotation: np.ndarray, size: np.ndarray, face
     if not near.any():
         return np.zeros(3), np.zeros(3)
     p = fluid_pressure[near] + density * (face_centre - fluid_position[near]) @ gravity
-    mean, slopes = linear_fit(local[near][:, tangents], p, SPAN * size[tangents])
-    force = -max(mean, 0.0) * area * (rotation @ normal)
+    samples = outline_samples(0.5 * size[tangents], spacing)
+    mean, slopes = linear_fit(samples, outline_pressure(samples, local[near][:, tangents], p,
+                                                         OUTLINE_REACH * spacing))
+    force = -mean * area * (rotation @ normal)
     torque = np.cross(face_centre - centre, force)
     for a, slope in zip(tangents, slopes):
         other = [b for b in range(3) if b not in (a, axis)][0]
@@ -79,20 +85,35 @@ def face_geometry(size: np.ndarray, face: int):
     return 0.5 * size[axis] * normal, normal, float(size[others[0]] * size[others[1]])
 
 
-def linear_fit(uv: np.ndarray, p: np.ndarray, span: np.ndarray) -> tuple[float, np.ndarray]:
-    """Least-squares p ≈ a + Σ slope_i uv_i over points ``uv`` (M, m) about
-    the face centre; slope i is 0 unless the points reach beyond ±``span[i]``
-    (m, (m,)) on both sides of the centre, and all are 0 where the points
-    left do not determine a plane (fewer than four, or collinear)."""
-    slopes = np.zeros(uv.shape[1])
-    if p.size < 4:
-        return float(np.mean(p)), slopes
-    spanned = np.flatnonzero((uv.min(axis=0) < -span) & (uv.max(axis=0) > span))
-    if not spanned.size:
-        return float(np.mean(p)), slopes
-    design = np.column_stack([np.ones(p.size), uv[:, spanned]])
-    coef, _, rank, _ = np.linalg.lstsq(design, p, rcond=None)
-    if rank < spanned.size + 1:
-        return float(np.mean(p)), slopes
-    slopes[spanned] = coef[1:]
-    return float(coef[0]), slopes
+def outline_samples(half: np.ndarray, spacing: float) -> np.ndarray:
+    """Points (K, m) on the outline of a face of half-lengths ``half`` (m, (m,)),
+    about its centre: its two ends for m = 1; for m = 2 its perimeter, corners
+    included, every ``spacing`` (m) or closer."""
+    if half.size == 1:
+        return np.array([[-half[0]], [half[0]]])
+    hu, hv = half
+    u = np.linspace(-hu, hu, int(np.ceil(2 * hu / spacing)) + 1)
+    v = np.linspace(-hv, hv, int(np.ceil(2 * hv / spacing)) + 1)[1:-1]
+    return np.concatenate([np.column_stack([u, np.full_like(u, -hv)]),
+                           np.column_stack([u, np.full_like(u, hv)]),
+                           np.column_stack([np.full_like(v, -hu), v]),
+                           np.column_stack([np.full_like(v, hu), v])])
+
+
+def outline_pressure(samples: np.ndarray, uv: np.ndarray, p: np.ndarray,
+                     reach: float) -> np.ndarray:
+    """Pa (K,): at each outline sample (K, m), the mean of the pressures ``p``
+    (M,) of the points ``uv`` (M, m) within ``reach`` (m) of it, at least 0;
+    0 (atmospheric) where no point is that near."""
+    close = np.linalg.norm(samples[:, None, :] - uv[None, :, :], axis=2) < reach
+    count = close.sum(axis=1)
+    total = close.astype(float) @ p
+    return np.maximum(np.divide(total, count, out=np.zeros(len(samples)), where=count > 0), 0.0)
+
+
+def linear_fit(uv: np.ndarray, p: np.ndarray) -> tuple[float, np.ndarray]:
+    """Least-squares p ≈ a + Σ slope_i uv_i over points ``uv`` (K, m) about
+    the face centre: (a, slopes (m,)); the points are a face's outline, which
+    always determines the plane."""
+    coef, *_ = np.linalg.lstsq(np.column_stack([np.ones(len(p)), uv]), p, rcond=None)
+    return float(coef[0]), coef[1:]

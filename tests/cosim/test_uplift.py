@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from cosim.uplift import face_uplift, linear_fit
+from cosim.uplift import face_uplift, outline_pressure, outline_samples
 
 RHO, G, L0 = 1000.0, 9.81, 0.05
 GRAVITY = np.array([0.0, 0.0, -G])
@@ -64,34 +64,63 @@ def test_in_2d_the_face_spans_x_only():
     assert force[2] == pytest.approx(RHO * G * 0.8 * 0.5, rel=1e-9)  # N per metre
 
 
-def test_the_fit_falls_back_to_the_mean_where_points_do_not_span_an_axis():
-    span = np.array([0.1, 0.1])
-    mean, slopes = linear_fit(np.array([[-0.3, 0.0], [-0.1, 0.0], [0.1, 0.0], [0.3, 0.0]]),
-                              np.array([1.0, 2.0, 3.0, 4.0]), span)
-    assert slopes[0] == pytest.approx(5.0) and slopes[1] == 0.0
-    assert mean == pytest.approx(2.5)
-    mean, slopes = linear_fit(np.zeros((2, 1)), np.array([1.0, 3.0]), span[:1])
-    assert mean == 2.0 and not slopes.any()
+def test_the_outline_is_sampled_every_spacing_corners_included():
+    assert np.array_equal(outline_samples(np.array([0.25]), L0), [[-0.25], [0.25]])
+    samples = outline_samples(np.array([0.25, 0.75]), L0)
+    assert len(samples) == 2 * 11 + 2 * 29 == len(np.unique(samples, axis=0))
+    on_edge = np.isclose(np.abs(samples[:, 0]), 0.25) | np.isclose(np.abs(samples[:, 1]), 0.75)
+    assert on_edge.all() and {(-0.25, -0.75), (0.25, 0.75)} <= set(map(tuple, samples))
+    gaps = np.diff(np.sort(samples[np.isclose(samples[:, 1], -0.75), 0]))
+    assert gaps.max() <= L0 + 1e-12
 
 
-def test_points_on_one_side_of_the_face_give_no_slope_along_it():
-    uv = np.array([[u, v] for u in (-0.35, -0.3, -0.25) for v in (-0.6, 0.0, 0.6)])
-    p = 1e4 + 5e5 * uv[:, 0] + 100.0 * uv[:, 1]
-    mean, slopes = linear_fit(uv, p, np.array([0.125, 0.375]))
-    assert slopes[0] == 0.0  # an extrapolation from one edge across the face
-    assert slopes[1] == pytest.approx(100.0)
-    assert mean == pytest.approx(np.mean(p))
+def test_a_dry_outline_sample_is_atmospheric_and_suction_is_not_passed_on():
+    samples = np.array([[-0.25], [0.0], [0.25]])
+    uv = np.array([[-0.3], [-0.27], [0.27]])
+    p = outline_pressure(samples, uv, np.array([3e4, 1e4, -5e3]), 2 * L0)
+    assert np.allclose(p, [2e4, 0.0, 0.0])
 
 
-def test_water_at_the_upstream_edge_of_a_top_face_gives_no_moment():
-    """The bore's front reaches the top of a base at its upstream edge only: a
-    steep pressure across that band is not spread over the face as a moment."""
-    centre = np.array([0.0, 0.0, 0.25])
+def _band_at_the_upstream_edge(pressure, dimension):
+    """Water two l0 wide along the −x edge of a top face at z = 0.5 (both sides
+    of its plane), at ``pressure`` (Pa) on the plane."""
     xs = np.arange(-0.25 - 2 * L0, -0.25, L0) + 0.5 * L0
-    ys = np.arange(-0.75, 0.75, L0) + 0.5 * L0
+    ys = np.arange(-0.75, 0.75, L0) + 0.5 * L0 if dimension == 3 else np.zeros(1)
     pos = np.array([(x, y, z) for x in xs for y in ys for z in (0.5 - 0.5 * L0, 0.5 + 0.5 * L0)])
-    p = 2e4 - 4e5 * (pos[:, 0] + 0.25)  # 40 kPa more at the band's outer row
-    force, torque = face_uplift(centre, np.eye(3), SIZE, 5, pos, p, GRAVITY, RHO, L0, 3)
-    hydro = p + RHO * G * (pos[:, 2] - 0.5)
-    assert force[2] == pytest.approx(-hydro.mean() * SIZE[0] * SIZE[1], rel=1e-9)
-    assert np.allclose(torque, 0.0, atol=1e-6)
+    return pos, pressure - RHO * G * (pos[:, 2] - 0.5)
+
+
+def _seepage(pressure, a, b, cells=200):
+    """The pressure in a thin uniform gap over [−a/2, a/2] × [−b/2, b/2] (m)
+    at ``pressure`` (Pa) along its −x edge and 0 along the others: harmonic
+    (Reynolds' lubrication equation), by its Fourier series. Returns the mean
+    (Pa) and the moment ∫ x p dA (N m) about the centre."""
+    n = np.arange(1, 400, 2)[:, None, None]
+    x = (np.arange(cells) + 0.5) / cells * a
+    y = (np.arange(3 * cells) + 0.5) / (3 * cells) * b
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    p = (4 * pressure / (n * np.pi) * np.sin(n * np.pi * Y / b)
+         * np.sinh(n * np.pi * (a - X) / b) / np.sinh(n * np.pi * a / b)).sum(axis=0)
+    return p.mean(), ((X - a / 2) * p).mean() * a * b
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_water_at_one_edge_gives_a_pressure_falling_to_the_dry_edges(dimension):
+    """The bore's front reaches the top of a base along its upstream edge only:
+    the face carries a pressure falling from that edge to the dry ones'
+    atmospheric, as water seeping into a thin gap would (in 2D linearly), not
+    the band's pressure over the whole face."""
+    size = SIZE if dimension == 3 else np.array([0.5, 1.0, 0.5])
+    pressure, centre = 3e4, np.array([0.0, 0.0, 0.25])
+    pos, p = _band_at_the_upstream_edge(pressure, dimension)
+    force, torque = face_uplift(centre, np.eye(3), size, 5, pos, p, GRAVITY, RHO, L0, dimension)
+    moment = torque[1] - np.cross(centre, force)[1]  # about the face's centre
+    area = size[0] * size[1]
+    if dimension == 2:
+        assert force[2] == pytest.approx(-0.5 * pressure * area, rel=1e-9)
+        assert moment == pytest.approx(-pressure / size[0] * size[0] ** 3 / 12.0, rel=1e-9)
+    else:
+        mean, first = _seepage(pressure, size[0], size[1])
+        assert force[2] == pytest.approx(-mean * area, rel=0.02)  # measured +0.7 %
+        assert moment == pytest.approx(first, rel=0.10)  # measured +5.8 %
+    assert abs(torque[0]) < 1e-6 and abs(torque[2]) < 1e-6
