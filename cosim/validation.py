@@ -44,15 +44,17 @@ def tank_with_block(depth, block_z, density=2300.0, motion="dynamic", uplift=Tru
 
 
 def bore_on_block(spacing=0.05, dt=0.002, end_time=2.0, motion="fixed", density=2300.0,
-                  substeps=1):
+                  substeps=1, length=16.0):
     """The paper's bore in 2D: 1 m deep at 2.5 m/s, fed at x = 0 over a 0.1 m
     layer, hitting a 0.5 m block standing on the floor at x = 4.25–4.75 m of a
-    7 m channel whose far end is open."""
+    channel ``length`` m long closed by an end wall. The bore is reflected
+    there: at 16 m the reflection reaches a free block after 3 s (l0 = 0.1 m),
+    at 7 m it stops the block by 2 s (docs/f4.md)."""
     return scene_from_dict({
         "scene": {"name": "bore", "dimension": 2, "end_time": end_time},
         "numerics": {"spacing": spacing, "dt": dt, "fixed_block_forces": True},
-        "channel": {"length": 7.0, "width": 1.0, "height": 2.5},
-        "water": [{"min": [0, 0, 0], "max": [7.0, 1.0, 0.1]},
+        "channel": {"length": length, "width": 1.0, "height": 2.5},
+        "water": [{"min": [0, 0, 0], "max": [length, 1.0, 0.1]},
                   {"min": [0, 0, 0], "max": [2.0, 1.0, 1.0], "velocity": [2.5, 0, 0]}],
         "inflow": {"x": 0.0, "depth": 1.0, "velocity": 2.5},
         "block": [{"name": "b0", "size": [0.5, 1.0, 0.5], "center": [4.5, 0.0, 0.25],

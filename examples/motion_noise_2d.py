@@ -11,10 +11,13 @@ fractions of the mean: the floor below which a change between spacings says
 nothing about convergence.
 
 An ensemble at a fine spacing takes longer than one sitting (six runs of
-20–40 minutes at l0 = 0.0125 m on 2 cores): with --record FILE every run is
-added to FILE (JSON) when it ends, a run already in FILE is read, not run
-again, and the statistics are over FILE's runs of each spacing; the runs
-measured for docs/f4.md are in docs/motion_noise_2d.json.
+half an hour or more at l0 = 0.0125 m on 2 cores): with --record FILE every
+run is added to FILE (JSON) when it ends, a run already in FILE is read, not
+run again, and the statistics are over FILE's runs of each spacing. A run the
+solver stops is recorded as failed, with its error, and counted. The runs
+measured for docs/f4.md are in docs/motion_noise_2d.json (the scene's 16 m
+channel); docs/motion_noise_2d_7m.json keeps those of the earlier 7 m
+channel, whose end wall's reflection stopped the block.
 
     python examples/motion_noise_2d.py [--spacings 0.1 0.05] [--shifts 0 1e-6 2e-6]
         [--threads 1 2] [--record docs/motion_noise_2d.json]
@@ -32,6 +35,7 @@ import numba
 import numpy as np
 
 import cosim
+import fluid
 from cosim.simulation import Simulation
 from cosim.validation import BLOCK_ONSET, bore_on_block
 
@@ -41,7 +45,8 @@ T_END = 2.5
 def measure(spacing: float, shift: float, threads: int) -> dict:
     """One run on ``threads`` Numba threads with the block's start moved by
     ``shift`` (m) downstream: its streamwise displacement (m) at T_END, its
-    onset (s) and the wall time (s)."""
+    onset (s) and the wall time (s); a run the solver stops (a leak, a NaN)
+    has no displacement and says why in ``failed``."""
     numba.set_num_threads(threads)
     base = bore_on_block(spacing, 0.002, T_END, motion="dynamic")
     x, y, z = base.block[0].center
@@ -49,13 +54,17 @@ def measure(spacing: float, shift: float, threads: int) -> dict:
     start = sim.frames.center[0][0]
     onset = None
     started = time.perf_counter()
-    while sim.time < T_END - 1e-9:
-        sim.step()
-        if onset is None and sim.frames.center[0][0] - start > BLOCK_ONSET:
-            onset = sim.time
+    failed = None
+    try:
+        while sim.time < T_END - 1e-9:
+            sim.step()
+            if onset is None and sim.frames.center[0][0] - start > BLOCK_ONSET:
+                onset = sim.time
+    except fluid.SimulationError as err:  # recorded: how often a spacing fails is a result
+        failed = str(err)
     return {"spacing": spacing, "threads": threads, "shift": shift,
-            "displacement": float(sim.frames.center[0][0] - start), "onset": onset,
-            "wall_s": round(time.perf_counter() - started, 1),
+            "displacement": None if failed else float(sim.frames.center[0][0] - start),
+            "onset": onset, "failed": failed, "wall_s": round(time.perf_counter() - started, 1),
             "date": datetime.date.today().isoformat(), "version": cosim.__version__}
 
 
@@ -87,15 +96,20 @@ def onset_text(onset: float | None) -> str:
 
 def summarise(spacing: float, runs: list[dict]) -> str:
     """The ensemble of ``runs`` at ``spacing``: mean, spread and σ of the
-    displacement, the onsets' range."""
-    values = [r["displacement"] for r in runs]
-    onsets = [r["onset"] for r in runs if r["onset"] is not None]
+    displacement, the onsets' range, how many runs failed."""
+    done = [r for r in runs if not r.get("failed")]
+    failed = len(runs) - len(done)
+    lost = f"; {failed} of {len(runs)} runs failed" if failed else ""
+    if not done:
+        return f"l0 {spacing:g} m: no finished run{lost}"
+    values = [r["displacement"] for r in done]
+    onsets = [r["onset"] for r in done if r["onset"] is not None]
     mean, spread = np.mean(values), max(values) - min(values)
     sigma = 100 * np.std(values, ddof=1) / mean if len(values) > 1 else float("nan")
     started = f"onset {min(onsets):.3f}–{max(onsets):.3f} s" if onsets else "no onset recorded"
     return (f"l0 {spacing:g} m: mean {mean:.4f} m, spread {spread:.4f} m "
             f"({100 * spread / mean:.2f} %), standard deviation {sigma:.2f} % over "
-            f"{len(values)} runs; {started}")
+            f"{len(values)} runs; {started}{lost}")
 
 
 def main() -> None:
@@ -118,9 +132,10 @@ def main() -> None:
                     record.append(run)
                     if args.record:
                         write_record(args.record, record)
+                outcome = (f"FAILED: {run['failed']}" if run.get("failed") else
+                           f"{run['displacement']:.4f} m, {onset_text(run['onset'])}")
                 print(f"l0 {spacing:g} m, {threads} thread(s), block shifted {shift * 1e6:g} µm: "
-                      f"{run['displacement']:.4f} m, {onset_text(run['onset'])}"
-                      f"{' (recorded)' if known else ''}", flush=True)
+                      f"{outcome}{' (recorded)' if known else ''}", flush=True)
         ensemble = [r for r in record if abs(r["spacing"] - spacing) < 1e-12]
         print(summarise(spacing, ensemble), flush=True)
 

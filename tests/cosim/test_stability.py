@@ -46,7 +46,7 @@ def run_checked(sim, end_time, every_step=None):
     pytest.param(0.05, 0.002, marks=pytest.mark.slow),
 ])
 def test_bore_into_a_fixed_block(spacing, dt, record_property):
-    sim = Simulation(bore_on_block(spacing, dt, end_time=2.5))
+    sim = Simulation(bore_on_block(spacing, dt, end_time=2.5, length=7.0))  # its end wall too
     worst = run_checked(sim, 2.5)
     late = worst["force_x"][int(0.3 * worst["force_x"].size):]
     for name, value in (("fastest fluid m/s", worst["speed"]),
@@ -73,7 +73,7 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
     """dt = 0.02 s at l0 = 0.1 m is Courant ≈ 1.3 at the front: every step is
     split, and the flow matches a run with five times smaller steps."""
     def run(dt):
-        sim = Simulation(bore_on_block(0.1, dt, end_time=1.0))
+        sim = Simulation(bore_on_block(0.1, dt, end_time=1.0, length=7.0))
         substeps = []
         worst = run_checked(sim, 1.0, lambda s, r: substeps.append(r.substeps))
         s = sim.state
