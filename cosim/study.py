@@ -360,12 +360,16 @@ def machine_line(threads: int | None, workers: int) -> str:
             f"{threads or 'all'} Numba thread(s) per run")
 
 
-def write_report(rows: list[Row], path: str, header: str = "", notes: str = "") -> list[str]:
+def write_report(rows: list[Row], path: str, header: str | dict[str, str] = "",
+                 notes: str = "") -> list[str]:
     """Write the Markdown tables at ``path``, the plot (``.png``) and the rows
-    (``.json``) beside it; ``notes`` (Markdown) go at the end, under "Reading
+    (``.json``) beside it; ``header`` says where the rows were measured (one
+    line, or per problem); ``notes`` (Markdown) go at the end, under "Reading
     the results". Returns the paths written."""
     stem = os.path.splitext(path)[0]
     problems = list(dict.fromkeys(r.job.problem for r in rows))
+    headers = header if isinstance(header, dict) else {p: header for p in problems}
+    header = header_text(headers)
     lines = ["# What accuracy costs in time", "",
              "Written by `cosim study` (`cosim/study.py`); one axis at a time is changed "
              "from each problem's base. Cost is wall seconds per simulated second; error "
@@ -387,15 +391,15 @@ def write_report(rows: list[Row], path: str, header: str = "", notes: str = "") 
     with open(path, "w", encoding="utf-8") as fh:
         fh.write("\n".join(lines) + "\n")
     with open(stem + ".json", "w", encoding="utf-8") as fh:
-        json.dump({"header": header,
+        json.dump({"header": header, "headers": headers,
                    "rows": [{**asdict(r), "job": asdict(r.job)} for r in rows]},
                   fh, indent=1, default=str)
     return [path, plot_error_cost(rows, stem + ".png"), stem + ".json"]
 
 
-def load_rows(path: str) -> tuple[str, list[Row]]:
-    """(header, rows) of a study's JSON (written by :func:`write_report`);
-    ValueError naming the file when it is not one."""
+def load_rows(path: str) -> tuple[dict[str, str], list[Row]]:
+    """(header per problem, rows) of a study's JSON (written by
+    :func:`write_report`); ValueError naming the file when it is not one."""
     try:
         with open(path, encoding="utf-8") as fh:
             data = json.load(fh)
@@ -405,7 +409,8 @@ def load_rows(path: str) -> tuple[str, list[Row]]:
             job = Job(job["problem"], tuple(map(tuple, job["params"])),
                       tuple(map(tuple, job["changed"])), tuple(map(tuple, job["axes"])))
             rows.append(Row(job=job, **item))
-        return data["header"], rows
+        headers = data.get("headers") or {r.job.problem: data["header"] for r in rows}
+        return headers, rows
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not a study's rows (not text)") from None
     except json.JSONDecodeError as err:
@@ -415,25 +420,29 @@ def load_rows(path: str) -> tuple[str, list[Row]]:
                          f"fields: {err})") from None
 
 
-def merge_rows(studies: list[tuple[str, list[Row]]]) -> tuple[str, list[Row]]:
-    """One report's (header, rows) from several studies' (header, rows), in order:
-    a problem's rows come from the last study that ran it, so a problem re-run
-    alone replaces its rows in an earlier sweep. The header says which
-    measurement each problem's rows come from when the studies' headers differ."""
+def merge_rows(studies: list[tuple[dict[str, str], list[Row]]]
+               ) -> tuple[dict[str, str], list[Row]]:
+    """One report's (header per problem, rows) from several studies', in order:
+    a problem's rows, and the header saying where they were measured, come
+    from the last study that ran it, so a problem re-run alone replaces its
+    rows in an earlier sweep."""
     source: dict[str, int] = {}
     for index, (_, rows) in enumerate(studies):
         for row in rows:
             source[row.job.problem] = index
     rows = [row for index, (_, rows) in enumerate(studies) for row in rows
             if source[row.job.problem] == index]
-    headers = list(dict.fromkeys(studies[i][0] for i in sorted(set(source.values()))))
-    if len(headers) <= 1:
-        return (headers[0] if headers else ""), rows
-    parts = []
-    for index in sorted(set(source.values())):
-        problems = ", ".join(p for p, i in source.items() if i == index)
-        parts.append(f"{problems}: {studies[index][0]}")
-    return " ".join(parts), rows
+    return {p: studies[i][0].get(p, "") for p, i in source.items()}, rows
+
+
+def header_text(headers: dict[str, str]) -> str:
+    """One line from a header per problem: the header alone where every
+    problem shares it, else each header after the problems it belongs to."""
+    distinct = list(dict.fromkeys(headers.values()))
+    if len(distinct) <= 1:
+        return distinct[0] if distinct else ""
+    return " ".join(", ".join(p for p, h in headers.items() if h == text) + f": {text}"
+                    for text in distinct)
 
 
 #: the files a study writes in its folder

@@ -64,8 +64,8 @@ def test_report_has_tables_recommendation_failures_plot_and_rows(tiny_rows, tmp_
     assert pixels.std() > 0.05
     rows = json.load(open(rows_json))["rows"]
     assert [r["status"] for r in rows].count("failed") == 1
-    header, again = study.load_rows(rows_json)
-    assert header == "header"
+    headers, again = study.load_rows(rows_json)
+    assert headers == {"still_water": "header"}
     assert [(r.job, r.status) for r in again] == [(r.job, r.status) for r in tiny_rows]
     assert np.allclose([r.error for r in again], [r.error for r in tiny_rows], equal_nan=True)
 
@@ -121,12 +121,21 @@ def test_a_problem_rerun_alone_replaces_its_rows_in_the_report(tiny_rows, tmp_pa
     again = [study.Row(r.job, r.status, error=0.5, cost=r.cost) for r in tiny_rows[:1]]
     block = [study.Row(study.Job("block2d", (("spacing", 0.05),)), "ok", error=0.03, cost=9.0)]
     _, _, rerun = study.write_report(again + block, str(tmp_path / "rerun.md"), "Measured here.")
-    header, rows = study.merge_rows([study.load_rows(sweep), study.load_rows(rerun)])
+    headers, rows = study.merge_rows([study.load_rows(sweep), study.load_rows(rerun)])
     assert [(r.job.problem, r.error) for r in rows] == [("still_water", 0.5), ("block2d", 0.03)]
-    assert header == "Measured here."  # every problem from the re-run
-    header, rows = study.merge_rows([("Measured here.", block), study.load_rows(sweep)])
+    assert study.header_text(headers) == "Measured here."  # every problem from the re-run
+    headers, rows = study.merge_rows([({"block2d": "Measured here."}, block),
+                                      study.load_rows(sweep)])
     assert [r.job.problem for r in rows] == ["block2d"] + ["still_water"] * len(tiny_rows)
-    assert header == "block2d: Measured here. still_water: Measured there."
+    assert study.header_text(headers) == "block2d: Measured here. still_water: Measured there."
+    # a merged report merged again keeps one header per problem, not the old line nested
+    _, _, block_here = study.write_report(block, str(tmp_path / "block.md"), "Measured here.")
+    mixed = tmp_path / "mixed"
+    assert main(["study", "--from-rows", sweep, block_here, "--out", str(mixed)]) == 0
+    _, _, later = study.write_report(block, str(tmp_path / "later.md"), "Measured later.")
+    headers, _ = study.merge_rows([study.load_rows(str(mixed / "accuracy_cost.json")),
+                                   study.load_rows(later)])
+    assert study.header_text(headers) == "still_water: Measured there. block2d: Measured later."
     out = tmp_path / "merged"
     assert main(["study", "--from-rows", sweep, rerun, "--out", str(out)]) == 0
     text = (out / "accuracy_cost.md").read_text(encoding="utf-8")
