@@ -282,8 +282,8 @@ def run(scene: Scene | None, out: str | None = None, progress: bool = True,
 
 
 def run_or_resume(path: str, make_scene: Callable[[], Scene],
-                  until: float = math.inf) -> RunSummary | None:
-    """Make the run file ``path`` cover ``until`` (s; by default its end): for
+                  until: float | None = None) -> RunSummary | None:
+    """Make the run file ``path`` cover ``until`` (s; None: its end): for
     studies that gather many runs over several sittings.
 
     Returns None where the file already does (finished, or holding the steps
@@ -298,7 +298,7 @@ def run_or_resume(path: str, make_scene: Callable[[], Scene],
     """
     if os.path.exists(path):
         with contextlib.closing(open_run(path)) as done:
-            if done.reaches(until):
+            if done.reaches(math.inf if until is None else until):
                 return None
     resume = os.path.exists(checkpoint_path(path))
     summary = run(None if resume else make_scene(), out=path, progress=False, resume=resume)
