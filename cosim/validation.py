@@ -3,6 +3,8 @@ benchmark (2D unless named 3D; l0 = 0.05 m unless given).
 
 - :func:`tank_with_block`: a block in still water (Archimedes, floating, resting);
 - :func:`bore_on_block`: the paper's 1 m bore at 2.5 m/s hitting a block, in 2D;
+- :func:`run_free_bore`: that bore without the block, against the exact
+  shallow-water solution (fluid.validation.shallow_water_bore);
 - :func:`column_on_block`: a closed tank where a column collapses onto a free block;
 - :func:`gaps_3d`: two blocks 0.1 m from each other and from the side walls;
 - :func:`drop_light_box`: a light box dropped into water, run and measured;
@@ -11,11 +13,13 @@ benchmark (2D unless named 3D; l0 = 0.05 m unless given).
 
 from __future__ import annotations
 
+import time
 from dataclasses import replace
 
 import numpy as np
 
 from fluid import Kind, SimulationError
+from fluid.validation import shallow_water_bore
 
 from .scene import scene_from_dict
 from .simulation import Simulation
@@ -61,6 +65,54 @@ def bore_on_block(spacing=0.05, dt=0.002, end_time=2.0, motion="fixed", density=
                    "density": density, "motion": motion}],
         "rigid": {"substeps": substeps},
     })
+
+
+#: where and when the free bore's current is compared: 4 m beyond the
+#: release, once the front has passed (exact 0.87 s; the broken front, a
+#: rise 1–2 m long, by ≈ 1.3 s) and well before the rarefaction's tail
+#: (exact 2.83 s; smeared, it deepens the current from ≈ 2.0 s)
+FREE_BORE_STATION = 6.0
+FREE_BORE_WINDOW = (1.4, 2.0)
+
+
+def run_free_bore(spacing: float = 0.1, dt: float = 0.002, station: float = FREE_BORE_STATION,
+                  window=FREE_BORE_WINDOW) -> dict:
+    """:func:`bore_on_block`'s bore with no block: the current at ``station``
+    (m) over the ``window`` (s), against the shallow-water solution.
+
+    The depth is the water's volume over a 0.5 m column at the station
+    (particles × l0² / 0.5 m: spray counts as water, air pockets do not),
+    the velocity the mean streamwise velocity of those particles (the depth
+    average). Returns ``depth``, ``velocity`` (means over the window, m and
+    m/s), ``arrival`` (s: the column first holds the mean of the film and
+    h*), the exact ``expected`` (the dict of
+    fluid.validation.shallow_water_bore, ``arrival`` added), the relative
+    errors ``depth_error``, ``velocity_error`` and the ``wall_s``.
+    """
+    scene = replace(bore_on_block(spacing, dt, window[1], motion="fixed"), block=[])
+    water = scene.water
+    depth0, film = water[1].max[2], water[0].max[2]
+    exact = shallow_water_bore(depth0, scene.inflow.velocity, film)
+    exact["arrival"] = (station - water[1].max[0]) / exact["bore_speed"]
+    sim = Simulation(scene)
+    half = 0.25
+    depths, speeds, arrival = [], [], None
+    started = time.perf_counter()
+    while sim.time < window[1] - 1e-9:
+        sim.step()
+        wet = sim.state.kind == Kind.FLUID
+        column = wet & (np.abs(sim.state.position[:, 0] - station) < half)
+        depth = column.sum() * spacing ** 2 / (2 * half)
+        if arrival is None and depth > 0.5 * (film + exact["depth"]):
+            arrival = sim.time
+        if sim.time >= window[0]:
+            depths.append(depth)
+            speeds.append(float(sim.state.velocity[column, 0].mean()))
+    depth, velocity = float(np.mean(depths)), float(np.mean(speeds))
+    return {"depth": depth, "velocity": velocity, "arrival": arrival, "expected": exact,
+            "depth_error": depth / exact["depth"] - 1.0,
+            "velocity_error": velocity / exact["velocity"] - 1.0,
+            "wall_s": time.perf_counter() - started}
 
 
 def column_on_block(spacing=0.05, dt=0.002, end_time=5.0, density=1200.0):

@@ -9,7 +9,9 @@ accuracy–cost study (``cosim study``) share one definition of each problem:
   experiment and Koshizuka & Oka's (1996) experiment and MPS computation
   (docs/cases.md);
 - :func:`run_still_water`: hydrostatic bottom pressure ρgh and its noise;
-- :func:`run_submerged_box`: the pressure force on a fixed submerged box, ρgV.
+- :func:`run_submerged_box`: the pressure force on a fixed submerged box, ρgV;
+- :func:`shallow_water_bore`: the exact shallow-water solution of a deep
+  current released onto a shallow still layer (the bore of the Cases).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from scipy.optimize import brentq
 
 from .bodies import BodyFrames
 from .geometry import fill_box, solid_box, tank
@@ -254,3 +257,36 @@ def run_submerged_box(dimension: int = 2, spacing: float = 0.05, depth: float = 
         "sideways": abs(mean[0]) / buoyancy, "particles": state.size, "steps": steps,
         "seconds": seconds, "simulated": state.time,
     }
+
+
+def shallow_water_bore(depth: float, velocity: float, film: float, g: float = G) -> dict:
+    """The exact shallow-water (Riemann) solution of water ``depth`` m deep
+    moving at ``velocity`` m/s released onto a still layer ``film`` m deep
+    (Stoker's dam break on a wet bed, with a moving reservoir).
+
+    Between a rarefaction going back into the deep water and a bore running
+    into the layer lies a uniform state (h*, u*), the current that meets a
+    block downstream. Returns ``depth`` h* (m), ``velocity`` u* (m/s),
+    ``bore_speed`` (m/s, the front's), ``tail_speed`` and ``head_speed``
+    (m/s, the rarefaction's edges; the uniform state lies between the tail
+    and the bore). For the Cases' bore (1 m at 2.5 m/s onto 0.1 m):
+    h* = 0.612 m, u* = 3.865 m/s, bore 4.62 m/s, tail +1.42 m/s.
+    """
+    if not film > 0 or not depth > film:
+        raise ValueError(f"shallow_water_bore needs depth > film > 0, got {depth} and {film}")
+
+    def wave(h, side):
+        # velocity jump across the left (side = depth) or right (film) wave
+        if h <= side:
+            return 2.0 * (np.sqrt(g * h) - np.sqrt(g * side))
+        return (h - side) * np.sqrt(0.5 * g * (h + side) / (h * side))
+
+    if wave(depth, film) <= velocity:
+        raise ValueError(f"shallow_water_bore: at {velocity} m/s the deep water is shocked, "
+                         f"not rarefied (solved here only below {wave(depth, film):.3g} m/s)")
+    star = brentq(lambda h: wave(h, depth) + wave(h, film) - velocity, film, depth)
+    u_star = velocity - wave(star, depth)
+    return {"depth": float(star), "velocity": float(u_star),
+            "bore_speed": float(star * u_star / (star - film)),
+            "tail_speed": float(u_star - np.sqrt(g * star)),
+            "head_speed": float(velocity - np.sqrt(g * depth))}
