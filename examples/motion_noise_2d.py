@@ -16,8 +16,10 @@ run is added to FILE (JSON) when it ends, a run already in FILE is read, not
 run again, and the statistics are over FILE's runs of each spacing. A run the
 solver stops is recorded as failed, with its error, and counted. The runs
 measured for docs/f4.md are in docs/motion_noise_2d.json (the scene's 16 m
-channel); docs/motion_noise_2d_7m.json keeps those of the earlier 7 m
-channel, whose end wall's reflection stopped the block.
+channel, the block moved through the fluid's substeps);
+docs/motion_noise_2d_heldbody.json keeps those made while the fluid held the
+block for each coupling step, docs/motion_noise_2d_7m.json those of the
+earlier 7 m channel, whose end wall's reflection stopped the block.
 
     python examples/motion_noise_2d.py [--spacings 0.1 0.05] [--shifts 0 1e-6 2e-6]
         [--threads 1 2] [--record docs/motion_noise_2d.json]

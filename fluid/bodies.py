@@ -59,6 +59,26 @@ class BodyFrames:
         """Number of bodies B."""
         return self.center.shape[0]
 
+    def moving(self) -> bool:
+        """Whether any body has a non-zero velocity or angular velocity."""
+        return bool(np.any(self.velocity) or np.any(self.angular_velocity))
+
+    def advanced(self, tau: float) -> "BodyFrames":
+        """The poses ``tau`` s later at constant velocities: c + v τ, and the
+        rotation turned by ω τ (Rodrigues); velocities, needs and dry faces kept."""
+        turn = np.array([_rotation_vector(w * tau) for w in self.angular_velocity]).reshape(-1, 3, 3)
+        return BodyFrames(self.center + self.velocity * tau, turn @ self.rotation, self.velocity,
+                          self.angular_velocity, self.needs_force, self.dry_faces)
+
+
+def _rotation_vector(phi: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation by |φ| rad about φ (rad, (3,))."""
+    angle = float(np.linalg.norm(phi))
+    if angle == 0.0:
+        return np.eye(3)
+    k = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]]) / angle
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * k @ k
+
 
 @njit(cache=True, parallel=True)
 def _place(body_id, body_local, center, rotation, velocity, omega, position, out_velocity):

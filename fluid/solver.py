@@ -40,7 +40,7 @@ import scipy.sparse
 from threadpoolctl import threadpool_limits
 
 from . import kernels
-from .bodies import BodyFrames, body_wrenches
+from .bodies import BodyFrames, body_wrenches, place_bodies
 from .dormancy import update_dormancy
 from .geometry import Domain
 from .inflow import Inflow, feed
@@ -237,17 +237,27 @@ class Solver:
                 stop=None) -> AdvanceInfo:
         """Advance by ``dt`` (s), in as many equal substeps as the Courant cap needs.
 
-        Body particles stay where the caller placed them; the returned wrench
-        is the time average over the substeps. ``stop``, a callable asked after
+        Body particles start where the caller placed them (``bodies``' poses)
+        and move on with the bodies' velocities: substep k sees each body
+        where it is k·dt/n later (:meth:`BodyFrames.advanced`), so that the
+        fluid meets a moving body as it moves, not held for dt and then
+        displaced by v·dt at once (which alternated the pressure on a sliding
+        block between substeps, docs/method.md). The returned wrench is the
+        time average over the substeps. ``stop``, a callable asked after
         every substep but the last, ends the advance early when it returns true
         (a stop request): :attr:`AdvanceInfo.dt` then says how far it went.
         """
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"time step dt must be a finite number > 0 (got {dt!r})")
         n = self.substeps(state, dt)
+        moving = bodies is not None and bodies.moving()
         steps = []
         for k in range(n):
-            steps.append(self.step(state, dt / n, bodies))
+            frames = bodies
+            if moving and k > 0:
+                frames = bodies.advanced(k * dt / n)
+                place_bodies(state, frames)
+            steps.append(self.step(state, dt / n, frames))
             if k < n - 1 and stop is not None and stop():
                 break
         b = 0 if bodies is None else bodies.count

@@ -112,7 +112,8 @@ def test_gaps_of_one_particle_between_blocks_and_walls():
 
 def test_light_box_is_stable_at_the_documented_step():
     """Density 300 dropped 0.2 m into water at numerics.dt = 0.002 s, one rigid
-    substep (docs/stability.md: stable up to dt = 0.008 s, with 1 or 4 substeps)."""
+    substep (docs/stability.md: stable up to dt = 0.004 s with one substep, 0.008 s
+    with four)."""
     out = drop_light_box(300.0, dt=0.002, substeps=1)
     assert out["status"] == "stable"
     assert out["draught"] == pytest.approx(out["expected"], rel=0.1)
@@ -121,9 +122,9 @@ def test_light_box_is_stable_at_the_documented_step():
 
 
 def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
-    """The same box at dt = 0.016 s is unstable (measured: stopped at t = 2.62 s);
-    the run ends with a SimulationError that says where, never a silent flight."""
-    out = drop_light_box(300.0, dt=0.016, substeps=1)
+    """A box of density 100 at dt = 0.016 s is unstable (measured: stopped at
+    t = 0.40 s); the run ends with a SimulationError that says where."""
+    out = drop_light_box(100.0, dt=0.016, substeps=1)
     assert out["status"] != "stable"
     assert "at step" in out["status"] and ("left the channel" in out["status"]
                                            or "leaked" in out["status"])

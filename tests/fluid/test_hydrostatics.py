@@ -123,6 +123,37 @@ def test_uniform_pressure_gives_no_net_force_and_rigid_placement():
     assert np.allclose(box.velocity, [1.0, 0, 0] + np.cross([0, 0, 2.0], arm))
 
 
+def test_frames_advanced_at_constant_velocity():
+    frames = fluid.BodyFrames(np.array([[2.0, 1.0, 1.0]]), np.eye(3)[None],
+                              np.array([[1.0, 0.0, -0.5]]), np.array([[0.0, 0.0, 2.0]]),
+                              np.array([True]))
+    later = frames.advanced(0.1)
+    assert np.allclose(later.center, [[2.1, 1.0, 0.95]])
+    c, s_ = np.cos(0.2), np.sin(0.2)
+    assert np.allclose(later.rotation[0], [[c, -s_, 0], [s_, c, 0], [0, 0, 1.0]])
+    assert frames.moving() and not fluid.BodyFrames.at_rest([[2.0, 1.0, 1.0]]).moving()
+
+
+def test_a_moving_body_moves_through_the_substeps():
+    # a box carried at 1 m/s through still water: each substep sees it v·dt/n
+    # further on (held for the whole advance, its pressure alternated between
+    # substeps: docs/method.md)
+    state, solver, frames = submerged_box(2, 0.05, 0.6, 1.2, (0.6, 0.0, 0.3), (0.2, 1.0, 0.2))
+    frames.velocity[0] = [1.0, 0.0, 0.0]
+    fluid.place_bodies(state, frames)
+    def body_positions():  # in tag order: the solver re-sorts particles by cell
+        body = state.kind == Kind.BODY
+        return state.position[body][np.argsort(state.tag[body])]
+
+    start = body_positions()
+    info = solver.advance(state, 0.03, frames)
+    n = info.substeps
+    assert n >= 2
+    assert np.allclose(body_positions(), start + [1.0 * 0.03 * (n - 1) / n, 0.0, 0.0])
+    assert np.allclose(state.velocity[state.kind == Kind.BODY], [1.0, 0.0, 0.0])
+    assert np.allclose(frames.center, [[0.6, 0.0, 0.3]])  # the caller's frames are kept
+
+
 def test_closed_tank_conserves_particles_and_splits_long_steps():
     state, solver = still_tank(2, 0.05, 0.3, 0.6)
     count = state.count(Kind.FLUID)
