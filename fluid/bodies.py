@@ -66,12 +66,13 @@ class BodyFrames:
     def advanced(self, tau: float) -> "BodyFrames":
         """The poses ``tau`` s later at constant velocities: c + v τ, and the
         rotation turned by ω τ (Rodrigues); velocities, needs and dry faces kept."""
-        turn = np.array([_rotation_vector(w * tau) for w in self.angular_velocity]).reshape(-1, 3, 3)
+        turn = np.array([_rotation_from_vector(w * tau)
+                         for w in self.angular_velocity]).reshape(-1, 3, 3)
         return BodyFrames(self.center + self.velocity * tau, turn @ self.rotation, self.velocity,
                           self.angular_velocity, self.needs_force, self.dry_faces)
 
 
-def _rotation_vector(phi: np.ndarray) -> np.ndarray:
+def _rotation_from_vector(phi: np.ndarray) -> np.ndarray:
     """(3, 3) rotation by |φ| rad about φ (rad, (3,))."""
     angle = float(np.linalg.norm(phi))
     if angle == 0.0:
