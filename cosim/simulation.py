@@ -102,6 +102,8 @@ class Simulation:
         self.coupling_seconds = 0.0
         self.last_force = np.zeros((n, 3))
         self.last_torque = np.zeros((n, 3))
+        #: the uplift model's share of last_force (N or N/m, (B, 3))
+        self.last_uplift = np.zeros((n, 3))
 
     # ------------------------------------------------------------- one step
     def step(self, dt: float | None = None, stop=None) -> StepReport:
@@ -184,6 +186,7 @@ class Simulation:
         """Dry faces feel the water pressure around their edges (cosim.uplift)."""
         f = self.frames
         s = self.state
+        self.last_uplift[:] = 0.0
         wet = s.kind == Kind.FLUID
         position, pressure = s.position[wet], s.pressure[wet]
         gravity = np.asarray(self.scene.fluid.gravity)
@@ -194,6 +197,7 @@ class Simulation:
                                             self.scene.fluid.density,
                                             self.scene.settings.spacing, self.scene.dimension)
                 self.last_force[k] += force
+                self.last_uplift[k] += force
                 self.last_torque[k] += torque
 
     # ---------------------------------------------------------- checkpoints

@@ -37,20 +37,11 @@ def record(spacing: float, uplift: bool) -> np.ndarray:
     scene = cosim.override(bore_on_block(spacing, 0.002, T_END, motion="dynamic"),
                            [f"numerics.uplift={'true' if uplift else 'false'}"])
     sim = Simulation(scene)
-    added = np.zeros(3)
-    add_uplift = sim._add_uplift
-
-    def measured_uplift():  # the uplift's share of the block's load, kept apart
-        before = sim.last_force[0].copy()
-        add_uplift()
-        added[:] = sim.last_force[0] - before
-
-    sim._add_uplift = measured_uplift
     start = sim.frames.center[0][0]
     rows = []
     while sim.time < T_END - 1e-9:
-        added[:] = 0.0
         report = sim.step()
+        added = sim.last_uplift[0]
         load = sim.last_force[0] - added
         rows.append([sim.time, sim.frames.center[0][0] - start, sim.frames.velocity[0][0],
                      load[0], load[2], added[2],

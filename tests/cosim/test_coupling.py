@@ -40,6 +40,8 @@ def test_resting_block_presses_on_the_floor(uplift, expected):
     load = averaged(sim, 400, 0.3,
                     lambda s: rigid.contact_stack(s.rigid.contacts()).load_on("floor"))
     assert load == pytest.approx(expected, rel=0.05)
+    # the uplift's share of the load, kept apart: the bottom face's ρ g h A
+    assert sim.last_uplift[0][2] == pytest.approx(RHO_G * VOLUME if uplift else 0.0, rel=0.15)
 
 
 def test_light_box_settles_half_submerged():
