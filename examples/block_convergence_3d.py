@@ -45,11 +45,13 @@ AFTER_ONSET = (0.3, 0.5, 0.7)
 
 def run_file(case: str, spacing: float, out_dir: str, until: float | None = None) -> str:
     """The run of ``case`` at ``spacing``: finished or reaching ``until`` (s),
-    else run (or resumed)."""
+    else run (or resumed); a new run ends at ``until`` (None: the preset's end)."""
     path = os.path.join(out_dir, f"{case}_l{spacing:g}.h5")
 
     def scene():
         changes = [f"numerics.spacing={spacing}", "output.checkpoint_every=0.1"]
+        if until is not None:
+            changes.append(f"scene.end_time={until}")
         if spacing <= FILM:
             changes.append(f"water.0.max=[16.0, 5.0, {FILM}]")
         if case == "case1":
@@ -173,8 +175,8 @@ def main() -> None:
     parser.add_argument("--spacings", type=float, nargs="+", default=[0.125, 0.1, 0.05])
     parser.add_argument("--cases", nargs="+", default=["case1", "case2"],
                         choices=["case1", "case2", "case4"])
-    parser.add_argument("--at", type=float, help="time (s) Cases 2 and 4 are read to; a run "
-                        "stopped after it is read as it is")
+    parser.add_argument("--at", type=float, help="time (s) Cases 2 and 4 are read to and new "
+                        "runs end at; a run stopped after it is read as it is")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--plot", help="write Case 1's force histories here (PNG)")
     args = parser.parse_args()
