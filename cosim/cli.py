@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import warnings
 
 import rigid
 
@@ -110,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    previous_hook = sys.unraisablehook
+    previous_hook, previous_show = sys.unraisablehook, warnings.showwarning
+    warnings.showwarning = _warning_line
     if not args.debug:
         sys.unraisablehook = _quiet_h5py_cleanup
     try:
@@ -128,7 +130,12 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         import gc
         gc.collect()  # h5py objects a failed write left behind complain here, not later
-        sys.unraisablehook = previous_hook
+        sys.unraisablehook, warnings.showwarning = previous_hook, previous_show
+
+
+def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as the one line ``cosim: warning: …`` on stderr, without its source."""
+    print(f"cosim: warning: {message}", file=sys.stderr)
 
 
 def _quiet_h5py_cleanup(unraisable) -> None:
@@ -192,9 +199,11 @@ def _run(args) -> int:
 
 def _plan(args) -> int:
     from .estimate import InsufficientMemory, check_memory, estimate
-    from .plan import make_plan
+    from .plan import light_body_warnings, make_plan
     scene = resolve(args.scene, args.preset, args.set)
     print(make_plan(scene).text())
+    for line in light_body_warnings(scene):
+        print(f"cosim: warning: {line}", file=sys.stderr)
     print(_resolved(scene, args.preset))
     print("\n".join(estimate(scene).lines()))
     try:

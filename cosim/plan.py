@@ -4,10 +4,21 @@ imported: a scene without dynamic blocks never imports pybullet."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .friction import friction_table
-from .scene import Scene
+from .scene import Block, Scene
+
+#: The largest coupling step ``numerics.dt`` (s) measured stable for a body
+#: lighter than the water, by its density over the water's and by its rigid
+#: substep count (docs/stability.md, Light bodies: a 0.6 × 0.3 m box dropped
+#: into still water at l0 = 0.05 m). None: no step measured was stable. A body
+#: between two rows takes the lighter row's limits (a heavier body is more
+#: stable); one lighter than the last row has no stable step measured.
+LIGHT_BODY_DT = ((0.3, {1: 0.004, 4: 0.008}),
+                 (0.15, {1: 0.004, 4: 0.002}),
+                 (0.1, {1: 0.002, 4: None}))
 
 
 @dataclass(frozen=True)
@@ -68,6 +79,47 @@ def _pair_friction_stage(scene: Scene, table: list) -> Stage:
         count = sum(p.source == f"friction[{k}]" for p in table)
         parts.append(f"{'–'.join(f.pair)} μs {f.static:g} / μd {f.dynamic:g} on {count} pair(s)")
     return Stage("pair-friction", bool(scene.dynamic_blocks), "; ".join(parts))
+
+
+class LightBodyWarning(UserWarning):
+    """A scene's coupling step is past what was measured stable for a light block."""
+
+
+def light_body_limit(ratio: float, substeps: int) -> float | None:
+    """The largest stable ``numerics.dt`` (s) measured for a block of density
+    ``ratio`` × the water's with ``substeps`` rigid substeps (LIGHT_BODY_DT; the
+    row of the largest substep count not above ``substeps``); ``math.inf`` for
+    a block at least as dense as the water, None where none was measured stable."""
+    if ratio >= 1.0:
+        return math.inf
+    for lightest, limits in LIGHT_BODY_DT:
+        if ratio >= lightest:
+            return limits[max(n for n in limits if n <= substeps)]
+    return None
+
+
+def light_body_warnings(scene: Scene) -> list[str]:
+    """One line per dynamic block of a wet scene whose density and rigid
+    substeps have no stable coupling step measured as long as ``numerics.dt``:
+    such a block may throw itself out of the water, with or without an error."""
+    if not scene.water and scene.inflow is None:
+        return []
+    lines = []
+    for block in scene.dynamic_blocks:
+        ratio = block.density / scene.fluid.density
+        limit = light_body_limit(ratio, scene.rigid.substeps)
+        if limit is None or scene.numerics.dt > limit:
+            lines.append(_light_body_line(scene, block, ratio, limit))
+    return lines
+
+
+def _light_body_line(scene: Scene, block: Block, ratio: float, limit: float | None) -> str:
+    measured = (f"the longest step measured stable for it is {limit:g} s" if limit is not None
+                else "no step measured was stable for it")
+    return (f"block '{block.name}' ({block.density:g} kg/m³, {ratio:.2f} of the water's) "
+            f"at numerics.dt = {scene.numerics.dt:g} s with {scene.rigid.substeps} rigid "
+            f"substep(s): {measured} (docs/stability.md, Light bodies); the coupling may "
+            "throw it out of the water")
 
 
 def make_plan(scene: Scene) -> Plan:

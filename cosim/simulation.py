@@ -11,6 +11,7 @@ block builds no rigid world and imports no pybullet; a dry scene builds no fluid
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -22,7 +23,7 @@ from rigid.rotation import matrix as rotation_matrix
 from .build import block_center, block_size, block_spec, face_index, fluid_system, rigid_world
 from .friction import friction_table
 from .margins import block_margins, support_box, supporters, utilisation
-from .plan import Plan, make_plan
+from .plan import LightBodyWarning, Plan, light_body_warnings, make_plan
 from .scene import Scene
 from .uplift import face_uplift
 
@@ -75,6 +76,8 @@ class Simulation:
             scene = replace(scene, rigid=replace(scene.rigid, backend=backend))
         self.scene = scene
         self.plan: Plan = make_plan(scene)
+        for line in light_body_warnings(scene):
+            warnings.warn(line, LightBodyWarning, stacklevel=2)
         self.time = 0.0
         self.steps = 0
         self.blocks = list(scene.block)

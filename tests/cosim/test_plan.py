@@ -1,13 +1,18 @@
 """The effect plan: only what a scene calls for is built, and pybullet stays away."""
 
+import math
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 
+from cosim import Simulation
 from cosim.cases import resolve
-from cosim.plan import make_plan
+from cosim.cli import main
+from cosim.plan import LightBodyWarning, light_body_limit, light_body_warnings, make_plan
 from cosim.scene import scene_from_dict
+from cosim.validation import tank_with_block
 
 
 def on(plan):
@@ -70,3 +75,45 @@ def test_a_stage_name_the_plan_does_not_have_is_an_error():
     assert plan.has("fixed-blocks") and plan.fluid and not plan.rigid
     with pytest.raises(ValueError, match="no stage 'rigid-pybulet'"):
         plan.has("rigid-pybulet")
+
+
+def light_box(density, dt):
+    """The box of docs/stability.md, Light bodies, at a coupling step ``dt`` (s)."""
+    box = tank_with_block(1.0, 1.35, density=density, height=0.3, size=0.6)
+    return replace(box, numerics=replace(box.numerics, dt=dt))
+
+
+def test_the_light_body_limits_follow_the_measured_table():
+    assert light_body_limit(2.3, 1) == math.inf
+    assert light_body_limit(0.3, 1) == light_body_limit(0.6, 2) == 0.004
+    assert light_body_limit(0.3, 4) == light_body_limit(0.3, 8) == 0.008
+    assert light_body_limit(0.2, 1) == 0.004 and light_body_limit(0.2, 4) == 0.002
+    assert light_body_limit(0.1, 1) == 0.002 and light_body_limit(0.1, 4) is None
+    assert light_body_limit(0.05, 1) is None
+
+
+def test_a_light_block_past_its_measured_step_is_warned_about():
+    """The Cases' blocks (2300 kg/m³) and a box of 300 at 2 ms are not; the box
+    at 16 ms (docs/stability.md: it flies, with no error) and a box of 50 at any
+    step are, naming the block and the longest stable step measured."""
+    assert all(light_body_warnings(resolve(c, "paper")) == [] for c in ("case2", "case4"))
+    assert light_body_warnings(light_box(300.0, 0.002)) == []
+    fast = light_box(300.0, 0.016)
+    (line,) = light_body_warnings(fast)
+    assert "block 'b0' (300 kg/m³, 0.30 of the water's)" in line
+    assert "numerics.dt = 0.016 s with 1 rigid substep(s)" in line
+    assert "the longest step measured stable for it is 0.004 s" in line
+    (line,) = light_body_warnings(light_box(50.0, 0.002))
+    assert "no step measured was stable" in line
+    dry = replace(fast, water=())
+    assert light_body_warnings(dry) == []
+
+
+def test_a_light_block_warns_when_built_and_in_cosim_plan(capsys):
+    fast = light_box(300.0, 0.016)
+    with pytest.warns(LightBodyWarning, match="block 'b0'"):
+        Simulation(fast)
+    assert main(["plan", "case2", "--preset", "quick", "--set", "block.b0.density=300"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [line for line in err if line.startswith("cosim: warning: block 'b0' (300")]
+    assert len(err) == 1 and "numerics.dt = 0.005 s" in err[0]

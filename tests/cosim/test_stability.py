@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import fluid
+from cosim.plan import LightBodyWarning
 from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
 from fluid import Kind
@@ -123,8 +124,10 @@ def test_light_box_is_stable_at_the_documented_step():
 
 def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
     """A box of density 100 at dt = 0.016 s is unstable (measured: stopped at
-    t = 0.40 s); the run ends with a SimulationError that says where."""
-    out = drop_light_box(100.0, dt=0.016, substeps=1)
+    t = 0.40 s): it is warned about when built, and the run ends with a
+    SimulationError that says where."""
+    with pytest.warns(LightBodyWarning, match="measured stable for it is 0.002 s"):
+        out = drop_light_box(100.0, dt=0.016, substeps=1)
     assert out["status"] != "stable"
     assert "at step" in out["status"] and ("left the channel" in out["status"]
                                            or "leaked" in out["status"])
