@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 0
     previous_hook, previous_show = sys.unraisablehook, warnings.showwarning
-    warnings.showwarning = _warning_line
+    warnings.showwarning = _warning_line(previous_show)
     if not args.debug:
         sys.unraisablehook = _quiet_h5py_cleanup
     try:
@@ -133,9 +133,17 @@ def main(argv: list[str] | None = None) -> int:
         sys.unraisablehook, warnings.showwarning = previous_hook, previous_show
 
 
-def _warning_line(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning as the one line ``cosim: warning: …`` on stderr, without its source."""
-    print(f"cosim: warning: {message}", file=sys.stderr)
+def _warning_line(previous):
+    """A ``warnings.showwarning`` that prints the package's own warnings as the
+    one line ``cosim: warning: …`` on stderr and hands others to ``previous``."""
+    from .plan import LightBodyWarning
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        if issubclass(category, LightBodyWarning):
+            print(f"cosim: warning: {message}", file=sys.stderr)
+        else:
+            previous(message, category, filename, lineno, file, line)
+    return show
 
 
 def _quiet_h5py_cleanup(unraisable) -> None:

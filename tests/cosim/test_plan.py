@@ -117,3 +117,15 @@ def test_a_light_block_warns_when_built_and_in_cosim_plan(capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [line for line in err if line.startswith("cosim: warning: block 'b0' (300")]
     assert len(err) == 1 and "numerics.dt = 0.005 s" in err[0]
+
+
+def test_cosim_run_prints_a_light_block_warning_as_one_line(tmp_path, capsys):
+    """Only the package's own warning gets the one-line form; the run then stops
+    at once (end time one step)."""
+    args = ["run", "case2", "--preset", "quick", "--quiet", "--out", str(tmp_path / "r.h5"),
+            "--set", "block.b0.density=300", "--set", "scene.end_time=0.005"]
+    assert main(args) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert [line for line in err if "warning" in line] == [
+        line for line in err if line.startswith("cosim: warning: block 'b0' (300")]
+    assert len([line for line in err if "warning" in line]) == 1
