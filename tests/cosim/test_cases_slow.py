@@ -155,7 +155,8 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
     fall at 3.05–4.12 s (2.0–3.0 s after the bore reaches the stacks at
     ≈ 1.1 s) and land 0.77–1.17 m in front of their upright bases (two runs,
     before and after BLAS went single-threaded: round-off moves the falls;
-    with the deflated solver and the dormant film: 3.36–3.40 s, 1.10–1.16 m). With the
+    with the deflated solver and the dormant film: 3.36–3.40 s, 1.10–1.16 m; with the
+    block moved through the fluid's substeps: 3.05–3.12 s, 1.11–1.20 m). With the
     Cases' 0.4 / 0.3 on every pair they stay on their bases (docs/scenes.md)."""
     summary, run = run_quick("case4", tmp_path,
                              LOW_INTERFACE_FRICTION + ["scene.end_time=4.4", "channel.length=22.0",
