@@ -199,8 +199,8 @@ def test_the_readme_python_example_runs_from_any_directory(tmp_path, record_prop
 @pytest.mark.slow
 def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
     """F2: the water behind Case 2's moving block runs faster than behind
-    Case 1's fixed one at the same times (measured 1.8–2.6 s: 2.32–2.56 against
-    1.52–1.89 m/s); beside the blocks the gap speeds agree within 10 %
+    Case 1's fixed one at the same times (measured 1.8–2.6 s: 2.32–2.61 against
+    1.52–1.90 m/s); beside the blocks the gap speeds agree within 10 %
     (docs/f4.md)."""
     from cosim.findings import flow_speeds
     _, fixed = run_quick("case1", tmp_path)
