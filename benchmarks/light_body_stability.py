@@ -1,7 +1,7 @@
 """Where staggered coupling breaks: a light box dropped into water.
 
 A 0.6 × 0.3 m box (2D, l0 = 0.05 m) is released 0.2 m above still water 1 m
-deep (:func:`cosim.validation.drop_light_box`) for each density, coupling step
+deep (:func:`cosim.studies.validation.drop_light_box`) for each density, coupling step
 ``numerics.dt`` and rigid substep count; each run is reported as stable (with
 its draught error and heave), unsettled (still heaving more than 5 cm at the
 end) or as the time at which the run stopped with a SimulationError. Prints a table and writes ``benchmarks/results/light_body_stability.json``.
@@ -16,7 +16,7 @@ import json
 import os
 import time
 
-from cosim.validation import drop_light_box
+from cosim.studies.validation import drop_light_box
 
 RESULTS = os.path.join(os.path.dirname(__file__), "results")
 #: a run that ends still heaving more than this (m, std over its last third) has not settled

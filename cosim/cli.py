@@ -283,7 +283,7 @@ def _study(args) -> int:
     import os
     import time
 
-    from . import study
+    from .studies import accuracy_cost as study
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1 (got {args.workers})")
     if args.threads is not None and args.threads < 1:

@@ -1,12 +1,12 @@
 """The 2D analogue of Case 2 refined: a block on the floor under the paper's bore (docs/f4.md §convergence).
 
 The bore (1 m at 2.5 m/s over the 0.1 m film) meets a free 0.5 m concrete
-block (cosim.validation.bore_on_block, μs/μd 0.4/0.3) at spacings 0.1, 0.05,
+block (cosim.studies.validation.bore_on_block, μs/μd 0.4/0.3) at spacings 0.1, 0.05,
 0.025 and 0.0125 m; the coupling step dt stays 2 ms at every level (the
 fluid's Courant substeps follow the spacing). For each level: the block's
 displacement at T_END, its onset time (displacement first above 1 mm), the
 peak streamwise fluid force, particles and wall time; then the observed order
-and the extrapolated value of displacement and onset (cosim.convergence).
+and the extrapolated value of displacement and onset (cosim.studies.convergence).
 Run files go to --out; a finished one is read, not run again, and a stopped
 one (killed, or Ctrl-C) is resumed from its checkpoint.
 
@@ -22,9 +22,9 @@ import os
 import numpy as np
 
 import cosim
-from cosim.convergence import observed_order
+from cosim.studies.convergence import observed_order
 from cosim.run import checkpoint_path
-from cosim.validation import BLOCK_ONSET, bore_on_block
+from cosim.studies.validation import BLOCK_ONSET, bore_on_block
 
 T_END = 2.5
 

@@ -3,7 +3,7 @@
 For each spacing l0 runs (or reads the finished ``CASE_lL0.h5`` in --out) the
 Case at the quick preset with that spacing; from l0 = 0.1 m down the still
 film is the paper's 0.1 m (at 0.125 m it is one 0.125 m layer). Prints, with
-times after the bore's arrival at the blocks (cosim.findings.arrival_time):
+times after the bore's arrival at the blocks (cosim.studies.findings.arrival_time):
 
 - Case 1 (fixed block, its load recorded): the peak of the streamwise force
   (10 ms mean), its mean over 0.5–1.5 s, and its impulse over 0–1.5 s;
@@ -15,7 +15,7 @@ times after the bore's arrival at the blocks (cosim.findings.arrival_time):
 - Case 4 (three stacks, Case friction 0.4 / 0.3, uplift on): up to --at, each
   stack's displacement and, for its upper block while on its base, the
   largest friction utilisation of the interface and the smallest tipping
-  and lift-off margins, with their times (cosim.findings.stack_outcome);
+  and lift-off margins, with their times (cosim.studies.findings.stack_outcome);
 
 and the change of each between consecutive spacings; --plot writes Case 1's
 force histories (10 ms means, times after arrival) at every spacing.
@@ -32,8 +32,8 @@ import os
 import numpy as np
 
 import cosim
-from cosim.findings import arrival_time, stack_outcome
-from cosim.loads import running_mean
+from cosim.studies.findings import arrival_time, stack_outcome
+from cosim.studies.loads import running_mean
 
 #: the quick preset's own film is one particle layer; finer spacings get the paper's
 FILM = 0.1

@@ -1,6 +1,6 @@
 """What moves the 2D block: its forces, step by step, at each spacing (docs/f4.md).
 
-Runs the 2D analogue of Case 2 (cosim.validation.bore_on_block, the block
+Runs the 2D analogue of Case 2 (cosim.studies.validation.bore_on_block, the block
 free, 2.5 s) at each spacing and splits the block's streamwise motion into
 the forces that make it: the fluid's pressure force on its wet faces
 (horizontal and vertical), the uplift on its dry bottom face (the uplift
@@ -23,7 +23,7 @@ import numpy as np
 
 import cosim
 from cosim.simulation import Simulation
-from cosim.validation import bore_on_block
+from cosim.studies.validation import bore_on_block
 
 T_END = 2.5
 #: (start, end) s: the impact, the early and the late slide

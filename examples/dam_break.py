@@ -5,7 +5,7 @@ Z = x/a against T = t·√(2g/a) and the residual column height H = h/(2a)
 against τ = t·√(g/a) are compared with Martin & Moyce's experiment (the
 simulation read ΔT = 0.25 earlier: the experiment's gate takes time to clear),
 its late front speed, and Koshizuka & Oka's MPS computation (docs/cases.md);
-the problem itself is :mod:`fluid.validation`.
+the problem itself is :mod:`cosim.studies.fluid_problems`.
 
     python examples/dam_break.py [--quick] [--resolution N] [--source mixed|standard]
 """
@@ -16,7 +16,7 @@ import argparse
 
 import numpy as np
 
-from fluid.validation import KO_MPS, MM_FRONT, RELEASE_OFFSET, run_dam_break
+from cosim.studies.fluid_problems import KO_MPS, MM_FRONT, RELEASE_OFFSET, run_dam_break
 
 
 def main() -> None:

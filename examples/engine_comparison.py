@@ -4,7 +4,7 @@ Runs each Case with each engine (or reads the finished run file
 ``CASE_PRESET_ENGINE.h5`` in --out) and prints, per block and engine, its
 displacement at the end, when it started to move (1 cm), its largest
 rotation, and — for stacked blocks — F4's outcome and smallest margins
-(cosim.findings.stack_outcome); then the engines' differences.
+(cosim.studies.findings.stack_outcome); then the engines' differences.
 
     python examples/engine_comparison.py --out runs/engines [--cases case2 case4]
                                          [--preset quick] [--engines pybullet mujoco]
@@ -21,7 +21,7 @@ import numpy as np
 
 import cosim
 from cosim.cases import CASES
-from cosim.findings import stack_outcome
+from cosim.studies.findings import stack_outcome
 
 #: a block has started to move once its centre is this far (m) from its start
 ONSET = 0.01

@@ -4,7 +4,7 @@ Runs Case 4 with block–block μs in MU (μd = 0.75 μs, block–floor and
 block–wall kept at 0.4 / 0.3) with uplift on and off, and prints for each run
 whether the upper blocks fell, when after the bore reached them, where they
 landed, and the smallest margins they had while on their base
-(cosim.findings.stack_outcome). A run file already complete in --out is read, not run
+(cosim.studies.findings.stack_outcome). A run file already complete in --out is read, not run
 again; results go to --json as they come.
 
     python examples/f4_sensitivity.py --out runs/f4 [--preset quick] [--mu 0.16 0.4]
@@ -18,7 +18,7 @@ import json
 import os
 
 import cosim
-from cosim.findings import stack_outcome
+from cosim.studies.findings import stack_outcome
 
 MU = (0.16, 0.25, 0.3, 0.4, 0.6)
 

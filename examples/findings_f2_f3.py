@@ -2,7 +2,7 @@
 
 F2: the paper finds the flow around the moving block (Case 2) faster than
 around the fixed one (Case 1). Prints the mean water speed in the side gaps
-and in the wake of each Case's block at the same times (cosim.findings.
+and in the wake of each Case's block at the same times (cosim.studies.findings.
 flow_speeds). F3: the paper's Case 3 blocks turn and steer the flow. Prints,
 for each block of Case 3, the largest yaw moment the fluid applied before
 and after the block started to slide, the yaw moment the floor's static
@@ -19,7 +19,7 @@ import json
 import numpy as np
 
 import cosim
-from cosim.findings import arrival_time, flow_speeds, yaw_history
+from cosim.studies.findings import arrival_time, flow_speeds, yaw_history
 
 
 def f2(fixed: str, moving: str, times) -> list[dict]:

@@ -1,6 +1,6 @@
 """How much of a block's displacement is round-off: the 2D block under the bore (docs/f4.md).
 
-Runs the 2D analogue of Case 2 (cosim.validation.bore_on_block, the block free,
+Runs the 2D analogue of Case 2 (cosim.studies.validation.bore_on_block, the block free,
 2.5 s) at each spacing with 1 and 2 Numba threads (the order of the parallel
 sums changes with the thread count; each count alone is bit-reproducible) and
 with the block shifted downstream by 0, 1 and 2 µm (a change no measurement
@@ -39,7 +39,7 @@ import numpy as np
 import cosim
 import fluid
 from cosim.simulation import Simulation
-from cosim.validation import BLOCK_ONSET, bore_on_block
+from cosim.studies.validation import BLOCK_ONSET, bore_on_block
 
 T_END = 2.5
 

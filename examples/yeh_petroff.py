@@ -1,6 +1,6 @@
 """A bore over a thin film hits a square column: the force against Yeh & Petroff's experiment (docs/f4.md).
 
-Runs the flume of cosim.loads at each spacing (run files in --out,
+Runs the flume of cosim.studies.loads at each spacing (run files in --out,
 checkpointed every 0.1 s; a finished one, or one that reaches --until s, is
 read, not run again; a stopped one is resumed) and prints the clock shift, the
 peak and the quasi-steady streamwise force against the experiment's, the
@@ -17,7 +17,7 @@ import json
 import os
 
 import cosim
-from cosim.loads import compare, experiment, yeh_petroff
+from cosim.studies.loads import compare, experiment, yeh_petroff
 
 #: s of simulated time between checkpoints: a stopped level loses at most this
 CHECKPOINT_EVERY = 0.1
@@ -42,7 +42,7 @@ def plot(histories: dict, path: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from cosim.loads import SMOOTHING, running_mean
+    from cosim.studies.loads import SMOOTHING, running_mean
     ref = experiment()
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.plot(ref[:, 0], ref[:, 1], "k.", ms=3, label="Yeh & Petroff (experiment)")

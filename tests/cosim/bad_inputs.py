@@ -151,9 +151,9 @@ def prepare(folder: str) -> None:
     """The folder every entry runs in: a finished run, a second run whose
     checkpoint is done.h5's, a scene file, a study report."""
     import cosim
-    from cosim import study
     from cosim.scene import to_toml
-    from cosim.validation import tank_with_block
+    from cosim.studies import accuracy_cost as study
+    from cosim.studies.validation import tank_with_block
     scene = tank_with_block(0.5, 0.25, end_time=0.01)
     with open(os.path.join(folder, SCENE), "w") as fh:
         fh.write(to_toml(scene))

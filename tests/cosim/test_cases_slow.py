@@ -10,7 +10,7 @@ import pytest
 import cosim
 import rigid
 from cosim.cases import LOW_INTERFACE_FRICTION, resolve
-from cosim.findings import stack_outcome
+from cosim.studies.findings import stack_outcome
 from fluid import Kind
 
 
@@ -202,7 +202,7 @@ def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
     Case 1's fixed one at the same times (measured 1.8–2.6 s: 2.32–2.61 against
     1.52–1.90 m/s); beside the blocks the gap speeds agree within 10 %
     (docs/f4.md)."""
-    from cosim.findings import flow_speeds
+    from cosim.studies.findings import flow_speeds
     _, fixed = run_quick("case1", tmp_path)
     _, moving = run_quick("case2", tmp_path)
     for t in (1.8, 2.2, 2.6):
@@ -220,7 +220,7 @@ def test_column_load_against_yeh_and_petroff(tmp_path, record_property):
     """The bore on a square column at l0 = 0.014 m (≈ 6 min): peak within 20 %
     and quasi-steady force within 15 % of the experiment once the clocks are
     aligned at the onset (measured: −1.9 % and −11.4 %, docs/f4.md)."""
-    from cosim.loads import compare, yeh_petroff
+    from cosim.studies.loads import compare, yeh_petroff
     summary = cosim.run(yeh_petroff(0.014), out=str(tmp_path / "yp.h5"), progress=False)
     body = cosim.open_run(summary.path).body("column")
     out = compare(body.time, body.force[:, 0])

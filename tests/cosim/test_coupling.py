@@ -7,7 +7,7 @@ import pytest
 import rigid
 from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
-from cosim.validation import tank_with_block, water_level
+from cosim.studies.validation import tank_with_block, water_level
 
 from ..rigid.engines import backend_param
 

@@ -2,7 +2,7 @@
 
 import pytest
 
-from cosim.validation import run_free_bore
+from cosim.studies.validation import run_free_bore
 
 
 def test_the_current_behind_the_bore_at_l0_0_1():

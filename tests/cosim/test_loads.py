@@ -1,9 +1,9 @@
-"""The column-load comparison (cosim.loads): clock alignment, peak, quasi-steady force."""
+"""The column-load comparison (cosim.studies.loads): clock alignment, peak, quasi-steady force."""
 
 import numpy as np
 import pytest
 
-from cosim.loads import compare, experiment, onset, yeh_petroff
+from cosim.studies.loads import compare, experiment, onset, yeh_petroff
 
 
 def test_the_experiment_ships_with_the_package():

@@ -8,7 +8,7 @@ import pytest
 import rigid
 from cosim.margins import EDGES, block_margins, utilisation
 from cosim.simulation import Simulation
-from cosim.validation import tank_with_block
+from cosim.studies.validation import tank_with_block
 
 G = np.array([0.0, 0.0, -9.81])
 SIZE = np.array([0.5, 1.5, 0.5])
@@ -116,7 +116,7 @@ def test_the_stack_outcome_says_whether_and_where_an_upper_block_fell(tmp_path, 
     """Dry: an upper block with its centre beyond its base's edge (0.3 m over
     a 0.5 m base) falls off downstream; at 0.1 m it stays."""
     import cosim
-    from cosim.findings import stack_outcome
+    from cosim.studies.findings import stack_outcome
     summary = cosim.run(stack_scene(overhang), out=str(tmp_path / "s.h5"), progress=False)
     result = stack_outcome(cosim.open_run(summary.path))
     assert result["arrival"] == 0.0
@@ -140,7 +140,7 @@ def test_the_stack_outcome_says_whether_and_where_an_upper_block_fell(tmp_path, 
 
 def test_yaw_capacity_of_a_uniformly_pressed_footprint():
     """A square of side a: ∫ r dA / A = a (√2 + ln(1 + √2)) / 6 ≈ 0.3826 a."""
-    from cosim.findings import yaw_capacity
+    from cosim.studies.findings import yaw_capacity
     a = 0.5
     exact = a * (math.sqrt(2) + math.log(1 + math.sqrt(2))) / 6
     assert yaw_capacity((a, a), 1000.0, 0.4) == pytest.approx(0.4 * 1000 * exact, rel=1e-4)

@@ -12,7 +12,7 @@ from cosim.cases import resolve
 from cosim.cli import main
 from cosim.plan import LightBodyWarning, light_body_limit, light_body_warnings, make_plan
 from cosim.scene import scene_from_dict
-from cosim.validation import tank_with_block
+from cosim.studies.validation import tank_with_block
 
 
 def on(plan):

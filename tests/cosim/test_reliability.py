@@ -19,7 +19,7 @@ import cosim
 from cosim.cli import main
 from cosim.run import checkpoint_path, run_files, run_lock
 from cosim.scene import to_toml
-from cosim.validation import tank_with_block
+from cosim.studies.validation import tank_with_block
 
 
 def _bytes(paths):

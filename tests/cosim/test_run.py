@@ -12,7 +12,7 @@ import pytest
 import cosim
 from cosim.cli import main
 from cosim.scene import to_toml
-from cosim.validation import tank_with_block
+from cosim.studies.validation import tank_with_block
 
 from ..rigid.engines import backend_param
 

@@ -9,7 +9,7 @@ from cosim.plan import LightBodyWarning
 from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
 from fluid import Kind
-from cosim.validation import (bore_on_block, column_on_block, drop_light_box, gaps_3d,
+from cosim.studies.validation import (bore_on_block, column_on_block, drop_light_box, gaps_3d,
                               mechanical_energy)
 
 RHO, G = 1000.0, 9.81

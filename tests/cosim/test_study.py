@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from cosim import study
+from cosim.studies import accuracy_cost as study
 
 TINY = {"still_water": ({"spacing": 0.1, "solver_tolerance": 1e-6, "pressure_source": "mixed",
                          "dt": 0.004},

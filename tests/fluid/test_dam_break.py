@@ -14,7 +14,7 @@ unshifted errors (reported, not bounded) 14.1 % against Martin & Moyce and
 import numpy as np
 import pytest
 
-from fluid.validation import run_dam_break
+from cosim.studies.fluid_problems import run_dam_break
 
 
 def early_height_error(out):

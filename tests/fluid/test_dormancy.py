@@ -6,7 +6,7 @@ import pytest
 
 import fluid
 from fluid import Kind
-from fluid.validation import still_tank
+from cosim.studies.fluid_problems import still_tank
 
 L0 = 0.05
 

@@ -5,7 +5,7 @@ import pytest
 
 import fluid
 from fluid import Kind
-from fluid.validation import fluid_speeds, still_tank, submerged_box
+from cosim.studies.fluid_problems import fluid_speeds, still_tank, submerged_box
 
 RHO_G = 1000.0 * 9.81
 

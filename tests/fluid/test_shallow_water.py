@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fluid.validation import G, shallow_water_bore
+from cosim.studies.fluid_problems import G, shallow_water_bore
 
 
 @pytest.mark.parametrize("depth, velocity, film", [(1.0, 2.5, 0.1), (1.0, 0.0, 0.1),

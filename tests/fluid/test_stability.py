@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from fluid.validation import run_still_water
+from cosim.studies.fluid_problems import run_still_water
 
 DEPTH = 0.5
 

@@ -3,7 +3,7 @@ the cores from Numba's (docs/fluid.md, Cost)."""
 
 from threadpoolctl import threadpool_info
 
-from fluid.validation import still_tank
+from cosim.studies.fluid_problems import still_tank
 
 
 def test_a_solver_limits_blas_to_one_thread():

@@ -2,7 +2,7 @@
 
 A dam-break bore over a thin film hits a square column (the experiment of Yeh
 & Petroff as digitised by Raad & Bidoae 2005, Fig. 18; the data ship in
-``cosim/data/yeh_petroff_force.txt`` with their source line). Flume 1.60 ×
+``cosim/studies/data/yeh_petroff_force.txt`` with their source line). Flume 1.60 ×
 0.61 m, gate at x = 0.4 m, water 0.30 m deep behind it and a 0.01 m film
 downstream; column x 0.90–1.02 m, y 0.25–0.37 m (0.75 m high in the
 experiment; 0.5 m here, with walls 0.5 m high, above any run-up of a 0.3 m
@@ -22,7 +22,7 @@ import pathlib
 
 import numpy as np
 
-from .scene import Scene, scene_from_dict
+from ..scene import Scene, scene_from_dict
 
 DATA = pathlib.Path(__file__).resolve().parent / "data"
 #: N: the force that marks the onset, about 6 % of the experiment's peak

@@ -19,7 +19,7 @@ the problem's reference:
 - ``still_water``: the time-mean bottom pressure against ρg(h − l0/2); the
   noise (standard deviation over ρgh) is reported beside it;
 - ``submerged_box``: the time-mean vertical force on a fixed box against ρgV;
-- ``block2d``: the 2D analogue of Case 2 (cosim.validation.bore_on_block: the
+- ``block2d``: the 2D analogue of Case 2 (cosim.studies.validation.bore_on_block: the
   paper's bore over its 0.1 m film hitting a free 0.5 m block) — the block's
   displacement at BLOCK_TIME against its converged value, the Richardson
   extrapolation of the three spacing levels (the finest run where their
@@ -40,11 +40,11 @@ from dataclasses import asdict, dataclass, field
 
 import numba
 
-from fluid.validation import run_dam_break, run_still_water, run_submerged_box
+from .fluid_problems import run_dam_break, run_still_water, run_submerged_box
 
 from .convergence import observed_order
-from .scene import override
-from .simulation import Simulation
+from ..scene import override
+from ..simulation import Simulation
 from .validation import BLOCK_ONSET, bore_on_block
 
 #: relative errors the report's recommendation asks for
@@ -371,7 +371,7 @@ def write_report(rows: list[Row], path: str, header: str | dict[str, str] = "",
     headers = header if isinstance(header, dict) else {p: header for p in problems}
     header = header_text(headers)
     lines = ["# What accuracy costs in time", "",
-             "Written by `cosim study` (`cosim/study.py`); one axis at a time is changed "
+             "Written by `cosim study` (`cosim/studies/accuracy_cost.py`); one axis at a time is changed "
              "from each problem's base. Cost is wall seconds per simulated second; error "
              "is relative (see the module docstring for each reference).", ""]
     if header:
@@ -466,7 +466,7 @@ def report_path(folder: str, overwrite: bool = False) -> str:
 def plot_error_cost(rows: list[Row], path: str) -> str:
     """Error against wall time per simulated second, log–log, one colour per
     problem and one marker per axis; errors below 1e-4 are drawn at 1e-4."""
-    from .plots import _pyplot
+    from ..plots import _pyplot
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(7, 5))
     markers = dict(zip(AXIS_ORDER, "osD^v"))

@@ -21,9 +21,9 @@ import numpy as np
 
 from fluid import Kind
 
-from .build import block_size
-from .margins import EDGES
-from .output import Run
+from ..build import block_size
+from ..margins import EDGES
+from ..output import Run
 
 #: a block has fallen once its centre is this share of its height below its start
 DROP = 0.25
@@ -165,7 +165,7 @@ def yaw_history(run: Run, name: str) -> dict:
     """Block ``name`` over the run: time (S,), the fluid's yaw moment T_z (N m,
     (S,)), the floor's normal force on it (N, (S,)) and the yaw moment its
     static friction could resist (N m, (S,)), and its yaw angle (degrees, (S,))."""
-    from .friction import friction_table
+    from ..friction import friction_table
     body = run.body(name)
     spec = next(b for b in run.scene.block if b.name == name)
     size = block_size(run.scene, spec)

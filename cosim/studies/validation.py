@@ -4,7 +4,7 @@ benchmark (2D unless named 3D; l0 = 0.05 m unless given).
 - :func:`tank_with_block`: a block in still water (Archimedes, floating, resting);
 - :func:`bore_on_block`: the paper's 1 m bore at 2.5 m/s hitting a block, in 2D;
 - :func:`run_free_bore`: that bore without the block, against the exact
-  shallow-water solution (fluid.validation.shallow_water_bore);
+  shallow-water solution (cosim.studies.fluid_problems.shallow_water_bore);
 - :func:`column_on_block`: a closed tank where a column collapses onto a free block;
 - :func:`gaps_3d`: two blocks 0.1 m from each other and from the side walls;
 - :func:`drop_light_box`: a light box dropped into water, run and measured;
@@ -19,10 +19,10 @@ from dataclasses import replace
 import numpy as np
 
 from fluid import Kind, SimulationError
-from fluid.validation import shallow_water_bore
+from .fluid_problems import shallow_water_bore
 
-from .scene import scene_from_dict
-from .simulation import Simulation
+from ..scene import scene_from_dict
+from ..simulation import Simulation
 
 #: m: :func:`bore_on_block`'s block has started to move once it is this far
 #: from its start (its onset time is the first step beyond it)
@@ -86,7 +86,7 @@ def run_free_bore(spacing: float = 0.1, dt: float = 0.002, station: float = FREE
     average). Returns ``depth``, ``velocity`` (means over the window, m and
     m/s), ``arrival`` (s: the column first holds the mean of the film and
     h*), the exact ``expected`` (the dict of
-    fluid.validation.shallow_water_bore, ``arrival`` added), the relative
+    cosim.studies.fluid_problems.shallow_water_bore, ``arrival`` added), the relative
     errors ``depth_error``, ``velocity_error`` and the ``wall_s``.
     """
     scene = replace(bore_on_block(spacing, dt, window[1], motion="fixed"), block=[])
