@@ -22,7 +22,7 @@ from numba import njit
 
 import fluid
 
-from fluid.ppe import Deflation, _spmv_dot, aggregate_rows, deflated_pcg, pcg
+from fluid.ppe import Csr, Deflation, Stop, _spmv_dot, aggregate_rows, deflated_pcg, pcg
 
 from fluid_step import dam_break_3d, spacing_for
 
@@ -69,20 +69,20 @@ def _ic_apply(indptr, indices, values, r, z):
 
 
 @njit(cache=True)
-def ic_pcg(a_ptr, a_idx, a_val, l_ptr, l_idx, l_val, b, x, tol, max_iter):
+def ic_pcg(matrix, l_ptr, l_idx, l_val, b, x, tol, max_iter):
     """CG preconditioned by IC(0), in place on the warm start x; returns iterations."""
     n = b.shape[0]
     bnorm = np.sqrt(np.dot(b, b))
     q = np.empty(n)
     z = np.empty(n)
-    _spmv_dot(a_ptr, a_idx, a_val, x, q)
+    _spmv_dot(matrix, x, q)
     r = b - q
     _ic_apply(l_ptr, l_idx, l_val, r, z)
     p = z.copy()
     rz = np.dot(r, z)
     it = 0
     while np.sqrt(np.dot(r, r)) > tol * bnorm and it < max_iter:
-        alpha = rz / _spmv_dot(a_ptr, a_idx, a_val, p, q)
+        alpha = rz / _spmv_dot(matrix, p, q)
         x += alpha * p
         r -= alpha * q
         _ic_apply(l_ptr, l_idx, l_val, r, z)
@@ -140,17 +140,18 @@ def main() -> None:
         return solve(x), x
 
     inv = 1.0 / a.diagonal()
+    csr = Csr(a.indptr, a.indices, a.data)
     ((it, _), x), t = timed(lambda: warm_started(
-        lambda x: pcg(a.indptr, a.indices, a.data, b, inv, x, tol, 5000)), args.repeat)
+        lambda x: pcg(csr, b, inv, x, Stop(tol, 5000))), args.repeat)
     report("Jacobi PCG (Numba, 2 threads)", 0.0, t, it, x)
 
     def deflation():
         agg = aggregate_rows(rows_at, np.arange(b.size), DEFLATION_CELL)
-        return Deflation(a.indptr, a.indices, a.data, agg)
+        return Deflation(csr, agg)
 
     coarse, t_setup = timed(deflation, args.repeat)
     ((it, _), x), t = timed(lambda: warm_started(
-        lambda x: deflated_pcg(a.indptr, a.indices, a.data, b, inv, x, tol, 5000, coarse)),
+        lambda x: deflated_pcg(csr, b, inv, x, Stop(tol, 5000), coarse)),
         args.repeat)
     report(f"deflated PCG, {DEFLATION_CELL:g} l0 (Numba)", t_setup, t, it, x)
 
@@ -162,7 +163,7 @@ def main() -> None:
 
     lower, t_setup = timed(incomplete_cholesky, args.repeat)
     (it, x), t = timed(lambda: warm_started(
-        lambda x: ic_pcg(a.indptr, a.indices, a.data, lower.indptr, lower.indices,
+        lambda x: ic_pcg(csr, lower.indptr, lower.indices,
                          lower.data, b, x, tol, 5000)), args.repeat)
     report("IC(0) PCG (Numba, substitutions serial)", t_setup, t, it, x)
 

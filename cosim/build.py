@@ -98,10 +98,7 @@ def fluid_system(scene: Scene):
     settings = scene.settings
     lattice = settings.lattice
     inflow = make_inflow(scene)
-    parts = []
-    if inflow is not None:
-        buffer, newest = fluid.initial_buffer(inflow, lattice)
-        parts.append(buffer)
+    parts = [] if inflow is None else [fluid.initial_buffer(inflow, lattice)]
     lo, hi, open_ends = _tank_region(scene, inflow)
     walls, domain = fluid.tank(lo, hi, scene.channel.height, lattice, open_ends)
     water_boxes, holes, x_min = _water(scene)
@@ -109,8 +106,6 @@ def fluid_system(scene: Scene):
     bodies = [fluid.solid_box(block_center(scene, b), block_size(scene, b), lattice, body_id=k)
               for k, b in enumerate(scene.block)]
     state = fluid.concatenate([p for p in [water, *parts, walls, *bodies] if p.size])
-    if inflow is not None:
-        state.inflow_last_x = newest
     return state, fluid.Solver(settings, domain, inflow=inflow)
 
 

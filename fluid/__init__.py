@@ -2,12 +2,13 @@
 
 Knows nothing of rigid-body engines or scenes: body particles are boundary
 particles whose positions and velocities the caller sets (:func:`place_bodies`).
+Each boundary (walls, domain faces, inflow, bodies, dormancy) is a part of
+:mod:`fluid.boundaries`; the kernels take named structures (:mod:`fluid.args`).
 """
 
-from .bodies import BodyFrames, body_wrenches, place_bodies
+from .boundaries import BodyFrames, Inflow, body_wrenches, initial_buffer, place_bodies
 from .geometry import (Domain, WaterBox, fill_box, fill_boxes, fill_boxes_count, solid_box,
                        solid_box_count, tank, tank_count)
-from .inflow import Inflow, initial_buffer
 from .kinds import Kind
 from .lattice import Lattice
 from .settings import SettingError, Settings

@@ -1,34 +1,75 @@
 """Numba kernels of the MPS step that are not general operators: the explicit
-update, the collision model, free-surface detection, the pressure correction,
-and the domain check. Formulas: Koshizuka & Oka (1996), docs/method.md.
+update, the collision model, free-surface detection and the pressure
+correction. Formulas: Koshizuka & Oka (1996), docs/method.md. The kinds each
+kernel treats come from the boundary parts' :class:`fluid.boundaries.KindTable`.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import DUMMY, FLUID, INFLOW
+from .kinds import P_FREE_SURFACE, P_IMPOSED, P_NONE, Kind
 from .operators import offset
+
+FLUID = np.int8(Kind.FLUID)
+
+
+class Collision(NamedTuple):
+    """The collision model's constants: pairs closer than ``distance`` (m)
+    collide with restitution coefficient ``restitution``."""
+
+    distance: float
+    restitution: float
+
+
+class SurfaceTest(NamedTuple):
+    """How :func:`classify` finds the free surface and the wetted boundary.
+
+    Attributes:
+        beta_n0: β n0, the number density below which a particle is on the surface.
+        re_n: r_e of the number density (m).
+        re_lap: r_e of the Laplacian (m): a boundary particle with water this
+            close is wetted.
+        asymmetry_n0: the neighbour-asymmetry threshold times n0 (0: no test).
+    """
+
+    beta_n0: float
+    re_n: float
+    re_lap: float
+    asymmetry_n0: float
+
+
+class RoleArrays(NamedTuple):
+    """The outputs of :func:`classify`, each (N,) bool: the pressure
+    ``unknown`` s, the FLUID on the free ``surface``, and the particles whose
+    known pressure is ``imposed`` on their unknown neighbours."""
+
+    unknown: np.ndarray
+    surface: np.ndarray
+    imposed: np.ndarray
 
 
 @njit(cache=True, parallel=True)
-def move_fluid(position, velocity, kind, awake, dt):
-    """r += Δt u for awake FLUID and INFLOW particles."""
+def move_fluid(particles, moves, dt):
+    """r += Δt u for the awake particles of the kinds that ``moves`` ((K,) bool)."""
+    position, velocity = particles.position, particles.velocity
+    kind, awake = particles.kind, particles.awake
     for i in prange(position.shape[0]):
-        if awake[i] and (kind[i] == FLUID or kind[i] == INFLOW):
+        if awake[i] and moves[kind[i]]:
             for a in range(3):
                 position[i, a] += dt * velocity[i, a]
 
 
 @njit(cache=True, parallel=True)
-def add_gravity_and_viscosity(velocity, laplacian_u, nu, gravity, dt, rows):
-    """u* = u + Δt (ν ∇²u + g) at the FLUID ``rows``; laplacian_u may be empty (ν = 0)."""
+def add_gravity_and_viscosity(velocity, laplacian_u, nu, gravity, dt, targets):
+    """u* = u + Δt (ν ∇²u + g) at the FLUID ``targets``; laplacian_u may be empty (ν = 0)."""
     viscous = laplacian_u.shape[0] > 0
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         for a in range(3):
             acc = gravity[a]
             if viscous:
@@ -37,18 +78,21 @@ def add_gravity_and_viscosity(velocity, laplacian_u, nu, gravity, dt, rows):
 
 
 @njit(cache=True, parallel=True)
-def collide(position, velocity, start, index, kind, distance, restitution, dt, rows):
-    """Short-range collision model (MPS-Basic) for the FLUID ``rows``.
+def collide(particles, rows, collision, dt, targets):
+    """Short-range collision model (MPS-Basic) for the FLUID ``targets``.
 
-    Pairs closer than ``distance`` (m) that approach lose the approaching part
-    of their relative normal velocity, with restitution e: a FLUID partner
-    shares the exchange (equal masses), a boundary partner takes none of it
-    (infinite mass). Positions move by Δt times the velocity change.
+    Pairs closer than ``collision.distance`` (m) that approach lose the
+    approaching part of their relative normal velocity, with restitution e: a
+    FLUID partner shares the exchange (equal masses), any other partner takes
+    none of it (infinite mass). Positions move by Δt times the velocity change.
     """
-    new_v = np.empty((rows.shape[0], 3))
-    d2 = distance * distance
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+    position, velocity, kind = particles.position, particles.velocity, particles.kind
+    start, index = rows.start, rows.index
+    restitution = collision.restitution
+    new_v = np.empty((targets.shape[0], 3))
+    d2 = collision.distance * collision.distance
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         vx = velocity[i, 0]
         vy = velocity[i, 1]
         vz = velocity[i, 2]
@@ -70,8 +114,8 @@ def collide(position, velocity, start, index, kind, distance, restitution, dt, r
         new_v[q, 0] = vx
         new_v[q, 1] = vy
         new_v[q, 2] = vz
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         for a in range(3):
             position[i, a] += dt * (new_v[q, a] - velocity[i, a])
             velocity[i, a] = new_v[q, a]
@@ -96,11 +140,11 @@ def _asymmetry(position, start, index, i, re_n):
 
 
 @njit(cache=True)
-def _feels_fluid(position, start, index, kind, i, re_lap):
-    """Whether some FLUID or INFLOW particle lies within re_lap of i."""
+def _feels_water(position, start, index, kind, water, i, re_lap):
+    """Whether some particle of a ``water`` kind lies within re_lap of i."""
     for m in range(start[i], start[i + 1]):
         j = index[m]
-        if kind[j] != FLUID and kind[j] != INFLOW:
+        if not water[kind[j]]:
             continue
         dx, dy, dz, r2 = offset(position, i, j)
         if r2 < re_lap * re_lap:
@@ -109,93 +153,60 @@ def _feels_fluid(position, start, index, kind, i, re_lap):
 
 
 @njit(cache=True, parallel=True)
-def classify(position, start, index, kind, awake, n_star, beta_n0, re_n, re_lap,
-             asymmetry_n0, unknown, surface, imposed):
+def classify(particles, rows, n_star, table, test, out):
     """Which particles are pressure unknowns, which FLUID lies on the surface, and
-    which particles impose their known pressure on their unknown neighbours.
+    which particles impose their known pressure on their unknown neighbours,
+    into ``out`` (:class:`RoleArrays`), by each kind's pressure role in
+    ``table`` (:class:`fluid.boundaries.KindTable`).
 
-    FLUID: on the free surface where n* < β n0, unless (asymmetry_n0 > 0) its
-    neighbours surround it, |Σ w_ij r_ij/|r_ij|| < asymmetry_n0. WALL/BODY: an
-    unknown where n* ≥ β n0 and some FLUID or INFLOW particle lies within re_lap
-    (a boundary particle no fluid can feel is left out); below β n0, or without
-    a neighbour list of its own, it is dry and imposes p = 0. INFLOW imposes its
-    hydrostatic pressure. Everything else (DUMMY, and dense boundary particles
-    out of the fluid's reach) is left out of the PPE. A dormant FLUID or WALL
-    particle imposes its frozen pressure and keeps its surface flag.
+    Free surface (FLUID): on the surface where n* < β n0, unless
+    (asymmetry_n0 > 0) its neighbours surround it, |Σ w_ij r_ij/|r_ij|| <
+    asymmetry_n0. Wetted (WALL/BODY): an unknown where n* ≥ β n0 and some
+    particle of a water kind lies within re_lap (a boundary particle no water
+    can feel is left out); below β n0, or without a neighbour list of its
+    own, it is dry and imposes p = 0. Imposed (INFLOW): its known pressure.
+    None (DUMMY), and dense boundary particles out of the water's reach, are
+    left out of the PPE. A dormant particle with a role imposes its frozen
+    pressure and keeps its surface flag.
     """
+    position, kind, awake = particles.position, particles.kind, particles.awake
+    start, index = rows.start, rows.index
+    unknown, surface, imposed = out.unknown, out.surface, out.imposed
     for i in prange(position.shape[0]):
-        k = kind[i]
+        role = table.pressure[kind[i]]
         unknown[i] = False
-        if not awake[i] and k != DUMMY:
+        if not awake[i] and role != P_NONE:
             imposed[i] = True
             continue
         surface[i] = False
-        imposed[i] = k == INFLOW
-        if k == DUMMY or k == INFLOW:
+        imposed[i] = role == P_IMPOSED
+        if role == P_NONE or role == P_IMPOSED:
             continue
         if start[i + 1] == start[i]:
-            # no fluid near enough to give it a list: n* = 0, a dry boundary
+            # no water near enough to give it a list: n* = 0, a dry boundary
             # particle at p = 0 (the hull of a floating body above the water)
-            imposed[i] = k != FLUID
+            imposed[i] = role != P_FREE_SURFACE
             continue
-        dense = n_star[i] >= beta_n0
-        if k == FLUID:
-            if not dense and asymmetry_n0 > 0.0:
-                dense = _asymmetry(position, start, index, i, re_n) < asymmetry_n0
+        dense = n_star[i] >= test.beta_n0
+        if role == P_FREE_SURFACE:
+            if not dense and test.asymmetry_n0 > 0.0:
+                dense = _asymmetry(position, start, index, i, test.re_n) < test.asymmetry_n0
             surface[i] = not dense
             unknown[i] = dense
             imposed[i] = not dense
         elif dense:
-            unknown[i] = _feels_fluid(position, start, index, kind, i, re_lap)
+            unknown[i] = _feels_water(position, start, index, kind, table.water, i, test.re_lap)
         else:
             imposed[i] = True
 
 
 @njit(cache=True, parallel=True)
-def correct(position, velocity, grad_p, dt, density, rows):
-    """u' = −(Δt/ρ)∇p; u += u'; r += Δt u' at the FLUID ``rows``."""
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+def correct(particles, grad_p, dt, density, targets):
+    """u' = −(Δt/ρ)∇p; u += u'; r += Δt u' at the FLUID ``targets``."""
+    position, velocity = particles.position, particles.velocity
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         for a in range(3):
             du = -dt / density * grad_p[i, a]
             velocity[i, a] += du
             position[i, a] += dt * du
-
-
-OK = 0
-LEFT = 1
-LEAKED = 2
-NOT_FINITE = 3
-
-
-@njit(cache=True, parallel=True)
-def check_domain(position, velocity, pressure, kind, lo, hi, wall_top, closed, tolerance,
-                 dimension, status):
-    """Status of each FLUID/INFLOW particle: OK, LEFT (through an open face or
-    over a wall top: to be removed), LEAKED (through a closed wall) or
-    NOT_FINITE (NaN or infinite position, velocity or pressure)."""
-    for i in prange(position.shape[0]):
-        status[i] = OK
-        if kind[i] != FLUID and kind[i] != INFLOW:
-            continue
-        finite = math.isfinite(pressure[i])
-        for a in range(3):
-            finite = finite and math.isfinite(position[i, a]) and math.isfinite(velocity[i, a])
-        if not finite:
-            status[i] = NOT_FINITE
-            continue
-        z = position[i, 2]
-        if z < lo[2] - tolerance:
-            status[i] = LEAKED
-            continue
-        for a in range(2):
-            if a == 1 and dimension == 2:
-                continue
-            for side in range(2):
-                beyond = (lo[a] - position[i, a]) if side == 0 else (position[i, a] - hi[a])
-                if beyond <= 0.0:
-                    continue
-                if z > wall_top or not closed[2 * a + side]:
-                    status[i] = LEFT
-                elif beyond > tolerance and status[i] == OK:
-                    status[i] = LEAKED

@@ -36,8 +36,18 @@ def kind_mask(*kinds: Kind) -> np.ndarray:
     return mask
 
 
+#: what a kind's particles are to the neighbour search (a boundary part's
+#: :class:`fluid.boundaries.KindRole`): never a row of their own (DUMMY,
+#: INFLOW), always (FLUID), or only where awake water lies within the list
+#: radius's cells (WALL, BODY)
+ROW_NEVER, ROW_ALWAYS, ROW_NEAR_WATER = 0, 1, 2
+#: what a kind's particles are to the pressure solve: none (DUMMY: not in the
+#: PPE, left out of the gradient); free surface (FLUID: an unknown where
+#: dense, p = 0 on the surface); wetted (WALL, BODY: an unknown where dense
+#: and water lies within the Laplacian's r_e, p = 0 where dry); imposed
+#: (INFLOW: its known pressure)
+P_NONE, P_FREE_SURFACE, P_WETTED, P_IMPOSED = 0, 1, 2, 3
+
 #: every kind: the velocity Laplacian and divergence see walls and bodies as
 #: they move (non-slip)
 ALL_KINDS = kind_mask(*Kind)
-#: every kind but DUMMY: the pressure gradient leaves DUMMY out (no pressure)
-PRESSURE_KINDS = kind_mask(Kind.FLUID, Kind.WALL, Kind.BODY, Kind.INFLOW)

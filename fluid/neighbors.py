@@ -7,37 +7,34 @@ neighbours gets a CSR row of all particles within the list radius
 beyond their own r_e, so one list serves every operator until some particle has
 moved half the skin.
 
-Rows are built only where they are used: DUMMY and dormant particles never
-need their own neighbours, and WALL/BODY particles need them only when awake
-FLUID or INFLOW lies in their cell of edge r_list or one of its 26
-neighbours. That test is made on cells of the list radius, not on the finer
-scan cells, because a row decides a boundary particle's role in the PPE (:func:`fluid.kernels.classify`: without
-one it imposes p = 0, with one and no fluid within r_e it is left out): the
-physics must not depend on how the search is binned.
+Rows are built only where they are used, by the row rule of each kind (the
+boundary parts' :class:`fluid.boundaries.KindTable`): DUMMY, INFLOW and
+dormant particles never get their own neighbours, FLUID always, and WALL/BODY
+only when an awake particle of a water kind (FLUID, INFLOW) lies in their cell
+of edge r_list or one of its 26 neighbours. That test is made on cells of the
+list radius, not on the finer scan cells, because a row decides a boundary
+particle's role in the PPE (:func:`fluid.kernels.classify`: without one it
+imposes p = 0, with one and no water within r_e it is left out): the physics
+must not depend on how the search is binned.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
-from .kinds import Kind
-
-FLUID = np.int8(Kind.FLUID)
-WALL = np.int8(Kind.WALL)
-DUMMY = np.int8(Kind.DUMMY)
-BODY = np.int8(Kind.BODY)
-INFLOW = np.int8(Kind.INFLOW)
+from .args import Rows
+from .kinds import ROW_ALWAYS, ROW_NEVER
 
 #: cells per list radius of the binning: a particle scans (2·2 + 1)³ cells of
 #: r/2, a volume of 15.6 r³ instead of the 27 r³ of cells of edge r
 CELLS_PER_RADIUS = 2
 
 
-@dataclass
-class CellGrid:
+class CellGrid(NamedTuple):
     """Particles binned into cubic cells of half the list radius.
 
     Attributes:
@@ -49,9 +46,10 @@ class CellGrid:
             particles of cell c are ``order[cell_start[c]:cell_start[c + 1]]``.
         order: particle indices sorted by cell, shape (N,).
         coarse_dims: cells of edge ``radius`` per axis, shape (3,), int64.
-        fluid_near: (C_coarse,) bool, whether a FLUID or INFLOW particle lies
-            in the coarse cell or one of its 26 neighbours: the boundary
-            particles of such a cell get their own neighbour row.
+        water_near: (C_coarse,) bool, whether an awake particle of a water
+            kind (FLUID, INFLOW) lies in the coarse cell or one of its 26
+            neighbours: the boundary particles of such a cell get their own
+            neighbour row.
         awake: (N,) bool, the particles that may get a row (a dormant one
             is only ever a neighbour).
     """
@@ -63,7 +61,7 @@ class CellGrid:
     cell_start: np.ndarray
     order: np.ndarray
     coarse_dims: np.ndarray
-    fluid_near: np.ndarray
+    water_near: np.ndarray
     awake: np.ndarray
 
 
@@ -75,6 +73,9 @@ class NeighborList:
         start: row offsets, shape (N + 1,), int64.
         index: neighbour indices, shape (start[-1],), int32.
         radius: list radius (m) including the skin.
+        capacity: the row slots of the one-scan search (0: none, two scans).
+        overflow: rows that held more neighbours than ``capacity`` (the
+            search then counted and filled in two scans); 0 without capacity.
         near: the same rows cut to a shorter radius (:func:`cut`), for the
             operators of the smaller r_e; None when there is none.
     """
@@ -82,11 +83,18 @@ class NeighborList:
     start: np.ndarray
     index: np.ndarray
     radius: float
+    capacity: int = 0
+    overflow: int = 0
     near: "NeighborList | None" = None
 
     def within(self) -> "NeighborList":
         """The list for the operators of the smaller r_e: ``near``, or this one."""
         return self if self.near is None else self.near
+
+    @property
+    def rows(self) -> Rows:
+        """The CSR rows for the kernels."""
+        return Rows(self.start, self.index)
 
 
 @njit(cache=True)
@@ -139,11 +147,12 @@ def dilate(marked, dims):
 
 
 @njit(cache=True)
-def _fluid_near(cell, kind, awake, dims):
-    """Whether each cell or one of its 26 neighbours holds awake FLUID or INFLOW."""
+def _water_near(cell, kind, awake, water, dims):
+    """Whether each cell or one of its 26 neighbours holds an awake particle of
+    a ``water`` kind ((K,) bool)."""
     wet = np.zeros(dims[0] * dims[1] * dims[2], dtype=np.bool_)
     for i in range(cell.shape[0]):
-        if awake[i] and (kind[i] == FLUID or kind[i] == INFLOW):
+        if awake[i] and water[kind[i]]:
             wet[cell[i]] = True
     return dilate(wet, dims)
 
@@ -160,10 +169,11 @@ def bounds(position):
     return lo, hi
 
 
-def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float,
+def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float, water: np.ndarray,
                   awake: np.ndarray | None = None) -> CellGrid:
-    """Bin particles (N, 3) for a neighbour list of ``radius`` (m); ``awake``
-    (N,) bool (default all) says which particles take part (:mod:`fluid.dormancy`)."""
+    """Bin particles (N, 3) for a neighbour list of ``radius`` (m); ``water``
+    (K,) bool says which kinds count as water (:class:`fluid.boundaries.KindTable`),
+    ``awake`` (N,) bool (default all) which particles take part (dormancy)."""
     if awake is None:
         awake = np.ones(position.shape[0], dtype=np.bool_)
     lo, hi = bounds(position)
@@ -173,40 +183,46 @@ def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float,
     dims = np.maximum(np.ceil((hi - lo) / size).astype(np.int64), 1)
     cell_start, order = _counting_sort(cell_index(position, lo, size, dims), int(np.prod(dims)))
     coarse_dims = np.maximum(np.ceil((hi - lo) / radius).astype(np.int64), 1)
-    near = _fluid_near(cell_index(position, lo, radius, coarse_dims), kind, awake, coarse_dims)
+    near = _water_near(cell_index(position, lo, radius, coarse_dims), kind, awake, water,
+                       coarse_dims)
     return CellGrid(lo, radius, size, dims, cell_start, order, coarse_dims, near, awake)
 
 
 @njit(cache=True, inline="always")
-def _needs_row(i, kind, awake, position, origin, radius, coarse_dims, fluid_near):
-    """Whether particle i needs its own neighbours (see module docstring)."""
-    k = kind[i]
-    if k == DUMMY or k == INFLOW or not awake[i]:
+def _needs_row(i, position, kind, grid, row_rule):
+    """Whether particle i needs its own neighbours (see module docstring);
+    ``row_rule`` (K,) int8 is the kind table's ``row``."""
+    rule = row_rule[kind[i]]
+    if rule == ROW_NEVER or not grid.awake[i]:
         return False
-    if k == FLUID:
+    if rule == ROW_ALWAYS:
         return True
+    origin, radius, coarse_dims = grid.origin, grid.radius, grid.coarse_dims
     cx = min(max(int((position[i, 0] - origin[0]) / radius), 0), coarse_dims[0] - 1)
     cy = min(max(int((position[i, 1] - origin[1]) / radius), 0), coarse_dims[1] - 1)
     cz = min(max(int((position[i, 2] - origin[2]) / radius), 0), coarse_dims[2] - 1)
-    return fluid_near[(cx * coarse_dims[1] + cy) * coarse_dims[2] + cz]
+    return grid.water_near[(cx * coarse_dims[1] + cy) * coarse_dims[2] + cz]
 
 
 @njit(cache=True, parallel=True)
-def _rows_needed(position, kind, awake, origin, radius, coarse_dims, fluid_near):
+def _rows_needed(position, kind, grid, row_rule):
     """(N,) bool: which particles get a row."""
     need = np.empty(position.shape[0], dtype=np.bool_)
     for i in prange(position.shape[0]):
-        need[i] = _needs_row(i, kind, awake, position, origin, radius, coarse_dims, fluid_near)
+        need[i] = _needs_row(i, position, kind, grid, row_rule)
     return need
 
 
 @njit(cache=True, parallel=True)
-def _scan_cells(position, need, origin, size, dims, cell_start, order, radius, reach, base,
-                limit, out, count):
-    """The neighbours of every particle that needs a row: the first ``limit``
-    into ``out[base[i]:]``, and how many there are into ``count[i]``."""
+def _scan_cells(position, need, grid, base, limit, out, count):
+    """The neighbours within ``grid.radius`` of every particle that needs a
+    row: the first ``limit`` into ``out[base[i]:]``, and how many there are
+    into ``count[i]``."""
     n = position.shape[0]
-    radius2 = radius * radius
+    origin, size, dims = grid.origin, grid.size, grid.dims
+    cell_start, order = grid.cell_start, grid.order
+    radius2 = grid.radius * grid.radius
+    reach = CELLS_PER_RADIUS
     for i in prange(n):
         if not need[i]:
             count[i] = 0
@@ -248,7 +264,7 @@ def compact_slots(buf, base, start, out):
             out[start[i] + k] = buf[b + k]
 
 
-def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
+def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float, table,
                   grid: CellGrid | None = None, awake: np.ndarray | None = None,
                   capacity: int = 0, near_radius: float | None = None) -> NeighborList:
     """All pairs closer than ``radius`` (m) for the particles that need them.
@@ -257,49 +273,52 @@ def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float,
         position: (N, 3) positions (m).
         kind: (N,) int8 :class:`fluid.Kind` values.
         radius: list radius (m).
+        table: the :class:`fluid.boundaries.KindTable` (which kinds get rows,
+            which count as water).
         grid: a binning of these positions for this radius and ``awake``
             (:func:`bin_particles`); made here when not given.
         awake: (N,) bool, the particles that may get rows (default all).
         capacity: neighbours a row is expected to hold at most. With it the
             cells are scanned once, into slots of that size; a row that holds
             more (compressed fluid) makes the search count and fill in two
-            scans instead, as it does without it. The list is the same.
+            scans instead, as it does without it (the list says how many rows
+            overflowed). The list is the same.
         near_radius: also cut the list to this radius (m) into ``near``
             (:func:`cut`), for the operators of a smaller r_e.
     """
     if grid is None or grid.radius != radius:
-        grid = bin_particles(position, kind, radius, awake)
+        grid = bin_particles(position, kind, radius, table.water, awake)
     n = position.shape[0]
-    need = _rows_needed(position, kind, grid.awake, grid.origin, radius, grid.coarse_dims,
-                        grid.fluid_near)
-    scan = (position, need, grid.origin, grid.size, grid.dims, grid.cell_start, grid.order,
-            radius, CELLS_PER_RADIUS)
+    need = _rows_needed(position, kind, grid, table.row)
     count = np.empty(n, dtype=np.int64)
     start = np.zeros(n + 1, dtype=np.int64)
+    overflow = 0
     if capacity > 0:
         base = (np.cumsum(need) - 1) * capacity
         buf = np.empty(int(need.sum()) * capacity, dtype=np.int32)
-        _scan_cells(*scan, base, capacity, buf, count)
+        _scan_cells(position, need, grid, base, capacity, buf, count)
         np.cumsum(count, out=start[1:])
-    fits = capacity > 0 and (n == 0 or count.max() <= capacity)
+        overflow = int(np.count_nonzero(count > capacity))
+    fits = capacity > 0 and overflow == 0
     if capacity <= 0:
-        _scan_cells(*scan, start[:-1], 0, np.empty(0, dtype=np.int32), count)
+        _scan_cells(position, need, grid, start[:-1], 0, np.empty(0, dtype=np.int32), count)
         np.cumsum(count, out=start[1:])
     index = np.empty(start[-1], dtype=np.int32)
     if fits:
         compact_slots(buf, base, start, index)
     else:
-        _scan_cells(*scan, start[:-1], np.iinfo(np.int64).max, index, count)
-    nl = NeighborList(start, index, radius)
+        _scan_cells(position, need, grid, start[:-1], np.iinfo(np.int64).max, index, count)
+    nl = NeighborList(start, index, radius, max(capacity, 0), overflow)
     if near_radius is not None:
         nl.near = cut(nl, position, near_radius)
     return nl
 
 
 @njit(cache=True, parallel=True)
-def _cut_rows(position, start, index, radius2, base, limit, out, count):
+def _cut_rows(position, rows, radius2, base, limit, out, count):
     """The entries of each row closer than √radius2: the first ``limit`` into
     ``out[base[i]:]``, how many into ``count[i]``."""
+    start, index = rows.start, rows.index
     for i in prange(start.shape[0] - 1):
         m = 0
         for k in range(start[i], start[i + 1]):
@@ -322,13 +341,13 @@ def cut(nl: NeighborList, position: np.ndarray, radius: float) -> NeighborList:
     further) walk it instead of the whole list."""
     n = nl.start.shape[0] - 1
     count = np.empty(n, dtype=np.int64)
-    _cut_rows(position, nl.start, nl.index, radius * radius, nl.start[:-1], 0,
-              np.empty(0, dtype=np.int32), count)
+    _cut_rows(position, nl.rows, radius * radius, nl.start[:-1], 0, np.empty(0, dtype=np.int32),
+              count)
     start = np.zeros(n + 1, dtype=np.int64)
     np.cumsum(count, out=start[1:])
     index = np.empty(start[-1], dtype=np.int32)
-    _cut_rows(position, nl.start, nl.index, radius * radius, start[:-1],
-              np.iinfo(np.int64).max, index, count)
+    _cut_rows(position, nl.rows, radius * radius, start[:-1], np.iinfo(np.int64).max, index,
+              count)
     return NeighborList(start, index, radius)
 
 

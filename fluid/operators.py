@@ -11,8 +11,10 @@ With r_ij = r_j − r_i and sums over neighbours j ≠ i closer than r_e:
 - divergence        ⟨∇·u⟩_i = (d/n0) Σ (u_j − u_i)·r_ij w_ij / |r_ij|²
 
 n0 and λ come from a full lattice of spacing l0 (:func:`lattice_constants`).
-Every kernel runs over the CSR rows of a :class:`fluid.neighbors.NeighborList`
-and takes a per-kind mask ``use_kind`` (:func:`fluid.kinds.kind_mask`) of the
+Every kernel runs over the CSR rows (:class:`fluid.args.Rows`) of a
+:class:`fluid.neighbors.NeighborList`, takes its weight with the lattice
+constants as one :class:`fluid.args.Weight`, and the kernels that look at
+kinds take a per-kind mask ``use_kind`` (:func:`fluid.kinds.kind_mask`) of the
 neighbours that take part. Radii are in metres.
 """
 
@@ -26,7 +28,7 @@ from numba import njit, prange
 
 
 @njit(cache=True, inline="always")
-def weight(r, re):
+def weight_of(r, re):
     """MPS weight w(r) = r_e/r − 1 inside r_e, 0 outside (r > 0)."""
     if r >= re:
         return 0.0
@@ -62,8 +64,10 @@ def lattice_constants(radius: float, dimension: int) -> tuple[float, float]:
 
 
 @njit(cache=True, parallel=True)
-def number_density(position, start, index, re, out):
+def number_density(position, rows, weight, out):
     """n_i = Σ_j w(|r_ij|) over every listed neighbour. position (N, 3); out (N,)."""
+    start, index = rows.start, rows.index
+    re = weight.re
     for i in prange(position.shape[0]):
         s = 0.0
         for k in range(start[i], start[i + 1]):
@@ -71,13 +75,16 @@ def number_density(position, start, index, re, out):
             dx, dy, dz, r2 = offset(position, i, j)
             r = math.sqrt(r2)
             if 0.0 < r < re:
-                s += weight(r, re)
+                s += weight_of(r, re)
         out[i] = s
 
 
 @njit(cache=True, parallel=True)
-def local_minimum(position, start, index, kind, use_kind, phi, re, out):
+def local_minimum(particles, rows, use_kind, phi, weight, out):
     """φ̂_i = min of φ over i and its used neighbours within r_e, for every row."""
+    position, kind = particles.position, particles.kind
+    start, index = rows.start, rows.index
+    re = weight.re
     for i in prange(position.shape[0]):
         phi_min = phi[i]
         for k in range(start[i], start[i + 1]):
@@ -91,9 +98,8 @@ def local_minimum(position, start, index, kind, use_kind, phi, re, out):
 
 
 @njit(cache=True, parallel=True)
-def gradient(position, start, index, kind, use_kind, phi, phi_min, re, n0, dim, rows,
-             out, correction=0.0):
-    """MPS gradient of a scalar φ (N,) at the particles ``rows`` (R,) into out (N, 3).
+def gradient(particles, rows, use_kind, phi, phi_min, weight, targets, out, correction=0.0):
+    """MPS gradient of a scalar φ (N,) at the particles ``targets`` (R,) into out (N, 3).
 
     φ̂ = ``phi_min`` (N,) is the local minimum (:func:`local_minimum`), which
     keeps pressure forces repulsive; pass φ itself for the plain gradient.
@@ -104,9 +110,13 @@ def gradient(position, start, index, kind, use_kind, phi, phi_min, re, n0, dim, 
     exceeds ``correction`` (C = I on a full lattice), so that the sparse,
     one-sided neighbourhoods of the free surface keep the plain form.
     """
-    scale = dim / n0
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+    position, kind = particles.position, particles.kind
+    start, index = rows.start, rows.index
+    re = weight.re
+    dim = weight.dim
+    scale = dim / weight.n0
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         gx = gy = gz = 0.0
         cxx = cxy = cxz = cyy = cyz = czz = 0.0
         for k in range(start[i], start[i + 1]):
@@ -115,7 +125,7 @@ def gradient(position, start, index, kind, use_kind, phi, phi_min, re, n0, dim, 
                 continue
             dx, dy, dz, r2 = offset(position, i, j)
             if 0.0 < r2 < re * re:
-                w = weight(math.sqrt(r2), re) / r2
+                w = weight_of(math.sqrt(r2), re) / r2
                 c = (phi[j] - phi_min[i]) * w
                 gx += c * dx
                 gy += c * dy
@@ -158,12 +168,15 @@ def gradient(position, start, index, kind, use_kind, phi, phi_min, re, n0, dim, 
 
 
 @njit(cache=True, parallel=True)
-def laplacian(position, start, index, kind, use_kind, phi, re, n0, lam, dim, rows, out):
-    """MPS Laplacian of a field φ (N, m) at the particles ``rows`` into out (N, m)."""
+def laplacian(particles, rows, use_kind, phi, weight, targets, out):
+    """MPS Laplacian of a field φ (N, m) at the particles ``targets`` into out (N, m)."""
+    position, kind = particles.position, particles.kind
+    start, index = rows.start, rows.index
+    re = weight.re
     m = phi.shape[1]
-    scale = 2.0 * dim / (lam * n0)
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+    scale = 2.0 * weight.dim / (weight.lam * weight.n0)
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         acc = np.zeros(m)
         for k in range(start[i], start[i + 1]):
             j = index[k]
@@ -172,7 +185,7 @@ def laplacian(position, start, index, kind, use_kind, phi, re, n0, lam, dim, row
             dx, dy, dz, r2 = offset(position, i, j)
             r = math.sqrt(r2)
             if 0.0 < r < re:
-                w = weight(r, re)
+                w = weight_of(r, re)
                 for c in range(m):
                     acc[c] += (phi[j, c] - phi[i, c]) * w
         for c in range(m):
@@ -180,11 +193,14 @@ def laplacian(position, start, index, kind, use_kind, phi, re, n0, lam, dim, row
 
 
 @njit(cache=True, parallel=True)
-def divergence(position, start, index, kind, use_kind, u, re, n0, dim, rows, out):
-    """MPS divergence of a vector field u (N, 3) at the particles ``rows`` into out (N,)."""
-    scale = dim / n0
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+def divergence(particles, rows, use_kind, u, weight, targets, out):
+    """MPS divergence of a vector field u (N, 3) at the particles ``targets`` into out (N,)."""
+    position, kind = particles.position, particles.kind
+    start, index = rows.start, rows.index
+    re = weight.re
+    scale = weight.dim / weight.n0
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         s = 0.0
         for k in range(start[i], start[i + 1]):
             j = index[k]
@@ -194,5 +210,5 @@ def divergence(position, start, index, kind, use_kind, u, re, n0, dim, rows, out
             if 0.0 < r2 < re * re:
                 du = ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy
                       + (u[j, 2] - u[i, 2]) * dz)
-                s += du * weight(math.sqrt(r2), re) / r2
+                s += du * weight_of(math.sqrt(r2), re) / r2
         out[i] = scale * s

@@ -19,6 +19,7 @@ CG applies.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import scipy.sparse
@@ -26,7 +27,62 @@ import scipy.sparse.linalg
 from numba import njit, prange
 
 from .neighbors import bounds, cell_index, compact_slots
-from .operators import offset, weight
+from .operators import offset, weight_of
+
+
+class Csr(NamedTuple):
+    """A sparse matrix in CSR: ``indptr`` (M + 1,) int64, ``cols`` int32, ``vals`` float64."""
+
+    indptr: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+
+
+class Stop(NamedTuple):
+    """When CG stops: at ‖r‖₂ ≤ ``tol`` · ‖b‖₂, or after ``max_iter`` iterations."""
+
+    tol: float
+    max_iter: int
+
+
+class Known(NamedTuple):
+    """The particles that are not unknowns but enter their neighbours' rows:
+    ``imposed`` (N,) bool, and the ``pressure`` (N,) (Pa) they impose."""
+
+    imposed: np.ndarray
+    pressure: np.ndarray
+
+
+class Poisson(NamedTuple):
+    """The constants of the discrete PPE.
+
+    Attributes:
+        re: the Laplacian's r_e (m).
+        coef: 2d/(λ n0) (1/m²).
+        shift: ρκ/Δt² (1/m²), added to the diagonal.
+    """
+
+    re: float
+    coef: float
+    shift: float
+
+
+class Numbering(NamedTuple):
+    """``row`` (N,) int32: each unknown particle's row (−1 elsewhere);
+    ``particle`` (M,) int64: each row's particle."""
+
+    row: np.ndarray
+    particle: np.ndarray
+
+
+class Slots(NamedTuple):
+    """Rows written into fixed slots before they are compacted: row q from
+    ``base[q]`` in ``cols``/``vals``, its length into ``length[q + 1]``."""
+
+    base: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+    length: np.ndarray
 
 
 @njit(cache=True)
@@ -47,14 +103,18 @@ def unknown_numbering(unknown):
 
 
 @njit(cache=True, parallel=True)
-def _fill_rows(position, start, index, row, particle, imposed, known_pressure, re, coef,
-               shift, source, base, cols, vals, length, rhs, diag):
-    """Each row q into its slot from ``base[q]`` (room for its list row and
-    the diagonal), the diagonal first; its length into ``length[q + 1]``."""
+def _fill_rows(position, rows, numbering, known, poisson, source, slots, rhs, diag):
+    """Each row q into its slot (room for its list row and the diagonal), the
+    diagonal first."""
+    start, index = rows.start, rows.index
+    row, particle = numbering.row, numbering.particle
+    imposed, known_pressure = known.imposed, known.pressure
+    re, coef = poisson.re, poisson.coef
+    base, cols, vals, length = slots.base, slots.cols, slots.vals, slots.length
     for q in prange(particle.shape[0]):
         i = particle[q]
         m = base[q] + 1
-        d = shift
+        d = poisson.shift
         b = source[q]
         for k in range(start[i], start[i + 1]):
             j = index[k]
@@ -63,7 +123,7 @@ def _fill_rows(position, start, index, row, particle, imposed, known_pressure, r
             dx, dy, dz, r2 = offset(position, i, j)
             if not 0.0 < r2 < re * re:
                 continue
-            a = coef * weight(math.sqrt(r2), re)
+            a = coef * weight_of(math.sqrt(r2), re)
             d += a
             if row[j] >= 0:
                 cols[m] = row[j]
@@ -78,51 +138,48 @@ def _fill_rows(position, start, index, row, particle, imposed, known_pressure, r
         rhs[q] = b
 
 
-def assemble(position, start, index, unknown, imposed, known_pressure, re, coef, shift, source):
+def assemble(position, rows, unknown, known: Known, poisson: Poisson, source):
     """Assemble A p = b in CSR.
 
     Args:
         position: (N, 3) positions (m) at which the PPE is posed.
-        start, index: the neighbour list (CSR).
+        rows: the neighbour list's rows (:class:`fluid.args.Rows`).
         unknown: (N,) bool, which particles are unknowns.
-        imposed: (N,) bool, which other particles impose ``known_pressure`` on
-            their unknown neighbours (the rest are left out).
-        known_pressure: (N,) the pressure of the imposed particles (Pa).
-        re: Laplacian radius (m).
-        coef: 2d/(λ n0) (1/m²).
-        shift: ρκ/Δt² (1/m²) added to the diagonal.
+        known: the particles that impose their pressure on their unknown
+            neighbours (the rest are left out).
+        poisson: r_e, 2d/(λ n0) and the diagonal shift ρκ/Δt².
         source: (U,) −RHS_i of the unknowns, in particle order of ``unknown``.
 
     Returns:
-        (indptr, cols, vals, b, diag, particle): the matrix in CSR with the
-        diagonal first in each row, the right-hand side, the diagonal, and
-        the particle index of each row.
+        (matrix, b, diag, particle): A as a :class:`Csr` with the diagonal
+        first in each row, the right-hand side, the diagonal, and the
+        particle index of each row.
     """
     row, particle = unknown_numbering(unknown)
     m = particle.shape[0]
     # one pass over the list: each row into a slot as long as its list row
     # (+ the diagonal), then copied together
+    start = rows.start
     room = start[particle + 1] - start[particle] + 1
     base = np.zeros(m + 1, dtype=np.int64)
     np.cumsum(room, out=base[1:])
-    slot_cols = np.empty(base[-1], dtype=np.int32)
-    slot_vals = np.empty(base[-1], dtype=np.float64)
-    length = np.zeros(m + 1, dtype=np.int64)
+    slots = Slots(base, np.empty(base[-1], dtype=np.int32), np.empty(base[-1], dtype=np.float64),
+                  np.zeros(m + 1, dtype=np.int64))
     b = np.empty(m)
     diag = np.empty(m)
-    _fill_rows(position, start, index, row, particle, imposed, known_pressure, re, coef, shift,
-               source, base, slot_cols, slot_vals, length, b, diag)
-    indptr = np.cumsum(length)
+    _fill_rows(position, rows, Numbering(row, particle), known, poisson, source, slots, b, diag)
+    indptr = np.cumsum(slots.length)
     cols = np.empty(indptr[-1], dtype=np.int32)
     vals = np.empty(indptr[-1], dtype=np.float64)
-    compact_slots(slot_cols, base, indptr, cols)
-    compact_slots(slot_vals, base, indptr, vals)
-    return indptr, cols, vals, b, diag, particle
+    compact_slots(slots.cols, base, indptr, cols)
+    compact_slots(slots.vals, base, indptr, vals)
+    return Csr(indptr, cols, vals), b, diag, particle
 
 
 @njit(cache=True, parallel=True)
-def _spmv_dot(indptr, cols, vals, x, y):
-    """y = A x and return x·y."""
+def _spmv_dot(matrix, x, y):
+    """y = A x and return x·y (A a :class:`Csr`)."""
+    indptr, cols, vals = matrix.indptr, matrix.cols, matrix.vals
     s = 0.0
     for q in prange(x.shape[0]):
         acc = 0.0
@@ -154,16 +211,15 @@ def _direction(p, z, beta):
 
 
 @njit(cache=True)
-def pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter):
+def pcg(matrix, b, inv_diag, x, stop):
     """Preconditioned conjugate gradients, in place on the warm start x.
 
     Args:
-        indptr, cols, vals: A in CSR (symmetric positive definite).
+        matrix: A as a :class:`Csr` (symmetric positive definite).
         b: (U,) right-hand side.
         inv_diag: (U,) the preconditioner M⁻¹ as a diagonal (ones: plain CG).
         x: (U,) initial guess, overwritten with the solution.
-        tol: stop when ‖r‖₂ ≤ tol·‖b‖₂.
-        max_iter: iteration cap.
+        stop: the tolerance (‖r‖₂ ≤ tol·‖b‖₂) and the iteration cap.
 
     Returns:
         (iterations, relative residual ‖r‖₂/‖b‖₂).
@@ -175,15 +231,15 @@ def pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter):
         return 0, 0.0
     r = np.empty(n)
     q = np.empty(n)
-    _spmv_dot(indptr, cols, vals, x, q)
+    _spmv_dot(matrix, x, q)
     r[:] = b - q
     z = inv_diag * r
     p = z.copy()
     rz = np.dot(r, z)
     rr = np.dot(r, r)
     it = 0
-    while math.sqrt(rr) > tol * bnorm and it < max_iter:
-        pq = _spmv_dot(indptr, cols, vals, p, q)
+    while math.sqrt(rr) > stop.tol * bnorm and it < stop.max_iter:
+        pq = _spmv_dot(matrix, p, q)
         alpha = rz / pq
         rz_new, rr = _update(x, r, z, p, q, alpha, inv_diag)
         _direction(p, z, rz_new / rz)
@@ -230,9 +286,10 @@ def aggregate_rows(position: np.ndarray, particle: np.ndarray, cell: float) -> n
 
 
 @njit(cache=True, parallel=True)
-def _coarse_rows(indptr, cols, vals, agg, w_cols, w_vals, w_len):
+def _coarse_rows(matrix, agg, w_cols, w_vals, w_len):
     """W = A Z, padded to A's pattern: row q holds, in its first ``w_len[q]``
     slots of A's row, the sum of A_qj over each subdomain c it touches."""
+    indptr, cols, vals = matrix.indptr, matrix.cols, matrix.vals
     for q in prange(indptr.shape[0] - 1):
         base = indptr[q]
         m = 0
@@ -268,12 +325,14 @@ def _transpose(indptr, w_cols, w_vals, w_len, k):
             t_cols[fill[c]] = q
             t_vals[fill[c]] = w_vals[s]
             fill[c] += 1
-    return t_ptr, t_cols, t_vals
+    return Csr(t_ptr, t_cols, t_vals)
 
 
 @njit(cache=True)
-def _coarse_matrix(t_ptr, t_cols, t_vals, agg, k):
-    """E = Zᵀ A Z = Wᵀ Z as COO triplets (duplicates summed per row)."""
+def _coarse_matrix(wt, agg, k):
+    """E = Zᵀ A Z = Wᵀ Z as COO triplets (duplicates summed per row); ``wt``
+    is Wᵀ as a :class:`Csr`."""
+    t_ptr, t_cols, t_vals = wt.indptr, wt.cols, wt.vals
     rows = np.empty(t_cols.shape[0], dtype=np.int32)
     cols = np.empty(t_cols.shape[0], dtype=np.int32)
     vals = np.empty(t_cols.shape[0])
@@ -294,9 +353,26 @@ def _coarse_matrix(t_ptr, t_cols, t_vals, agg, k):
     return rows[:n], cols[:n], vals[:n]
 
 
+class LuFactors(NamedTuple):
+    """SuperLU's factors Pr E Pc = L U: L (unit lower) and U in CSC, and the
+    row and column permutations."""
+
+    l_ptr: np.ndarray
+    l_idx: np.ndarray
+    l_val: np.ndarray
+    u_ptr: np.ndarray
+    u_idx: np.ndarray
+    u_val: np.ndarray
+    perm_r: np.ndarray
+    perm_c: np.ndarray
+
+
 @njit(cache=True)
-def _coarse_solve(l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c, g, y):
-    """E⁻¹ g from SuperLU's factors Pr E Pc = L U (CSC; L unit lower)."""
+def _coarse_solve(factors, g, y):
+    """E⁻¹ g from the :class:`LuFactors` of E; ``y`` (k,) is scratch."""
+    l_ptr, l_idx, l_val = factors.l_ptr, factors.l_idx, factors.l_val
+    u_ptr, u_idx, u_val = factors.u_ptr, factors.u_idx, factors.u_val
+    perm_r, perm_c = factors.perm_r, factors.perm_c
     k = g.shape[0]
     for i in range(k):
         y[perm_r[i]] = g[i]
@@ -324,8 +400,9 @@ def _coarse_solve(l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c, g, y
 
 
 @njit(cache=True, parallel=True)
-def _csr_apply(indptr, cols, vals, x, y):
-    """y = A x for a CSR matrix of any shape."""
+def _csr_apply(matrix, x, y):
+    """y = A x for a :class:`Csr` matrix of any shape."""
+    indptr, cols, vals = matrix.indptr, matrix.cols, matrix.vals
     for q in prange(indptr.shape[0] - 1):
         acc = 0.0
         for k in range(indptr[q], indptr[q + 1]):
@@ -356,6 +433,17 @@ def _deflated_direction(p, z, beta, e, agg):
         p[q] = beta * p[q] + z[q] - e[agg[q]]
 
 
+class Coarse(NamedTuple):
+    """A :class:`Deflation`'s coarse space for the kernels: ``agg`` (M,) the
+    subdomain of each row, ``k`` their number, ``wt`` Wᵀ = (A Z)ᵀ, and the
+    ``factors`` of E = Zᵀ A Z."""
+
+    agg: np.ndarray
+    k: int
+    wt: Csr
+    factors: LuFactors
+
+
 class Deflation:
     """The coarse space of deflated CG: one constant per subdomain.
 
@@ -366,69 +454,72 @@ class Deflation:
     iterations no longer grow with refinement (docs/fluid.md).
 
     Args:
-        indptr, cols, vals: A in CSR (M rows).
+        matrix: A as a :class:`Csr` (M rows).
         agg: (M,) int32 subdomain of each row (:func:`aggregate_rows`).
     """
 
-    def __init__(self, indptr, cols, vals, agg):
-        m = indptr.shape[0] - 1
-        self.agg = agg
-        self.k = int(agg.max()) + 1 if m else 0
-        w_cols = np.empty_like(cols)
-        w_vals = np.empty_like(vals)
+    def __init__(self, matrix: Csr, agg):
+        m = matrix.indptr.shape[0] - 1
+        k = int(agg.max()) + 1 if m else 0
+        w_cols = np.empty_like(matrix.cols)
+        w_vals = np.empty_like(matrix.vals)
         w_len = np.empty(m, dtype=np.int64)
-        _coarse_rows(indptr, cols, vals, agg, w_cols, w_vals, w_len)
+        _coarse_rows(matrix, agg, w_cols, w_vals, w_len)
         #: Wᵀ = (A Z)ᵀ in CSR: Zᵀ A z in one pass over z
-        self.wt = _transpose(indptr, w_cols, w_vals, w_len, self.k)
-        rows, ccols, cvals = _coarse_matrix(*self.wt, agg, self.k)
-        coarse = scipy.sparse.csc_matrix((cvals, (rows, ccols)), shape=(self.k, self.k))
+        wt = _transpose(matrix.indptr, w_cols, w_vals, w_len, k)
+        rows, ccols, cvals = _coarse_matrix(wt, agg, k)
+        coarse = scipy.sparse.csc_matrix((cvals, (rows, ccols)), shape=(k, k))
         # E is symmetric positive definite: no pivoting, a symmetric ordering
         lu = scipy.sparse.linalg.splu(coarse, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                                       options={"SymmetricMode": True})
         low, up = lu.L.tocsc(), lu.U.tocsc()
-        #: the factors for :func:`_coarse_solve`
-        self.factors = (low.indptr, low.indices, low.data, up.indptr, up.indices, up.data,
-                        lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
+        factors = LuFactors(low.indptr, low.indices, low.data, up.indptr, up.indices, up.data,
+                            lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
+        self.coarse = Coarse(agg, k, wt, factors)
+
+    @property
+    def k(self) -> int:
+        """Number of subdomains."""
+        return self.coarse.k
 
     def solve(self, g: np.ndarray) -> np.ndarray:
         """E⁻¹ g, shape (k,)."""
-        return _coarse_solve(*self.factors, g, np.empty(self.k))
+        return _coarse_solve(self.coarse.factors, g, np.empty(self.k))
 
 
 @njit(cache=True)
-def _deflated_pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter, agg, k, t_ptr, t_cols,
-                  t_vals, l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c):
+def _deflated_pcg(matrix, b, inv_diag, x, stop, coarse):
     n = b.shape[0]
     bnorm = math.sqrt(np.dot(b, b))
     if n == 0 or bnorm == 0.0:
         x[:] = 0.0
         return 0, 0.0
-    factors = (l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c)
+    agg, k, wt, factors = coarse.agg, coarse.k, coarse.wt, coarse.factors
     y = np.empty(k)
     g = np.empty(k)
     q = np.empty(n)
-    _spmv_dot(indptr, cols, vals, x, q)
-    _prolong_add(x, _coarse_solve(*factors, _restrict(agg, b - q, k), y), agg, 1.0)
-    _spmv_dot(indptr, cols, vals, x, q)
+    _spmv_dot(matrix, x, q)
+    _prolong_add(x, _coarse_solve(factors, _restrict(agg, b - q, k), y), agg, 1.0)
+    _spmv_dot(matrix, x, q)
     r = b - q
     z = inv_diag * r
     p = z.copy()
-    _csr_apply(t_ptr, t_cols, t_vals, z, g)
-    _prolong_add(p, _coarse_solve(*factors, g, y), agg, -1.0)
+    _csr_apply(wt, z, g)
+    _prolong_add(p, _coarse_solve(factors, g, y), agg, -1.0)
     rz = np.dot(r, z)
     rr = np.dot(r, r)
     it = 0
-    while math.sqrt(rr) > tol * bnorm and it < max_iter:
-        alpha = rz / _spmv_dot(indptr, cols, vals, p, q)
+    while math.sqrt(rr) > stop.tol * bnorm and it < stop.max_iter:
+        alpha = rz / _spmv_dot(matrix, p, q)
         rz_new, rr = _update(x, r, z, p, q, alpha, inv_diag)
-        _csr_apply(t_ptr, t_cols, t_vals, z, g)
-        _deflated_direction(p, z, rz_new / rz, _coarse_solve(*factors, g, y), agg)
+        _csr_apply(wt, z, g)
+        _deflated_direction(p, z, rz_new / rz, _coarse_solve(factors, g, y), agg)
         rz = rz_new
         it += 1
     return it, math.sqrt(rr) / bnorm
 
 
-def deflated_pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter, deflation: Deflation):
+def deflated_pcg(matrix: Csr, b, inv_diag, x, stop: Stop, deflation: Deflation):
     """Deflated Jacobi-PCG (Saad, Yeung, Erhel & Guyomarc'h 2000), in place on
     the warm start x; the same arguments and stopping rule as :func:`pcg`.
 
@@ -439,6 +530,4 @@ def deflated_pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter, deflation: D
     Returns:
         (iterations, relative residual ‖r‖₂/‖b‖₂).
     """
-    d = deflation
-    return _deflated_pcg(indptr, cols, vals, b, inv_diag, x, tol, max_iter, d.agg, d.k,
-                         *d.wt, *d.factors)
+    return _deflated_pcg(matrix, b, inv_diag, x, stop, deflation.coarse)

@@ -62,7 +62,7 @@ class Settings:
         neighbor_skin: extra radius of the Verlet neighbour list (in l0); the
             list is rebuilt when a particle has moved half of it.
         dormancy: leave still water far from every disturbance out of the
-            work until a disturbance comes near (:mod:`fluid.dormancy`).
+            work until a disturbance comes near (:mod:`fluid.boundaries.dormancy`).
         dormancy_margin: how near (in l0) a disturbance wakes a region.
         dormancy_speed: FLUID faster than this (m/s) is a disturbance.
         dormancy_after: the regions are chosen at the first step at or after

@@ -3,8 +3,9 @@
 :meth:`Solver.step` is a chain of public stages over the particle state, in
 this order:
 
- 0. :meth:`~Solver.update_dormancy` — with ``Settings.dormancy``, still water
-    far from every disturbance sleeps until one comes near (:mod:`fluid.dormancy`);
+ 0. :meth:`~Solver.begin_step` — the boundary parts' start of a step: with
+    ``Settings.dormancy``, still water far from every disturbance sleeps
+    until one comes near (:mod:`fluid.boundaries.dormancy`);
  1. :meth:`~Solver.update_neighbors` — the Verlet list (``state.neighbors``),
     rebuilt and re-sorted by cell when some particle moved half the skin;
  2. :meth:`~Solver.explicit` — u* = u + Δt(ν∇²u + g) for FLUID (walls and
@@ -18,9 +19,14 @@ this order:
     pressure clamped;
  6. :meth:`~Solver.correct` — u' = −(Δt/ρ)∇p for FLUID; u = u* + u';
     r = r* + Δt u'; the pressure wrench on the bodies;
- 7. inflow slabs (:func:`fluid.inflow.feed`), removal of fluid that left
-    through open faces, and a check that nothing is NaN or leaked through a
-    closed wall (:meth:`~Solver.check_domain`).
+ 7. :meth:`~Solver.end_step` — the boundary parts' end of a step, in order:
+    inflow slabs (:mod:`fluid.boundaries.inflow`), then a check that nothing
+    is NaN or leaked through a closed wall and the removal of fluid that left
+    through open faces (:mod:`fluid.boundaries.domain`).
+
+Each boundary (walls, domain faces, inflow, bodies, dormancy) is a part of
+:mod:`fluid.boundaries` with one interface; the roles of their particle kinds
+are compiled into the :class:`fluid.boundaries.KindTable` the kernels read.
 
 :meth:`Solver.step` does no I/O; :meth:`Solver.advance` splits a step into
 substeps when the Courant number would exceed its cap.
@@ -40,17 +46,16 @@ import scipy.sparse
 from threadpoolctl import threadpool_limits
 
 from . import kernels
-from .bodies import BodyFrames, body_wrenches, place_bodies
-from .dormancy import update_dormancy
+from .args import make_weight
+from .boundaries import (FLUID_ROLE, BodyFrames, BodyParticles, Boundary, DomainFaces, Dormancy,
+                         Inflow, InflowBoundary, WallParticles, kind_table, place_bodies)
 from .geometry import Domain
-from .inflow import Inflow, feed
-from .kinds import ALL_KINDS, PRESSURE_KINDS, Kind
+from .kinds import ALL_KINDS, Kind
 from .neighbors import bin_particles, max_displacement, neighbor_list
-from .operators import (divergence, gradient, laplacian, lattice_constants, local_minimum,
-                        number_density)
-from .ppe import Deflation, aggregate_rows, assemble, deflated_pcg, pcg
+from .operators import divergence, gradient, laplacian, local_minimum, number_density
+from .ppe import Csr, Deflation, Known, Poisson, Stop, aggregate_rows, assemble, deflated_pcg, pcg
 from .settings import Settings
-from .state import ParticleState, SimulationError
+from .state import ParticleState
 
 #: the stages of a step, as :attr:`StepInfo.seconds` names them
 STAGES = ("dormancy", "neighbors", "explicit", "free_surface", "assembly", "solve", "correction",
@@ -71,7 +76,10 @@ class StepInfo:
         surface: FLUID particles on the free surface.
         rebuilt: neighbour-list rebuilds this step (0, 1 or 2).
         added, removed: particles added by the inflow, removed at open faces.
-        woken: particles that woke or fell asleep (:mod:`fluid.dormancy`).
+        woken: particles that woke or fell asleep (:mod:`fluid.boundaries.dormancy`).
+        list_capacity: row slots of the one-scan neighbour search.
+        list_overflow: rows of the lists built this step that held more
+            neighbours than ``list_capacity`` (each such build scanned twice).
         seconds: wall time per stage (keys :data:`STAGES`).
         force, torque: (B, 3) pressure wrench on each body (zero without bodies).
     """
@@ -86,6 +94,8 @@ class StepInfo:
     added: int = 0
     removed: int = 0
     woken: int = 0
+    list_capacity: int = 0
+    list_overflow: int = 0
     seconds: dict = field(default_factory=lambda: dict.fromkeys(STAGES, 0.0))
     force: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     torque: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
@@ -133,7 +143,7 @@ class PressureSystem:
     """The PPE A p = b over the unknown particles (docs/method.md).
 
     Attributes:
-        indptr, cols, vals: A in CSR, M rows, the diagonal first in each row.
+        csr: A (:class:`fluid.ppe.Csr`), M rows, the diagonal first in each row.
         source: b, shape (M,).
         diagonal: A's diagonal, shape (M,).
         unknowns: (M,) particle index of each row.
@@ -141,9 +151,7 @@ class PressureSystem:
         imposed: (N,) bool, the particles whose known pressure enters A p = b.
     """
 
-    indptr: np.ndarray
-    cols: np.ndarray
-    vals: np.ndarray
+    csr: Csr
     source: np.ndarray
     diagonal: np.ndarray
     unknowns: np.ndarray
@@ -153,7 +161,8 @@ class PressureSystem:
     def matrix(self) -> scipy.sparse.csr_matrix:
         """A as a SciPy CSR matrix (M, M)."""
         m = self.source.size
-        return scipy.sparse.csr_matrix((self.vals, self.cols, self.indptr), shape=(m, m))
+        return scipy.sparse.csr_matrix((self.csr.vals, self.csr.cols, self.csr.indptr),
+                                       shape=(m, m))
 
 
 @functools.cache
@@ -192,6 +201,12 @@ class Solver:
         settings: numerical and physical settings.
         domain: where fluid may be (closed walls, open faces, wall top).
         inflow: an optional inflow plane.
+
+    Attributes:
+        kinds: the :class:`fluid.boundaries.KindTable` of its parts.
+        boundaries: its boundary parts, in the order their hooks run.
+        bodies: the body part (its wrench, :meth:`BodyParticles.wrenches`).
+        inflow: the inflow part, or None.
     """
 
     def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None):
@@ -199,14 +214,12 @@ class Solver:
         self.settings = settings
         self.lattice = settings.lattice
         self.domain = domain
-        self.inflow = inflow
         s = settings
         l0 = s.spacing
-        self.re_n = s.radius_density * l0
-        self.re_lap = s.laplacian_radius * l0
-        self.n0, _ = lattice_constants(s.radius_density, s.dimension)
-        self.n0_lap, lam = lattice_constants(s.laplacian_radius, s.dimension)
-        self.lam_lap = lam * l0 * l0
+        #: the weight of number density, gradient, divergence and body faces
+        self.weight_n = make_weight(s.radius_density, l0, s.dimension)
+        #: the weight of the Laplacians (viscosity, PPE)
+        self.weight_lap = make_weight(s.laplacian_radius, l0, s.dimension)
         self.list_radius = (s.max_radius + s.neighbor_skin) * l0
         #: the cut list for the operators of r_e = radius_density (None: the
         #: list itself serves them)
@@ -217,11 +230,29 @@ class Solver:
                          else math.pi * reach ** 2)
         #: row slots of the one-scan neighbour search: room for 50 % compression
         self.list_capacity = int(1.5 * lattice_count) + 16
-        self.asymmetry_n0 = (s.surface_asymmetry or 0.0) * self.n0
-        self._lo = np.asarray(domain.lo, dtype=np.float64)
-        self._hi = np.asarray(domain.hi, dtype=np.float64)
-        self._closed = np.asarray(domain.closed, dtype=np.bool_)
+        self.surface_test = kernels.SurfaceTest(
+            s.surface_beta * self.weight_n.n0, self.weight_n.re, self.weight_lap.re,
+            (s.surface_asymmetry or 0.0) * self.weight_n.n0)
         self._gravity = np.asarray(s.gravity, dtype=np.float64)
+        self.boundaries, self.kinds = self._parts(domain, inflow)
+
+    def _parts(self, domain: Domain, inflow: Inflow | None):
+        """(parts, kind table): walls, bodies, the inflow, the domain faces,
+        dormancy — in the order their hooks run (inflow slabs are added before
+        the domain check: they are part of the step's particles)."""
+        s = self.settings
+        kinds = kind_table([FLUID_ROLE, *WallParticles.roles, *BodyParticles.roles,
+                            *(InflowBoundary.roles if inflow is not None else ())])
+        self.bodies = BodyParticles(s.spacing, self.weight_n.re, s.dimension, kinds.in_pressure())
+        self.inflow = None if inflow is None else InflowBoundary(
+            inflow, self.lattice, s.density, abs(float(self._gravity[2])))
+        parts: list[Boundary] = [WallParticles(), self.bodies]
+        if self.inflow is not None:
+            parts.append(self.inflow)
+        parts.append(DomainFaces(domain, kinds.contained))
+        if s.dormancy:
+            parts.append(Dormancy(s, kinds))
+        return tuple(parts), kinds
 
     # ----------------------------------------------------------------- stepping
     def substeps(self, state: ParticleState, dt: float) -> int:
@@ -273,16 +304,16 @@ class Solver:
         Raises:
             SimulationError: a NaN appeared or fluid passed through a closed wall.
         """
-        info = StepInfo(dt=dt)
+        info = StepInfo(dt=dt, list_capacity=self.list_capacity)
         clock = _StageClock(info.seconds)
         with clock("dormancy"):
-            info.woken = self.update_dormancy(state)
+            info.woken = self.begin_step(state)
         with clock("neighbors"):
-            info.rebuilt = self.update_neighbors(state, reorder=True)
+            self._count_rebuild(info, self.update_neighbors(state, reorder=True), state)
         with clock("explicit"):
             n_k = self.explicit(state, dt)
         with clock("neighbors"):
-            info.rebuilt += self.update_neighbors(state, reorder=False)
+            self._count_rebuild(info, self.update_neighbors(state, reorder=False), state)
         with clock("free_surface"):
             roles = self.free_surface(state)
             info.surface = int(np.count_nonzero(state.free_surface))
@@ -293,35 +324,40 @@ class Solver:
             self.solve(state, system, info)
         with clock("bodies"):
             if bodies is not None:
-                info.force, info.torque = body_wrenches(state, state.neighbors.within(), bodies,
-                                                        self.settings.spacing, self.re_n,
-                                                        self.settings.dimension)
+                info.force, info.torque = self.bodies.wrenches(state, state.neighbors.within().rows,
+                                                               bodies)
         with clock("correction"):
             self.correct(state, dt)
-        with clock("inflow"):
-            if self.inflow is not None:
-                info.added = feed(self.inflow, state, self.lattice)
-        with clock("domain"):
-            info.removed = self.check_domain(state)
+        self.end_step(state, info)
         state.time += dt
         state.step += 1
         return info
 
+    @staticmethod
+    def _count_rebuild(info: StepInfo, rebuilt: int, state: ParticleState) -> None:
+        """Add a rebuild, and its list's overflowing rows, to ``info``."""
+        info.rebuilt += rebuilt
+        if rebuilt:
+            info.list_overflow += state.neighbors.overflow
+
     # ------------------------------------------------------------------- stages
-    def update_dormancy(self, state: ParticleState) -> int:
-        """Choose the dormant regions once (at ``dormancy_after``), then wake what
-        a disturbance comes near (:mod:`fluid.dormancy`); returns the particles
-        that changed. Nothing with ``dormancy`` off."""
-        s = self.settings
-        if not s.dormancy:
-            return 0
-        # not before one whole step: the sleepers keep the pressure it gave them
-        start = (not state.dormancy_started and state.step >= 1
-                 and state.time >= s.dormancy_after - 1e-12)
-        if not (start or state.dormancy_started):
-            return 0
-        state.dormancy_started = True
-        return update_dormancy(state, s.dormancy_margin * s.spacing, s.dormancy_speed, start)
+    def begin_step(self, state: ParticleState) -> int:
+        """The boundary parts' start of a step (dormancy chooses the dormant
+        regions once, at ``dormancy_after``, then wakes what a disturbance
+        comes near); returns the particles that changed."""
+        return sum(part.begin_step(state) for part in self.boundaries)
+
+    def end_step(self, state: ParticleState, info: StepInfo) -> None:
+        """The boundary parts' end of a step, in order: the inflow's slabs
+        (timed as stage "inflow"), the domain check and what left the domain
+        (stage "domain"); the particles added and removed into ``info``."""
+        for part in self.boundaries:
+            started = time.perf_counter()
+            added, removed = part.end_step(state)
+            stage = "inflow" if part is self.inflow else "domain"
+            info.seconds[stage] += time.perf_counter() - started
+            info.added += added
+            info.removed += removed
 
     def update_neighbors(self, state: ParticleState, reorder: bool = True) -> int:
         """Make ``state.neighbors`` valid at the current positions; returns the
@@ -334,7 +370,7 @@ class Solver:
         """
         if state.neighbors is None and not np.isnan(state.build_position).any():
             state.neighbors = neighbor_list(state.build_position, state.kind,
-                                            self.list_radius, awake=state.awake,
+                                            self.list_radius, self.kinds, awake=state.awake,
                                             capacity=self.list_capacity,
                                             near_radius=self.near_radius)
         stale = state.neighbors is None
@@ -342,12 +378,14 @@ class Solver:
             moved = max_displacement(state.position, state.build_position)
             stale = 2.0 * moved >= self.settings.neighbor_skin * self.settings.spacing
         if stale:
-            grid = bin_particles(state.position, state.kind, self.list_radius, state.awake)
+            water = self.kinds.water
+            grid = bin_particles(state.position, state.kind, self.list_radius, water, state.awake)
             if reorder:
                 state.take(grid.order)
-                grid = bin_particles(state.position, state.kind, self.list_radius, state.awake)
-            state.neighbors = neighbor_list(state.position, state.kind, self.list_radius, grid,
-                                            capacity=self.list_capacity,
+                grid = bin_particles(state.position, state.kind, self.list_radius, water,
+                                     state.awake)
+            state.neighbors = neighbor_list(state.position, state.kind, self.list_radius,
+                                            self.kinds, grid, capacity=self.list_capacity,
                                             near_radius=self.near_radius)
             state.build_position = state.position.copy()
         return int(stale)
@@ -357,25 +395,27 @@ class Solver:
         source (None for the standard one)."""
         s = self.settings
         nl = state.neighbors
-        near = nl.within()
+        near = nl.within().rows
         fluid = self.moving_fluid(state)
+        particles = state.particles()
         n_k = None
         if s.pressure_source == "mixed":
             n_k = np.zeros(state.size)
-            number_density(state.position, near.start, near.index, self.re_n, n_k)
+            number_density(state.position, near, self.weight_n, n_k)
         lap_u = np.empty((0, 3))
         if s.viscosity > 0:
             lap_u = np.zeros_like(state.velocity)
-            laplacian(state.position, nl.start, nl.index, state.kind, ALL_KINDS, state.velocity,
-                      self.re_lap, self.n0_lap, self.lam_lap, s.dimension, fluid, lap_u)
+            laplacian(particles, nl.rows, ALL_KINDS, state.velocity, self.weight_lap, fluid,
+                      lap_u)
         kernels.add_gravity_and_viscosity(state.velocity, lap_u, s.kinematic_viscosity,
                                           self._gravity, dt, fluid)
-        kernels.move_fluid(state.position, state.velocity, state.kind, state.awake, dt)
-        if self.inflow is not None:
-            state.inflow_last_x += dt * self.inflow.velocity
+        kernels.move_fluid(particles, self.kinds.moves, dt)
         if s.collision:
-            kernels.collide(state.position, state.velocity, near.start, near.index, state.kind,
-                            s.collision_distance * s.spacing, s.restitution, dt, fluid)
+            kernels.collide(particles, near,
+                            kernels.Collision(s.collision_distance * s.spacing, s.restitution),
+                            dt, fluid)
+        for part in self.boundaries:
+            part.after_move(state, dt)
         return n_k
 
     @staticmethod
@@ -387,37 +427,34 @@ class Solver:
         """n* at the current positions (into ``state.number_density``), the free
         surface (``state.free_surface``) and each particle's role in the PPE."""
         nl = state.neighbors
-        near = nl.within()
         n_star = state.number_density
         asleep = np.flatnonzero(~state.awake)
         frozen = n_star[asleep]
-        number_density(state.position, near.start, near.index, self.re_n, n_star)
+        number_density(state.position, nl.within().rows, self.weight_n, n_star)
         n_star[asleep] = frozen
         roles = PressureRoles(np.empty(state.size, dtype=np.bool_),
                               np.empty(state.size, dtype=np.bool_))
-        kernels.classify(state.position, nl.start, nl.index, state.kind, state.awake, n_star,
-                         self.settings.surface_beta * self.n0, self.re_n, self.re_lap,
-                         self.asymmetry_n0, roles.unknown, state.free_surface, roles.imposed)
+        kernels.classify(state.particles(), nl.rows, n_star, self.kinds, self.surface_test,
+                         kernels.RoleArrays(roles.unknown, state.free_surface, roles.imposed))
         return roles
 
     def pose_pressure_system(self, state: ParticleState, dt: float) -> PressureSystem:
         """The first half of a step, for looking at its PPE: the neighbour
         list, the explicit part (in place on ``state``), the free surface, and
         the system the step would solve next."""
-        self.update_dormancy(state)
+        self.begin_step(state)
         self.update_neighbors(state)
         n_k = self.explicit(state, dt)
         self.update_neighbors(state, reorder=False)
         return self.pressure_system(state, dt, n_k, self.free_surface(state))
 
     def known_pressure(self, state: ParticleState) -> np.ndarray:
-        """(N,) pressure (Pa) of the particles that are not unknowns: 0,
-        hydrostatic in the inflow buffer, frozen where dormant."""
-        known = np.where(state.awake, 0.0, state.pressure)
-        if self.inflow is not None:
-            buf = np.flatnonzero(state.kind == Kind.INFLOW)
-            known[buf] = self.inflow.pressure(state.position[buf, 2], self.settings.density,
-                                              abs(self._gravity[2]))
+        """(N,) pressure (Pa) of the particles that are not unknowns: 0, or
+        what a boundary part imposes (hydrostatic in the inflow buffer, frozen
+        where dormant)."""
+        known = np.zeros(state.size)
+        for part in self.boundaries:
+            part.known_pressure(state, known)
         return known
 
     def pressure_system(self, state: ParticleState, dt: float, n_k: np.ndarray | None,
@@ -426,24 +463,25 @@ class Solver:
         s = self.settings
         nl = state.neighbors
         n_star = state.number_density
+        n0 = self.weight_n.n0
         gamma = s.relaxation
         if s.pressure_source == "standard":
-            source = gamma * s.density / dt ** 2 * (n_star - self.n0) / self.n0
+            source = gamma * s.density / dt ** 2 * (n_star - n0) / n0
         else:
             div = np.zeros(state.size)
             rows = np.flatnonzero(roles.unknown)
-            near = nl.within()
-            divergence(state.position, near.start, near.index, state.kind, ALL_KINDS,
-                       state.velocity, self.re_n, self.n0, s.dimension, rows, div)
+            divergence(state.particles(), nl.within().rows, ALL_KINDS, state.velocity,
+                       self.weight_n, rows, div)
             source = (-(1.0 - gamma) * s.density / dt * div
-                      + gamma * s.density / dt ** 2 * (n_k - self.n0) / self.n0)
-        coef = 2.0 * s.dimension / (self.lam_lap * self.n0_lap)
-        shift = s.density * s.compressibility / dt ** 2
+                      + gamma * s.density / dt ** 2 * (n_k - n0) / n0)
+        lap = self.weight_lap
+        poisson = Poisson(lap.re, 2.0 * s.dimension / (lap.lam * lap.n0),
+                          s.density * s.compressibility / dt ** 2)
         known = self.known_pressure(state)
-        indptr, cols, vals, b, diag, unknowns = assemble(
-            state.position, nl.start, nl.index, roles.unknown, roles.imposed, known,
-            self.re_lap, coef, shift, source[roles.unknown])
-        return PressureSystem(indptr, cols, vals, b, diag, unknowns, known, roles.imposed)
+        matrix, b, diag, unknowns = assemble(state.position, nl.rows, roles.unknown,
+                                             Known(roles.imposed, known), poisson,
+                                             source[roles.unknown])
+        return PressureSystem(matrix, b, diag, unknowns, known, roles.imposed)
 
     def solve(self, state: ParticleState, system: PressureSystem, info: StepInfo) -> None:
         """PCG on the system, warm-started from ``state.pressure``; the result
@@ -452,13 +490,13 @@ class Solver:
         x = np.ascontiguousarray(state.pressure[system.unknowns])
         diag = system.diagonal
         inv = np.ones_like(diag) if s.preconditioner == "none" else 1.0 / diag
-        matrix = (system.indptr, system.cols, system.vals)
+        stop = Stop(s.solver_tolerance, s.max_iterations)
         if s.preconditioner == "deflation":
             agg = aggregate_rows(state.position, system.unknowns, s.deflation_cell * s.spacing)
-            it, res = deflated_pcg(*matrix, system.source, inv, x, s.solver_tolerance,
-                                   s.max_iterations, Deflation(*matrix, agg))
+            it, res = deflated_pcg(system.csr, system.source, inv, x, stop,
+                                   Deflation(system.csr, agg))
         else:
-            it, res = pcg(*matrix, system.source, inv, x, s.solver_tolerance, s.max_iterations)
+            it, res = pcg(system.csr, system.source, inv, x, stop)
         info.iterations, info.residual = int(it), float(res)
         info.converged = res <= s.solver_tolerance
         p = system.known
@@ -468,43 +506,21 @@ class Solver:
         state.pressure = p
 
     def correct(self, state: ParticleState, dt: float) -> None:
-        """u' = −(Δt/ρ)∇p for FLUID (DUMMY left out of the gradient); u += u';
-        r += Δt u'."""
+        """u' = −(Δt/ρ)∇p for FLUID (kinds without a pressure left out of the
+        gradient); u += u'; r += Δt u'."""
         s = self.settings
-        nl = state.neighbors.within()
+        near = state.neighbors.within().rows
         fluid = self.moving_fluid(state)
         grad_p = np.zeros_like(state.position)
         p_min = np.empty(state.size)
-        local_minimum(state.position, nl.start, nl.index, state.kind, PRESSURE_KINDS,
-                      state.pressure, self.re_n, p_min)
-        gradient(state.position, nl.start, nl.index, state.kind, PRESSURE_KINDS,
-                 state.pressure, p_min, self.re_n, self.n0, s.dimension, fluid, grad_p,
-                 float(s.gradient_correction))
-        kernels.correct(state.position, state.velocity, grad_p, dt, s.density, fluid)
+        particles = state.particles()
+        in_pressure = self.kinds.in_pressure()
+        local_minimum(particles, near, in_pressure, state.pressure, self.weight_n, p_min)
+        gradient(particles, near, in_pressure, state.pressure, p_min, self.weight_n, fluid,
+                 grad_p, float(s.gradient_correction))
+        kernels.correct(particles, grad_p, dt, s.density, fluid)
         if s.dimension == 2:
             # nothing restores y in 2D: round-off from the bodies' poses would grow
             # exponentially (pressure pushes apart along y) and tear the plane up
             state.position[fluid, 1] = 0.0
             state.velocity[fluid, 1] = 0.0
-
-    def check_domain(self, state: ParticleState) -> int:
-        """Remove fluid that left through open faces (returns how many); raise
-        SimulationError on NaN or on fluid leaked through a closed wall."""
-        d = self.domain
-        status = np.empty(state.size, dtype=np.int8)
-        kernels.check_domain(state.position, state.velocity, state.pressure, state.kind,
-                             self._lo, self._hi, d.wall_top, self._closed, d.leak_tolerance,
-                             d.dimension, status)
-        for code, problem in ((kernels.NOT_FINITE, "non-finite value"),
-                              (kernels.LEAKED, "fluid leaked through a closed wall")):
-            bad = np.flatnonzero(status == code)
-            if bad.size:
-                i = bad[0]
-                raise SimulationError(f"{problem} ({bad.size} particles)", state.step + 1,
-                                      state.time + 0.0, int(state.tag[i]), state.position[i])
-        gone = status == kernels.LEFT
-        n_gone = int(np.count_nonzero(gone))
-        if n_gone:
-            state.take(np.flatnonzero(~gone))
-            state.removed += n_gone
-        return n_gone

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from .args import Particles
 from .kinds import Kind
 from .neighbors import NeighborList
 
@@ -52,14 +53,13 @@ class ParticleState:
         build_position: (N, 3) float64, positions at the last neighbour-list
             build (kept so that a restored state rebuilds the same list).
         awake: (N,) bool, False for a particle of a dormant region
-            (:mod:`fluid.dormancy`): at rest, its pressure frozen, no rows.
+            (:mod:`fluid.boundaries.dormancy`): at rest, its pressure frozen, no rows.
         time: simulated time (s).
         step: completed steps.
         next_tag: the tag the next new particle gets.
         removed: particles removed through open boundaries or over wall tops.
-        inflow_last_x: x (m) of the newest inflow slab, NaN without inflow.
-        dormancy_started: whether the dormant regions have been chosen
-            (from then on particles only wake).
+        boundary: each boundary part's own state by its name (numbers and
+            flags, :mod:`fluid.boundaries`), e.g. the inflow's newest slab.
         neighbors: the Verlet list built at ``build_position`` in the current
             storage order, or None: anything that reorders, adds or removes
             particles, or changes a kind or who is awake, drops it, and a copy
@@ -83,8 +83,7 @@ class ParticleState:
     step: int = 0
     next_tag: int = 0
     removed: int = 0
-    inflow_last_x: float = float("nan")
-    dormancy_started: bool = False
+    boundary: dict = field(default_factory=dict)
     neighbors: NeighborList | None = None
 
     @property
@@ -95,6 +94,10 @@ class ParticleState:
     def count(self, kind: Kind) -> int:
         """Number of particles of one kind."""
         return int(np.count_nonzero(self.kind == kind))
+
+    def particles(self) -> Particles:
+        """The arrays the kernels read, as one :class:`fluid.args.Particles`."""
+        return Particles(self.position, self.velocity, self.pressure, self.kind, self.awake)
 
     def take(self, index: np.ndarray) -> None:
         """Keep only the particles ``index`` (a permutation or a subset), in that order."""
@@ -116,6 +119,7 @@ class ParticleState:
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         for name in PARTICLE_ARRAYS:
             values[name] = values[name].copy()
+        values["boundary"] = {name: dict(part) for name, part in self.boundary.items()}
         values["neighbors"] = None
         return ParticleState(**values)
 

@@ -82,7 +82,7 @@ def dam_break_measure(state, solver):
     is the highest FLUID particle within one spacing of the back wall.
     """
     f = state.kind == Kind.FLUID
-    connected = f & (state.number_density >= 0.5 * solver.n0)
+    connected = f & (state.number_density >= 0.5 * solver.weight_n.n0)
     front = state.position[connected, 0].max()
     back = f & (state.position[:, 0] < solver.settings.spacing)
     height = state.position[back, 2].max() if back.any() else 0.0

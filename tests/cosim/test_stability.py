@@ -78,7 +78,7 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
         substeps = []
         worst = run_checked(sim, 1.0, lambda s, r: substeps.append(r.substeps))
         s = sim.state
-        wet = (s.kind == Kind.FLUID) & (s.number_density > 0.5 * sim.solver.n0)
+        wet = (s.kind == Kind.FLUID) & (s.number_density > 0.5 * sim.solver.weight_n.n0)
         front = s.position[wet & (s.position[:, 2] > 0.15), 0].max()
         return np.array(substeps), worst, front
 

@@ -1,4 +1,4 @@
-"""Dormant regions (fluid.dormancy): still water far from a disturbance sleeps,
+"""Dormant regions (fluid.boundaries.dormancy): still water far from a disturbance sleeps,
 costs nothing, and wakes before the disturbance reaches it."""
 
 import numpy as np

@@ -198,13 +198,12 @@ def test_inflow_delivers_depth_times_velocity():
     spacing, depth, speed = 0.05, 0.3, 1.0
     s = fluid.Settings(spacing=spacing, dimension=2)
     inflow = fluid.Inflow(x=0.0, depth=depth, velocity=speed)
-    buffer, newest = fluid.initial_buffer(inflow, s.lattice)
+    buffer = fluid.initial_buffer(inflow, s.lattice)
     upstream = inflow.buffer_length(s.lattice)
     walls, domain = fluid.tank((-upstream, 0, 0), (3.0, 0, 0), 0.8, s.lattice,
                                open_ends=(True, True))
     water = fluid.fill_box((0, 0, 0), (3.0, 0, depth), s.lattice, velocity=(speed, 0, 0))
     state = fluid.concatenate([water, buffer, walls])
-    state.inflow_last_x = newest
     solver = fluid.Solver(s, domain, inflow=inflow)
     start = state.count(Kind.FLUID)
     while state.time < 1.0 - 1e-9:

@@ -5,10 +5,14 @@ import pytest
 
 import fluid
 from fluid import Kind
+from fluid.args import make_weight
+from fluid.boundaries import default_table
 from fluid.kinds import kind_mask
 from fluid.neighbors import neighbor_list
 from fluid.operators import (divergence, gradient, laplacian, lattice_constants,
                              local_minimum, number_density)
+
+KINDS = default_table()
 
 SPACING = 0.1
 ONLY_FLUID = kind_mask(Kind.FLUID)
@@ -31,33 +35,30 @@ def lattice(dimension):
 def test_operators_exact_on_lattice(dimension, radius):
     state, inner = lattice(dimension)
     re = radius * SPACING
-    nl = neighbor_list(state.position, state.kind, re * 1.05)
-    n0, lam = lattice_constants(radius, dimension)
-    lam *= SPACING ** 2
+    nl = neighbor_list(state.position, state.kind, re * 1.05, KINDS)
+    weight = make_weight(radius, SPACING, dimension)
+    particles = state.particles()
 
     n = np.zeros(state.size)
-    number_density(state.position, nl.start, nl.index, re, n)
-    assert np.allclose(n[inner], n0, rtol=1e-9)
+    number_density(state.position, nl.rows, weight, n)
+    assert np.allclose(n[inner], weight.n0, rtol=1e-9)
 
     r2 = (state.position ** 2).sum(axis=1)[:, None].copy()
     lap = np.zeros_like(r2)
-    laplacian(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, r2, re, n0, lam,
-              dimension, inner, lap)
+    laplacian(particles, nl.rows, ONLY_FLUID, r2, weight, inner, lap)
     assert np.allclose(lap[inner, 0], 2 * dimension, rtol=0.01)
 
     slope = np.array([1.0, 2.0, 3.0]) if dimension == 3 else np.array([1.0, 0.0, 3.0])
     phi = state.position @ slope
     phi_min = np.empty(state.size)
-    local_minimum(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, phi, re, phi_min)
+    local_minimum(particles, nl.rows, ONLY_FLUID, phi, weight, phi_min)
     grad = np.zeros_like(state.position)
-    gradient(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, phi, phi_min, re, n0,
-             dimension, inner, grad)
+    gradient(particles, nl.rows, ONLY_FLUID, phi, phi_min, weight, inner, grad)
     assert np.allclose(grad[inner], slope, rtol=0.02, atol=0.02)
 
     u = state.position * slope
     div = np.zeros(state.size)
-    divergence(state.position, nl.start, nl.index, state.kind, ONLY_FLUID, u, re, n0,
-               dimension, inner, div)
+    divergence(particles, nl.rows, ONLY_FLUID, u, weight, inner, div)
     assert np.allclose(div[inner], slope.sum(), rtol=0.01)
 
 
@@ -79,7 +80,7 @@ def test_neighbor_list_matches_brute_force(dimension):
         pos[:, 1] = 0.0
     kind = np.full(n, Kind.FLUID, dtype=np.int8)
     radius = 0.17
-    nl = neighbor_list(pos, kind, radius)
+    nl = neighbor_list(pos, kind, radius, KINDS)
     dist = np.linalg.norm(pos[:, None] - pos[None], axis=2)
     for i in range(n):
         expected = set(np.flatnonzero((dist[i] < radius) & (np.arange(n) != i)))
@@ -93,16 +94,21 @@ def test_one_scan_search_gives_the_two_scan_list(capacity):
     rng = np.random.default_rng(2)
     pos = rng.uniform(0, 1.0, (800, 3))
     kind = rng.choice([Kind.FLUID, Kind.WALL, Kind.DUMMY], 800).astype(np.int8)
-    two_scans = neighbor_list(pos, kind, 0.15)
-    one_scan = neighbor_list(pos, kind, 0.15, capacity=capacity)
+    two_scans = neighbor_list(pos, kind, 0.15, KINDS)
+    one_scan = neighbor_list(pos, kind, 0.15, KINDS, capacity=capacity)
     assert np.array_equal(one_scan.start, two_scans.start)
     assert np.array_equal(one_scan.index, two_scans.index)
+    counts = np.diff(two_scans.start)
+    assert one_scan.capacity == capacity
+    assert one_scan.overflow == (np.count_nonzero(counts > capacity) if capacity else 0)
+    if capacity == 8:
+        assert one_scan.overflow > 0
 
 
 def test_dummy_particles_get_no_rows():
     pos = np.array([[0.0, 0, 0], [0.05, 0, 0], [0.1, 0, 0]])
     kind = np.array([Kind.FLUID, Kind.DUMMY, Kind.WALL], dtype=np.int8)
-    nl = neighbor_list(pos, kind, 0.2)
+    nl = neighbor_list(pos, kind, 0.2, KINDS)
     assert nl.start[2] - nl.start[1] == 0
     assert nl.start[1] - nl.start[0] == 2
     assert nl.start[3] - nl.start[2] == 2

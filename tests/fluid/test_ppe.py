@@ -40,23 +40,23 @@ def test_deflated_cg_matches_a_direct_solve(dam_break_system, cell, bound):
     a = system.matrix()
     exact = spla.spsolve(a.tocsc(), system.source)
     agg = ppe.aggregate_rows(state.position, system.unknowns, cell * 0.04)
-    matrix = (system.indptr, system.cols, system.vals)
-    deflation = ppe.Deflation(*matrix, agg)
+    deflation = ppe.Deflation(system.csr, agg)
     x = np.zeros_like(system.source)
-    it, res = ppe.deflated_pcg(*matrix, system.source, 1.0 / system.diagonal, x, 1e-8, 500,
-                               deflation)
+    it, res = ppe.deflated_pcg(system.csr, system.source, 1.0 / system.diagonal, x,
+                               ppe.Stop(1e-8, 500), deflation)
     assert res <= 1e-8
     assert np.linalg.norm(a @ x - system.source) <= 1.01e-8 * np.linalg.norm(system.source)
     assert np.abs(x - exact).max() <= 1e-6 * np.abs(exact).max()
     jacobi = np.zeros_like(system.source)
-    it_jacobi, _ = ppe.pcg(*matrix, system.source, 1.0 / system.diagonal, jacobi, 1e-8, 2000)
+    it_jacobi, _ = ppe.pcg(system.csr, system.source, 1.0 / system.diagonal, jacobi,
+                           ppe.Stop(1e-8, 2000))
     assert it < bound * it_jacobi
 
 
 def test_coarse_factors_solve_the_coarse_system(dam_break_system):
     state, system = dam_break_system
     agg = ppe.aggregate_rows(state.position, system.unknowns, 0.24)
-    deflation = ppe.Deflation(system.indptr, system.cols, system.vals, agg)
+    deflation = ppe.Deflation(system.csr, agg)
     z = np.zeros((system.source.size, deflation.k))
     z[np.arange(system.source.size), agg] = 1.0
     coarse = z.T @ (system.matrix() @ z)
@@ -68,7 +68,6 @@ def test_warm_start_at_the_solution_needs_no_iteration(dam_break_system):
     state, system = dam_break_system
     exact = spla.spsolve(system.matrix().tocsc(), system.source)
     agg = ppe.aggregate_rows(state.position, system.unknowns, 0.24)
-    matrix = (system.indptr, system.cols, system.vals)
-    it, res = ppe.deflated_pcg(*matrix, system.source, 1.0 / system.diagonal, exact.copy(),
-                               1e-6, 100, ppe.Deflation(*matrix, agg))
+    it, res = ppe.deflated_pcg(system.csr, system.source, 1.0 / system.diagonal, exact.copy(),
+                               ppe.Stop(1e-6, 100), ppe.Deflation(system.csr, agg))
     assert it == 0 and res < 1e-6

@@ -7,19 +7,26 @@ particles there. The pressure force on a body (Nakaza et al. 2010; docs/method.m
 sit half a spacing inside the faces, so p_face is extrapolated from the
 particle's pressure with a linearly exact (matrix-corrected) gradient of its
 non-dummy neighbours; without it a submerged box would feel buoyancy for a box
-one spacing shorter.
+one spacing shorter. BODY particles are wetted boundary particles like WALL's
+(never dormant), with DUMMY filling behind them.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
-from .neighbors import BODY, DUMMY
-from .operators import offset, weight
+from ..args import Rows
+from ..kinds import P_WETTED, ROW_NEAR_WATER, Kind
+from ..operators import offset, weight_of
+from .base import Boundary, KindRole
+from .walls import DUMMY_ROLE
+
+BODY_ROLE = KindRole(Kind.BODY, ROW_NEAR_WATER, P_WETTED)
 
 
 @dataclass
@@ -106,55 +113,86 @@ def place_bodies(state, frames: BodyFrames) -> None:
            frames.angular_velocity, state.position, state.velocity)
 
 
+class Surface(NamedTuple):
+    """The surface particles of the bodies and what their forces need.
+
+    Attributes:
+        targets: (S,) indices of the surface particles summed.
+        body_id: (N,) int32 body of each particle.
+        body_area: (N, 3) body-frame outward area vectors (m², or m in 2D).
+        rotation: (B, 3, 3) body-to-world rotations.
+        dry: (B, 6) bool, faces left out (:attr:`BodyFrames.dry_faces`).
+        re: r_e of the face-pressure gradient (m).
+        half_pitch: l0/2 (m): surface particles sit that far inside a face.
+        dim: 2 or 3.
+    """
+
+    targets: np.ndarray
+    body_id: np.ndarray
+    body_area: np.ndarray
+    rotation: np.ndarray
+    dry: np.ndarray
+    re: float
+    half_pitch: float
+    dim: int
+
+
 @njit(cache=True, parallel=True)
-def _surface_forces(position, start, index, kind, pressure, body_id, body_area, rotation,
-                    dry, rows, re, half_pitch, dim, force):
-    """f_i = −p_i a_i − ½ pitch |a_i| ⊙ ∇p_i (body frame), for the surface ``rows``."""
-    for q in prange(rows.shape[0]):
-        i = rows[q]
+def _surface_forces(particles, rows, use_kind, surface, force):
+    """f_i = −p_i a_i − ½ pitch |a_i| ⊙ ∇p_i (body frame), for the surface's
+    ``targets``; the gradient sees the neighbours of a ``use_kind`` kind (those
+    that carry a pressure) into force (S, 3)."""
+    position, kind, pressure = particles.position, particles.kind, particles.pressure
+    start, index = rows.start, rows.index
+    targets, body_id, body_area = surface.targets, surface.body_id, surface.body_area
+    re = surface.re
+    for q in prange(targets.shape[0]):
+        i = targets[q]
         g = np.zeros((3, 3))
         s = np.zeros(3)
         for k in range(start[i], start[i + 1]):
             j = index[k]
-            if kind[j] == DUMMY:
+            if not use_kind[kind[j]]:
                 continue
             dx, dy, dz, r2 = offset(position, i, j)
             if not 0.0 < r2 < re * re:
                 continue
-            w = weight(math.sqrt(r2), re) / r2
+            w = weight_of(math.sqrt(r2), re) / r2
             d = (dx, dy, dz)
             for a in range(3):
                 s[a] += w * (pressure[j] - pressure[i]) * d[a]
                 for c in range(3):
                     g[a, c] += w * d[a] * d[c]
-        if dim == 2:
+        if surface.dim == 2:
             g[1, 1] += 1.0
         grad = np.linalg.solve(g, s) if abs(np.linalg.det(g)) > 1e-300 else np.zeros(3)
-        rot = rotation[body_id[i]]
+        rot = surface.rotation[body_id[i]]
         grad_local = rot.T @ grad
         f_local = np.zeros(3)
         for a in range(3):
             area = body_area[i, a]
-            if area == 0.0 or dry[body_id[i], 2 * a + (1 if area > 0 else 0)]:
+            if area == 0.0 or surface.dry[body_id[i], 2 * a + (1 if area > 0 else 0)]:
                 continue
-            f_local[a] = -pressure[i] * area - half_pitch * abs(area) * grad_local[a]
+            f_local[a] = -pressure[i] * area - surface.half_pitch * abs(area) * grad_local[a]
         f_world = rot @ f_local
         for a in range(3):
             force[q, a] = f_world[a]
 
 
-def body_wrenches(state, neighbors, frames: BodyFrames, spacing: float, radius: float,
-                  dimension: int) -> tuple[np.ndarray, np.ndarray]:
+def body_wrenches(state, rows: Rows, frames: BodyFrames, spacing: float, radius: float,
+                  dimension: int, use_kind: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Net pressure force and torque about each body's centre, world axes
     (dry faces left out).
 
     Args:
         state: the particle state (pressures solved at its positions).
-        neighbors: a neighbour list valid at the current positions.
+        rows: neighbour rows valid at the current positions.
         frames: the bodies' poses; only ``needs_force`` bodies are summed.
         spacing: l0 (m); surface particles sit l0/2 inside their faces.
         radius: r_e of the face-pressure gradient (m).
         dimension: 2 (forces per unit width, N/m) or 3 (N).
+        use_kind: (K,) bool, the kinds the face-pressure gradient sees
+            (:meth:`fluid.boundaries.KindTable.in_pressure`).
 
     Returns:
         (force, torque), each (B, 3); zero for bodies not needing a force.
@@ -164,21 +202,48 @@ def body_wrenches(state, neighbors, frames: BodyFrames, spacing: float, radius: 
     torque = np.zeros((n_bodies, 3))
     if n_bodies == 0:
         return force, torque
-    surface = (state.kind == BODY) & np.any(state.body_area != 0.0, axis=1)
+    surface = (state.kind == Kind.BODY) & np.any(state.body_area != 0.0, axis=1)
     surface &= frames.needs_force[np.maximum(state.body_id, 0)]
-    rows = np.flatnonzero(surface)
-    if rows.size == 0:
+    targets = np.flatnonzero(surface)
+    if targets.size == 0:
         return force, torque
-    f = np.empty((rows.size, 3))
+    f = np.empty((targets.size, 3))
     dry = (np.zeros((n_bodies, 6), dtype=np.bool_) if frames.dry_faces is None
            else np.ascontiguousarray(frames.dry_faces, dtype=np.bool_))
-    _surface_forces(state.position, neighbors.start, neighbors.index, state.kind,
-                    state.pressure, state.body_id, state.body_area, frames.rotation, dry, rows,
-                    radius, 0.5 * spacing, dimension, f)
-    ids = state.body_id[rows]
-    arm = state.position[rows] - frames.center[ids]
+    _surface_forces(state.particles(), rows, use_kind,
+                    Surface(targets, state.body_id, state.body_area, frames.rotation, dry,
+                            radius, 0.5 * spacing, dimension), f)
+    ids = state.body_id[targets]
+    arm = state.position[targets] - frames.center[ids]
     t = np.cross(arm, f)
     for a in range(3):
         force[:, a] = np.bincount(ids, weights=f[:, a], minlength=n_bodies)
         torque[:, a] = np.bincount(ids, weights=t[:, a], minlength=n_bodies)
     return force, torque
+
+
+class BodyParticles(Boundary):
+    """Rigid bodies made of particles: BODY layers with DUMMY behind them,
+    placed by the caller (:func:`place_bodies`); their pressure wrench is
+    :meth:`wrenches`.
+
+    Args:
+        spacing: l0 (m).
+        radius: r_e of the face-pressure gradient (m).
+        dimension: 2 or 3.
+        use_kind: (K,) bool, the kinds that carry a pressure.
+    """
+
+    name = "bodies"
+    roles = (BODY_ROLE, DUMMY_ROLE)
+
+    def __init__(self, spacing: float, radius: float, dimension: int, use_kind: np.ndarray):
+        self.spacing = spacing
+        self.radius = radius
+        self.dimension = dimension
+        self.use_kind = use_kind
+
+    def wrenches(self, state, rows: Rows, frames: BodyFrames) -> tuple[np.ndarray, np.ndarray]:
+        """(force, torque), each (B, 3): :func:`body_wrenches` of the bodies."""
+        return body_wrenches(state, rows, frames, self.spacing, self.radius, self.dimension,
+                             self.use_kind)

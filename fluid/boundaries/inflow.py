@@ -6,7 +6,8 @@ prescribed hydrostatic pressure; the fluid downstream sees them as more water.
 A buffer particle that crosses x0 becomes FLUID, and each time the newest slab
 has moved one spacing a new lattice slab is added behind it, so the plane
 delivers depth × velocity × width per unit time (a tsunami bore's sustained
-supply; docs/cases.md).
+supply; docs/cases.md). The part keeps the newest slab's x in
+``state.boundary["inflow"]``.
 """
 
 from __future__ import annotations
@@ -16,9 +17,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lattice import Lattice
-from .kinds import Kind
-from .state import ParticleState, make_state
+from ..kinds import P_IMPOSED, ROW_NEVER, Kind
+from ..lattice import Lattice
+from ..state import ParticleState, make_state
+from .base import Boundary, KindRole
+
+#: buffer particles: water to their neighbours, moved at the inflow velocity,
+#: kept in the domain, a disturbance that wakes dormant water; their pressure
+#: is imposed (hydrostatic)
+INFLOW_ROLE = KindRole(Kind.INFLOW, ROW_NEVER, P_IMPOSED, water=True, moves=True,
+                       contained=True, disturbs=True)
 
 
 @dataclass(frozen=True)
@@ -83,30 +91,67 @@ class Inflow:
         return np.maximum(density * gravity * (self.floor + self.depth - z), 0.0)
 
 
-def initial_buffer(inflow: Inflow, lattice: Lattice) -> tuple[ParticleState, float]:
-    """The full buffer at t = 0 and the x of its newest (upstream-most) slab."""
+def initial_buffer(inflow: Inflow, lattice: Lattice) -> ParticleState:
+    """The full buffer at t = 0 (its newest, upstream-most slab at
+    :meth:`Inflow.first_slab_x`)."""
     x_first = inflow.first_slab_x(lattice)
     slabs = [inflow.slab(x_first + k * lattice.spacing, lattice)
              for k in range(inflow.buffer_slabs(lattice))]
     buffer = slabs[0]
     for s in slabs[1:]:
         buffer.append(s)
-    return buffer, x_first
+    return buffer
 
 
-def feed(inflow: Inflow, state: ParticleState, lattice: Lattice) -> int:
-    """Turn buffer particles past the plane into FLUID and add slabs behind the
-    newest one as it moves on; returns the particles added."""
-    crossed = (state.kind == Kind.INFLOW) & (state.position[:, 0] >= inflow.x)
-    if crossed.any():
-        state.kind[crossed] = Kind.FLUID
-        state.neighbors = None  # a list's rows depend on the kinds
-    spacing = lattice.spacing
-    first = inflow.first_slab_x(lattice)
-    added = 0
-    while state.inflow_last_x - spacing >= first - 1e-9 * spacing:
-        state.inflow_last_x -= spacing
-        slab = inflow.slab(state.inflow_last_x, lattice)
-        state.append(slab)
-        added += slab.size
-    return added
+class InflowBoundary(Boundary):
+    """The inflow plane as a boundary part.
+
+    Args:
+        inflow: the plane.
+        lattice: the particles' lattice (slabs are one spacing apart).
+        density: the water's density (kg/m³), for the buffer's pressure.
+        gravity: |g_z| (m/s²).
+    """
+
+    name = "inflow"
+    roles = (INFLOW_ROLE,)
+
+    def __init__(self, inflow: Inflow, lattice: Lattice, density: float, gravity: float):
+        self.inflow = inflow
+        self.lattice = lattice
+        self.density = density
+        self.gravity = gravity
+
+    def newest_x(self, state: ParticleState) -> dict:
+        """This part's state in ``state``: ``{"last_x": x}``, the x (m) of the
+        newest slab (the initial buffer's, :func:`initial_buffer`, at first)."""
+        return state.boundary.setdefault(self.name,
+                                         {"last_x": self.inflow.first_slab_x(self.lattice)})
+
+    def after_move(self, state: ParticleState, dt: float) -> None:
+        """The newest slab moved on with the buffer."""
+        self.newest_x(state)["last_x"] += dt * self.inflow.velocity
+
+    def known_pressure(self, state: ParticleState, known: np.ndarray) -> None:
+        """The buffer's hydrostatic pressure."""
+        buf = np.flatnonzero(state.kind == Kind.INFLOW)
+        known[buf] = self.inflow.pressure(state.position[buf, 2], self.density, self.gravity)
+
+    def end_step(self, state: ParticleState) -> tuple[int, int]:
+        """Turn buffer particles past the plane into FLUID and add slabs behind
+        the newest one as it moves on; returns (particles added, 0)."""
+        inflow = self.inflow
+        crossed = (state.kind == Kind.INFLOW) & (state.position[:, 0] >= inflow.x)
+        if crossed.any():
+            state.kind[crossed] = Kind.FLUID
+            state.neighbors = None  # a list's rows depend on the kinds
+        spacing = self.lattice.spacing
+        first = inflow.first_slab_x(self.lattice)
+        newest = self.newest_x(state)
+        added = 0
+        while newest["last_x"] - spacing >= first - 1e-9 * spacing:
+            newest["last_x"] -= spacing
+            slab = inflow.slab(newest["last_x"], self.lattice)
+            state.append(slab)
+            added += slab.size
+        return added, 0
