@@ -54,7 +54,7 @@ def main() -> None:
     print(f"{'backend':10} {'substeps':>8} {'state':>8} {'median ms/step':>15} {'min':>7} "
           f"{'/ pybullet':>10}")
     first = {}
-    for name in rigid.BACKENDS:
+    for name in rigid.backends():
         if rigid.unavailable(name):
             print(f"{name:10} skipped: {rigid.unavailable(name)}")
             continue

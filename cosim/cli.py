@@ -57,7 +57,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", help="HDF5 output file (default: output.path of the scene)")
     run.add_argument("--overwrite", action="store_true",
                      help="replace an existing run file, its .xdmf and its checkpoint")
-    run.add_argument("--backend", choices=list(rigid.BACKENDS), help="rigid backend")
+    run.add_argument("--backend", choices=list(rigid.backends()), help="rigid backend")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     plan = sub.add_parser("plan", parents=[common],
                           help="print the effects a scene will simulate and why, and its cost")

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import fluid
 
 from .build import make_inflow, particle_counts
-from .scene import Scene
+from .schema import Scene
 
 #: resident memory (bytes) of a run before its particles: Python, NumPy, Numba,
 #: PyBullet and the loaded kernels (measured ≈ 225 MB; docs/reliability.md)

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import rigid
 
-from .build import block_spec, channel_bodies
-from .scene import Scene, SceneError
+from .schema import Scene, SceneError
+from .world import block_spec, channel_bodies
 
 KINDS = ("block", "floor", "wall")
 
@@ -65,7 +65,21 @@ def _entry_for(scene: Scene, a: tuple, b: tuple) -> int | None:
 
 def friction_table(scene: Scene) -> dict[frozenset, PairFriction]:
     """Every pair of bodies that can touch (not both fixed), by the frozenset of
-    their names."""
+    their names; SceneError when two [[friction]] entries tie on a pair.
+
+    Made once per scene and kept on it, as its :attr:`Scene.settings` are
+    (a frozen dataclass keeps derived values in its ``__dict__``, the way
+    ``functools.cached_property`` does): validation, the plan, the rigid world
+    and the coupling all read this one table. Treat it as read-only.
+    """
+    table = scene.__dict__.get("_friction_table")
+    if table is None:
+        table = scene.__dict__["_friction_table"] = _pair_table(scene)
+    return table
+
+
+def _pair_table(scene: Scene) -> dict[frozenset, PairFriction]:
+    """:func:`friction_table`, computed."""
     out = {}
     for a, b in itertools.combinations(_surfaces(scene), 2):
         if a[0].fixed and b[0].fixed:

@@ -42,30 +42,78 @@ import numpy as np
 from rigid import SLIP_SPEED
 
 from . import __version__
-from .scene import Scene, scene_from_dict, to_toml, tomllib
+from .scene import scene_from_dict
+from .schema import Scene, to_toml, tomllib
 from .simulation import BlockRecord
 
-VECTORS = ("position", "velocity", "angular_velocity", "force", "torque")
-#: per-step block margins: (name, columns)
-MARGINS = (("tipping", 4), ("lift_off", None))
-FRAME_FIELDS = ("position", "velocity", "pressure", "kind", "body_id", "tag")
 #: the longest body name a run file stores (fixed-length strings, kept inside
 #: their dataset: HDF5's global heap of variable-length strings does not
 #: survive a writer killed half-way)
 NAME_BYTES = 64
-#: per-contact datasets: (name, shape of one row, dtype); the rigid.Contact fields
-CONTACT_FIELDS = (("body_a", (), f"S{NAME_BYTES}"), ("body_b", (), f"S{NAME_BYTES}"),
-                  ("point", (3,), "f8"), ("normal", (3,), "f8"),
-                  ("friction_force", (3,), "f8"), ("normal_force", (), "f8"),
-                  ("slip_speed", (), "f8"))
+
+
+@dataclass(frozen=True)
+class Field:
+    """One dataset of a run file, per particle, per step or per contact.
+
+    Attributes:
+        name: the dataset (and the attribute of what it is written from).
+        shape: the shape of one row.
+        dtype: its NumPy dtype.
+        unit: its unit, for docs/output.md ("" when it has none).
+        xdmf: the XDMF attribute type ParaView shows a frame field as
+            ("Vector" or "Scalar"), None when it is not shown (or is the geometry).
+        since: None for a field every run file has; otherwise the field came
+            later, and a file without it reads as NaN.
+    """
+
+    name: str
+    shape: tuple
+    dtype: str
+    unit: str = ""
+    xdmf: str | None = None
+    since: str | None = None
+
+    def empty(self, rows: int) -> np.ndarray:
+        """What a file written before the field existed reads as: NaN, ``rows`` rows."""
+        return np.full((rows, *self.shape), np.nan)
+
+
+#: the particles of a frame (/frames/NNNNNN), in the order of :class:`Frame`
+FRAME_FIELDS = (Field("position", (3,), "f8", "m"),
+                Field("velocity", (3,), "f8", "m/s", xdmf="Vector"),
+                Field("pressure", (), "f8", "Pa", xdmf="Scalar"),
+                Field("kind", (), "i1", xdmf="Scalar"),
+                Field("body_id", (), "i4", xdmf="Scalar"),
+                Field("tag", (), "i8"))
+#: one row per step of each block (/bodies/NAME): the step time, then the
+#: :class:`cosim.simulation.BlockRecord` fields
+BODY_FIELDS = (Field("time", (), "f8", "s"),
+               Field("position", (3,), "f8", "m"),
+               Field("orientation", (4,), "f8", "quaternion x, y, z, w"),
+               Field("velocity", (3,), "f8", "m/s"),
+               Field("angular_velocity", (3,), "f8", "rad/s"),
+               Field("force", (3,), "f8", "N (N/m in 2D)"),
+               Field("torque", (3,), "f8", "N m (N in 2D)"),
+               Field("tipping", (4,), "f8", "margin about x+, x−, y+, y−", since="margins"),
+               Field("lift_off", (), "f8", "margin", since="margins"))
+#: one row per contact of each step (/contacts), the :class:`rigid.Contact`
+#: fields, then what the step adds to them
+CONTACT_FIELDS = (Field("body_a", (), f"S{NAME_BYTES}"), Field("body_b", (), f"S{NAME_BYTES}"),
+                  Field("point", (3,), "f8", "m"), Field("normal", (3,), "f8"),
+                  Field("friction_force", (3,), "f8", "N, on body A"),
+                  Field("normal_force", (), "f8", "N"),
+                  Field("slip_speed", (), "f8", "m/s"))
 #: per-contact margins: |F_t| / (μs N), and whether the pair slips
-CONTACT_MARGINS = (("utilisation", (), "f8"), ("slipping", (), "i1"))
+CONTACT_MARGINS = (Field("utilisation", (), "f8", "|F_t| / (μs N)", since="margins"),
+                   Field("slipping", (), "i1", since="margins"))
 
 
 #: bytes kept free beyond what a write needs (HDF5's metadata, chunk allocation)
 SPACE_MARGIN = 256 * 1024
 #: bytes per particle of a frame before compression (FRAME_FIELDS)
-FRAME_BYTES_PER_PARTICLE = 3 * 8 + 3 * 8 + 8 + 1 + 4 + 8
+FRAME_BYTES_PER_PARTICLE = sum(np.dtype(f.dtype).itemsize * math.prod(f.shape)
+                               for f in FRAME_FIELDS)
 
 
 def _as_os_error(method):
@@ -95,6 +143,12 @@ def _extend(data, rows) -> None:
     data[n:] = rows
 
 
+def _resizable(group, field: Field) -> None:
+    """An empty dataset of ``field`` in ``group`` that grows a row at a time."""
+    group.create_dataset(field.name, (0, *field.shape), maxshape=(None, *field.shape),
+                         chunks=(1024, *field.shape), dtype=field.dtype)
+
+
 def _new_file(path: str, body_names: list[str]) -> h5py.File:
     """An empty run file: the frames group and the per-step tables."""
     f = h5py.File(path, "w")
@@ -103,22 +157,14 @@ def _new_file(path: str, body_names: list[str]) -> h5py.File:
     bodies = f.create_group("bodies")
     for name in body_names:
         g = bodies.create_group(name)
-        g.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
-        g.create_dataset("orientation", (0, 4), maxshape=(None, 4), chunks=(1024, 4),
-                         dtype="f8")
-        for v in VECTORS:
-            g.create_dataset(v, (0, 3), maxshape=(None, 3), chunks=(1024, 3), dtype="f8")
-        for v, columns in MARGINS:
-            shape = (columns,) if columns else ()
-            g.create_dataset(v, (0, *shape), maxshape=(None, *shape), chunks=(1024, *shape),
-                             dtype="f8")
+        for field in BODY_FIELDS:
+            _resizable(g, field)
     c = f.create_group("contacts")
-    c.create_dataset("time", (0,), maxshape=(None,), chunks=(1024,), dtype="f8")
+    _resizable(c, Field("time", (), "f8"))
     c.create_dataset("offset", data=np.zeros(1, dtype=np.int64), maxshape=(None,),
                      chunks=(1024,))
-    for name, shape, dtype in CONTACT_FIELDS + CONTACT_MARGINS:
-        c.create_dataset(name, (0, *shape), maxshape=(None, *shape), dtype=dtype,
-                         chunks=(1024, *shape))
+    for field in CONTACT_FIELDS + CONTACT_MARGINS:
+        _resizable(c, field)
     return f
 
 
@@ -191,8 +237,8 @@ class RunWriter:
         _extend(new["contacts"]["time"], c["time"][:steps])
         _extend(new["contacts"]["offset"], c["offset"][1:steps + 1])
         total = int(c["offset"][steps])
-        for name, _, _ in CONTACT_FIELDS + CONTACT_MARGINS:
-            _extend(new["contacts"][name], c[name][:total])
+        for field in CONTACT_FIELDS + CONTACT_MARGINS:
+            _extend(new["contacts"][field.name], c[field.name][:total])
 
     def reserve(self, nbytes: float) -> None:
         """Raise OSError(ENOSPC) unless the file's disk has ``nbytes`` plus a
@@ -213,8 +259,8 @@ class RunWriter:
         key = f"{int(self._xdmf[-1].key) + 1 if self._xdmf else 0:06d}"
         g = self.file["frames"].create_group(key)
         g.attrs["time"] = time
-        for name in FRAME_FIELDS:
-            g.create_dataset(name, data=getattr(state, name), compression="gzip",
+        for field in FRAME_FIELDS:
+            g.create_dataset(field.name, data=getattr(state, field.name), compression="gzip",
                              compression_opts=4)
         blocks = g.create_group("blocks")
         for name, c, f in zip(self.body_names, corners, force):
@@ -234,26 +280,23 @@ class RunWriter:
         for name, r in records.items():
             g = self.file["bodies"][name]
             _append(g, "time", time)
-            _append(g, "orientation", r.orientation)
-            for v in VECTORS:
-                _append(g, v, getattr(r, v))
-            for v, _ in MARGINS:
-                _append(g, v, getattr(r, v))
+            for field in BODY_FIELDS[1:]:
+                _append(g, field.name, getattr(r, field.name))
         c = self.file["contacts"]
         _append(c, "time", time)
         start = c["offset"][-1]
         _append(c, "offset", start + len(contacts))
         if contacts:
             n = start + len(contacts)
-            columns = {name: [getattr(k, name) for k in contacts] for name, _, _ in CONTACT_FIELDS}
+            columns = {f.name: [getattr(k, f.name) for k in contacts] for f in CONTACT_FIELDS}
             columns["utilisation"] = utilisation
             columns["slipping"] = [k.slip_speed > SLIP_SPEED for k in contacts]
-            for name, _, dtype in CONTACT_FIELDS + CONTACT_MARGINS:
-                values = columns[name]
-                if dtype == f"S{NAME_BYTES}":
+            for field in CONTACT_FIELDS + CONTACT_MARGINS:
+                values = columns[field.name]
+                if field.dtype == f"S{NAME_BYTES}":
                     values = [v.encode() for v in values]
-                c[name].resize(n, axis=0)
-                c[name][start:n] = values
+                c[field.name].resize(n, axis=0)
+                c[field.name][start:n] = values
         self.file.flush()
 
     @_as_os_error
@@ -279,9 +322,15 @@ class XdmfFrame:
     particles: int
 
 
-#: XDMF attribute name → (dataset, centre type, number type, precision, components)
-XDMF_ATTRIBUTES = (("velocity", "Vector", "Float", 8, 3), ("pressure", "Scalar", "Float", 8, 1),
-                   ("kind", "Scalar", "Char", 1, 1), ("body_id", "Scalar", "Int", 4, 1))
+#: XDMF's number type of a NumPy dtype kind
+XDMF_NUMBERS = {"f": "Float", "i": "Int"}
+
+
+def _xdmf_number(field: Field) -> tuple[str, int]:
+    """(XDMF NumberType, Precision) of a field's dtype (one-byte integers are Char)."""
+    dtype = np.dtype(field.dtype)
+    number = "Char" if dtype.kind == "i" and dtype.itemsize == 1 else XDMF_NUMBERS[dtype.kind]
+    return number, dtype.itemsize
 
 
 def _hdf_item(ref: str, dims: str, number: str = "Float", precision: int = 8) -> str:
@@ -297,10 +346,12 @@ def _particle_grid(h5_name: str, frame: XdmfFrame) -> list[str]:
            f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}"/>',
            '<Geometry GeometryType="XYZ">', _hdf_item(f"{ref}/position", f"{n} 3"),
            "</Geometry>"]
-    for name, kind, number, precision, comps in XDMF_ATTRIBUTES:
-        dims = f"{n} {comps}" if comps > 1 else f"{n}"
-        out += [f'<Attribute Name="{name}" AttributeType="{kind}" Center="Node">',
-                _hdf_item(f"{ref}/{name}", dims, number, precision), "</Attribute>"]
+    for field in FRAME_FIELDS:
+        if field.xdmf is None:
+            continue
+        dims = " ".join(str(d) for d in (n, *field.shape))
+        out += [f'<Attribute Name="{field.name}" AttributeType="{field.xdmf}" Center="Node">',
+                _hdf_item(f"{ref}/{field.name}", dims, *_xdmf_number(field)), "</Attribute>"]
     return out + ["</Grid>"]
 
 
@@ -443,7 +494,7 @@ class Run:
     def frame(self, t: float) -> Frame:
         """The saved frame nearest ``t`` (s)."""
         g = self._file["frames"][self._frames[self._nearest(t, self.times, "frames")]]
-        return Frame(float(g.attrs["time"]), *(g[n][()] for n in FRAME_FIELDS))
+        return Frame(float(g.attrs["time"]), *(g[f.name][()] for f in FRAME_FIELDS))
 
     def body(self, name: str) -> BodyHistory:
         """The per-step history of block ``name`` (margins NaN in a file written
@@ -451,21 +502,17 @@ class Run:
         if name not in self.body_names:
             raise ValueError(f"no block '{name}' in this run ({', '.join(self.body_names)})")
         g = self._file["bodies"][name]
-        steps = g["time"].shape[0]
-        missing = {v: np.full((steps, columns) if columns else steps, np.nan)
-                   for v, columns in MARGINS if v not in g}
-        return BodyHistory(**{f.name: missing[f.name] if f.name in missing else g[f.name][()]
-                              for f in dataclasses.fields(BodyHistory)})
+        return BodyHistory(**{f.name: _read(g, f, g["time"].shape[0]) for f in BODY_FIELDS})
 
     def margins(self, t: float) -> dict:
         """{block name: (tipping (4,) about x+, x−, y+, y−, lift-off)} at the step
         nearest ``t`` (s)."""
         k = self._nearest(t, self._file["contacts"]["time"][()], "steps")
+        tipping, lift_off = (f for f in BODY_FIELDS if f.name in ("tipping", "lift_off"))
         out = {}
         for name in self.body_names:
             g = self._file["bodies"][name]
-            out[name] = ((g["tipping"][k], float(g["lift_off"][k])) if "tipping" in g
-                         else (np.full(4, np.nan), float("nan")))
+            out[name] = (_row(g, tipping, k), float(_row(g, lift_off, k)))
         return out
 
     def utilisation(self, t: float) -> list[float]:
@@ -473,9 +520,7 @@ class Run:
         c = self._file["contacts"]
         k = self._nearest(t, c["time"][()], "steps")
         a, b = c["offset"][k], c["offset"][k + 1]
-        if "utilisation" not in c:
-            return [float("nan")] * int(b - a)
-        return [float(u) for u in c["utilisation"][a:b]]
+        return [float(u) for u in _read(c, _contact_field("utilisation"), b)[a:b]]
 
     def pairs(self) -> dict:
         """Every contact pair's history: {(body_a, body_b): PairHistory}."""
@@ -485,7 +530,7 @@ class Run:
         a = [_text(v) for v in c["body_a"][()]]
         b = [_text(v) for v in c["body_b"][()]]
         fields = {name: c[name][()] for name in ("normal_force", "friction_force", "slip_speed")}
-        use = c["utilisation"][()] if "utilisation" in c else np.full(step.size, np.nan)
+        use = _read(c, _contact_field("utilisation"), step.size)
         rows: dict = {}
         for i, key in enumerate(zip(a, b)):
             rows.setdefault(key, []).append(i)
@@ -519,6 +564,26 @@ class PairHistory:
     friction_force: np.ndarray
     utilisation: np.ndarray
     slipping: np.ndarray
+
+
+def _read(group, field: Field, rows: int) -> np.ndarray:
+    """The dataset of ``field`` in ``group``; NaN (``rows`` rows) in a file
+    written before the field existed."""
+    if field.name in group:
+        return group[field.name][()]
+    if field.since is None:
+        raise KeyError(f"{group.name}/{field.name}: missing from the run file")
+    return field.empty(rows)
+
+
+def _row(group, field: Field, k: int) -> np.ndarray:
+    """Row ``k`` of :func:`_read`, reading only that row."""
+    return group[field.name][k] if field.name in group else field.empty(1)[0]
+
+
+def _contact_field(name: str) -> Field:
+    """The per-contact :class:`Field` called ``name``."""
+    return next(f for f in CONTACT_FIELDS + CONTACT_MARGINS if f.name == name)
 
 
 def _text(value) -> str:

@@ -7,8 +7,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import rigid
+
 from .friction import friction_table
-from .scene import Block, Scene
+from .schema import Block, Scene
 
 #: The largest coupling step ``numerics.dt`` (s) measured stable for a body
 #: lighter than the water, by its density over the water's and by its rigid
@@ -62,11 +64,11 @@ class Plan:
                          for s in self.stages)
 
 
-def _pairs_with_kinetic_friction(scene: Scene, table: list) -> list[str]:
-    """Names of the surface pairs (of ``table``) a dynamic block can touch with μs ≠ μd."""
+def _dynamic_pairs(scene: Scene, table: list) -> list[tuple[str, float, float]]:
+    """(label "A–B", μs, μd) of the surface pairs (of ``table``) a dynamic block can touch."""
     dynamic = {b.name for b in scene.dynamic_blocks}
-    return [f"{p.a}–{p.b}" for p in table
-            if (p.a in dynamic or p.b in dynamic) and p.static - p.dynamic > 1e-12]
+    return [(f"{p.a}–{p.b}", p.static, p.dynamic) for p in table
+            if p.a in dynamic or p.b in dynamic]
 
 
 def _pair_friction_stage(scene: Scene, table: list) -> Stage:
@@ -167,22 +169,9 @@ def make_plan(scene: Scene) -> Plan:
 
 
 def _kinetic_friction_stage(scene: Scene, table: list) -> Stage:
-    """Whether the backend adds kinetic friction of its own (docs/rigid.md):
-    PyBullet on the pairs with μs ≠ μd, MuJoCo on every sliding pair (its own
-    sliding friction lifts a box), the reference backend never (its Coulomb law
-    is exact)."""
+    """Whether the backend adds kinetic friction of its own, in its own words
+    (:class:`rigid.Engine`'s ``kinetic_friction``; docs/rigid.md)."""
     if not scene.dynamic_blocks:
         return Stage("kinetic-friction", False, "no dynamic block")
-    backend = scene.rigid.backend
-    if backend == "mujoco":
-        return Stage("kinetic-friction", True, "every sliding pair: μd N from the backend "
-                                               "(MuJoCo's sliding friction lifts a box)")
-    kinetic = _pairs_with_kinetic_friction(scene, table)
-    if backend == "reference":
-        return Stage("kinetic-friction", False, "the reference backend's Coulomb law gives "
-                                                "μs and μd itself")
-    if not kinetic:
-        return Stage("kinetic-friction", False,
-                     "μs = μd on every pair: Bullet's Coulomb friction is exact")
-    shown = ", ".join(kinetic[:3]) + (", …" if len(kinetic) > 3 else "")
-    return Stage("kinetic-friction", True, f"μs ≠ μd on {len(kinetic)} pair(s): {shown}")
+    on, reason = rigid.engine(scene.rigid.backend).kinetic_friction(_dynamic_pairs(scene, table))
+    return Stage("kinetic-friction", on, reason)

@@ -15,7 +15,7 @@ import numpy as np
 
 from fluid import Kind
 
-from .build import block_size
+from .world import block_size
 from .output import Run
 
 SPEED_RANGE = (0.0, 5.0)

@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 from . import estimate
 from .output import FRAME_BYTES_PER_PARTICLE, RunWriter, open_run, read_identity, xdmf_path
-from .scene import Scene, changed_keys, scene_hash
+from .schema import Scene, changed_keys, scene_hash
 from .simulation import Simulation
 
 #: keys a resumed run may change: it extends a finished run or changes its output

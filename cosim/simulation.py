@@ -20,12 +20,14 @@ import fluid
 from fluid import Kind
 from rigid.rotation import matrix as rotation_matrix
 
-from .build import block_center, block_size, block_spec, face_index, fluid_system, rigid_world
+from .build import fluid_system, rigid_world
 from .friction import friction_table
 from .margins import block_margins, support_box, supporters, utilisation
 from .plan import LightBodyWarning, Plan, light_body_warnings, make_plan
-from .scene import Scene
+from .schema import Scene
+from .scene import validate
 from .uplift import face_uplift
+from .world import block_center, block_size, block_spec, face_index
 
 
 #: unit-box corners in hexahedron (VTK) order
@@ -74,6 +76,7 @@ class Simulation:
     def __init__(self, scene: Scene, backend: str | None = None):
         if backend is not None:
             scene = replace(scene, rigid=replace(scene.rigid, backend=backend))
+            validate(scene)  # the engine may not be installed: one line naming the key
         self.scene = scene
         self.plan: Plan = make_plan(scene)
         for line in light_body_warnings(scene):

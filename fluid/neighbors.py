@@ -298,7 +298,8 @@ def neighbor_list(position: np.ndarray, kind: np.ndarray, radius: float, table,
         buf = np.empty(int(need.sum()) * capacity, dtype=np.int32)
         _scan_cells(position, need, grid, base, capacity, buf, count)
         np.cumsum(count, out=start[1:])
-        overflow = int(np.count_nonzero(count > capacity))
+        if n and count.max() > capacity:
+            overflow = int(np.count_nonzero(count > capacity))
     fits = capacity > 0 and overflow == 0
     if capacity <= 0:
         _scan_cells(position, need, grid, start[:-1], 0, np.empty(0, dtype=np.int32), count)

@@ -44,7 +44,8 @@ import mujoco
 import numpy as np
 
 from .stack import SLIP_SPEED
-from .types import BoxSpec, Contact, FrictionPairs, check_step, check_wrench, sum_points
+from .types import (BoxSpec, Contact, FrictionPairs, check_step, check_wrench, point_velocity,
+                    sum_points, tangential)
 
 #: the parts of MuJoCo's state a snapshot carries: time, qpos, qvel, warm start,
 #: applied forces (mjSTATE_INTEGRATION)
@@ -317,22 +318,19 @@ class MuJoCoBackend:
         self._data.xfrc_applied[row, 3:] += torque
 
     def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:
-        """Velocity (m/s) of the body's material point at ``point``: v + ω × (p − c)."""
+        """Velocity (m/s) of the body's material point at ``point``."""
         if body not in self._dof:
             return np.zeros(3)
-        (vx, vy, vz), (wx, wy, wz) = self.velocity(body)
+        velocity, omega = self.velocity(body)
         i = self._dof[body]
-        rx, ry, rz = point - self._data.qpos[i:i + 3]
-        # written out: np.cross dominated a step's overhead (docs/rigid.md)
-        return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz,
-                         vz + wx * ry - wy * rx])
+        return point_velocity(self._data.qpos[i:i + 3], velocity, omega, point)
 
     def _slip(self, a: int, b: int, point: np.ndarray, normal: np.ndarray | None = None
               ) -> np.ndarray:
         """Velocity (m/s) of A relative to B at ``point``; tangential to ``normal``
         when given."""
         relative = self._point_velocity(a, point) - self._point_velocity(b, point)
-        return relative if normal is None else relative - relative.dot(normal) * normal
+        return relative if normal is None else tangential(relative, normal)
 
     def _kinetic_friction(self) -> dict:
         """(centroid, slip direction there, [(point, force on A)]) by (A, B) of

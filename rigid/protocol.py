@@ -1,12 +1,12 @@
-"""The protocol every rigid backend implements, and the backend factory."""
+"""The protocol every rigid backend implements, and the factory that makes one by name."""
 
 from __future__ import annotations
 
-import importlib.util
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from .registry import backend_class
 from .types import BoxSpec, Contact, check_step
 
 #: features a backend may declare; conformance tests run where the feature is
@@ -68,42 +68,16 @@ class RigidBackend(Protocol):
         """Return to a snapshot taken by :meth:`state`."""
 
 
-BACKENDS = ("pybullet", "mujoco", "reference")
-
-#: the Python package each engine's backend needs, and how to install it
-ENGINES = {"pybullet": ("pybullet", "pip install pybullet"),
-           "mujoco": ("mujoco", "pip install -e '.[mujoco]'")}
-
-
-def unavailable(name: str) -> str | None:
-    """Why backend ``name`` cannot be made here (its engine is not installed),
-    or None; looks for the package without importing it."""
-    if name not in ENGINES or importlib.util.find_spec(ENGINES[name][0]) is not None:
-        return None
-    package, install = ENGINES[name]
-    return f"rigid backend '{name}' needs the {package} package, which is not installed " \
-           f"({install})"
-
-
 def make_backend(name: str, gravity=(0.0, 0.0, -9.81), dt: float = 0.005,
                  substeps: int = 1, **settings) -> RigidBackend:
-    """A backend by name: ``"pybullet"``, ``"mujoco"`` or ``"reference"``.
+    """A backend by its registered name (:mod:`rigid.registry`): ``"pybullet"``,
+    ``"mujoco"`` or ``"reference"``.
 
     An engine is imported only when its backend is asked for; ImportError
-    (:func:`unavailable`'s reason) when it is not installed.
+    (:func:`rigid.unavailable`'s reason) when it is not installed.
     """
-    if name not in BACKENDS:
-        raise ValueError(f"unknown rigid backend '{name}'; choose one of {BACKENDS}")
-    if unavailable(name):
-        raise ImportError(unavailable(name))
+    cls = backend_class(name)
     if not (isinstance(substeps, int) and substeps >= 1):
         raise ValueError(f"'substeps' must be an integer >= 1 (got {substeps!r})")
     check_step(dt)
-    if name == "pybullet":
-        from .pybullet_backend import PyBulletBackend
-        return PyBulletBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)
-    if name == "mujoco":
-        from .mujoco_backend import MuJoCoBackend
-        return MuJoCoBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)
-    from .reference import ReferenceBackend
-    return ReferenceBackend(gravity=gravity, dt=dt, substeps=substeps, **settings)
+    return cls(gravity=gravity, dt=dt, substeps=substeps, **settings)

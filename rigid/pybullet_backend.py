@@ -36,7 +36,7 @@ import pybullet
 
 from .stack import SLIP_SPEED
 from .types import (BoxSpec, Contact, FrictionPairs, SpecError, check_step, check_wrench,
-                    sum_points)
+                    point_velocity, sum_points, tangential)
 
 
 class PyBulletBackend:
@@ -224,18 +224,14 @@ class PyBulletBackend:
             {(a, b): force_on_a for a, b, _, force_on_a in corrections})
 
     def _point_velocity(self, body: int, point: np.ndarray) -> np.ndarray:
-        """Velocity (m/s) of the body's material point at ``point``: v + ω × (p − c)."""
-        (cx, cy, cz), _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=self._c)
-        (vx, vy, vz), (wx, wy, wz) = pybullet.getBaseVelocity(body, physicsClientId=self._c)
-        rx, ry, rz = point[0] - cx, point[1] - cy, point[2] - cz
-        # written out: np.cross dominated a step's overhead (docs/rigid.md)
-        return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz,
-                         vz + wx * ry - wy * rx])
+        """Velocity (m/s) of the body's material point at ``point``."""
+        center, _ = pybullet.getBasePositionAndOrientation(body, physicsClientId=self._c)
+        velocity, omega = pybullet.getBaseVelocity(body, physicsClientId=self._c)
+        return point_velocity(center, velocity, omega, point)
 
     def _slip(self, a: int, b: int, point: np.ndarray, normal: np.ndarray) -> np.ndarray:
         """Tangential velocity (m/s) of A relative to B at ``point``."""
-        relative = self._point_velocity(a, point) - self._point_velocity(b, point)
-        return relative - relative.dot(normal) * normal
+        return tangential(self._point_velocity(a, point) - self._point_velocity(b, point), normal)
 
     def _kinetic_corrections(self) -> list[tuple[int, int, np.ndarray, np.ndarray]]:
         """(A, B, point, force on A) along the slip for every slipping pair with μs > μd."""

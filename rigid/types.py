@@ -136,6 +136,24 @@ def sum_points(points) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
     return centroid, normal / np.linalg.norm(normal), total, sum(p[3] for p in points)
 
 
+def point_velocity(center, velocity, angular_velocity, point) -> np.ndarray:
+    """(3,) velocity (m/s) of a body's material point at ``point`` (m):
+    v + ω × (p − c), for the body's centre ``center`` (m), ``velocity`` (m/s)
+    and ``angular_velocity`` (rad/s), each (3,)."""
+    vx, vy, vz = velocity
+    wx, wy, wz = angular_velocity
+    rx, ry, rz = point[0] - center[0], point[1] - center[1], point[2] - center[2]
+    # written out: np.cross dominated a step's overhead (docs/rigid.md)
+    return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz,
+                     vz + wx * ry - wy * rx])
+
+
+def tangential(relative: np.ndarray, normal: np.ndarray) -> np.ndarray:
+    """(3,) the part of a relative velocity ``relative`` across the unit ``normal``:
+    the slip of a contact."""
+    return relative - relative.dot(normal) * normal
+
+
 def pair_friction(a: BoxSpec, b: BoxSpec) -> tuple[float, float]:
     """(μs, μd) of a pair of boxes (:func:`combine_friction`)."""
     return combine_friction((a.static_friction, a.dynamic_friction),

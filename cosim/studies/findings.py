@@ -21,7 +21,7 @@ import numpy as np
 
 from fluid import Kind
 
-from ..build import block_size
+from ..world import block_size
 from ..margins import EDGES
 from ..output import Run
 

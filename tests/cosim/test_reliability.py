@@ -4,6 +4,7 @@ Tiny 2D scenes (a 3 m tank with one block, 1,250 particles), seconds each.
 """
 
 import contextlib
+import dataclasses
 import errno
 import os
 import random
@@ -359,8 +360,8 @@ def test_scene_gaps_are_refused_naming_the_key(change, message, tmp_path, capsys
 def test_a_missing_engine_is_one_line_saying_how_to_install_it(how, tmp_path, capsys,
                                                               monkeypatch):
     import rigid
-    monkeypatch.setitem(rigid.ENGINES, "mujoco", ("no_such_engine_pkg",
-                                                  "pip install -e '.[mujoco]'"))
+    monkeypatch.setitem(rigid.REGISTRY, "mujoco",
+                        dataclasses.replace(rigid.engine("mujoco"), package="no_such_engine_pkg"))
     scene = _scene_file(tmp_path, tank_with_block(0.5, 0.25, end_time=0.05))
     assert main(["run", scene, *how, "--quiet", "--out", str(tmp_path / "r.h5")]) == 2
     err = capsys.readouterr().err

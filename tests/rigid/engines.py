@@ -18,7 +18,7 @@ def backend_param(name, *values, id=None, marks=()):
 def names_with(feature):
     """Names of the backends declaring ``feature`` (one that cannot be made here
     is kept, to be skipped)."""
-    return [name for name in rigid.BACKENDS
+    return [name for name in rigid.backends()
             if rigid.unavailable(name) or feature in rigid.make_backend(name).features]
 
 
@@ -27,4 +27,4 @@ def backends_with(feature):
     return [backend_param(name) for name in names_with(feature)]
 
 
-ALL = [backend_param(name) for name in rigid.BACKENDS]
+ALL = [backend_param(name) for name in rigid.backends()]

@@ -1,6 +1,7 @@
 """Bad input raises ValueError naming the field; an engine stays unimported unless its
 backend is asked for, and a missing one is named."""
 
+import dataclasses
 import subprocess
 import sys
 
@@ -61,14 +62,16 @@ def test_duplicate_names_are_refused(name):
 def test_each_backend_imports_only_its_own_engine(name):
     code = (f"import sys, rigid; b = rigid.make_backend({name!r}); "
             "b.add_box(rigid.BoxSpec(size=(1, 1, 1), center=(0, 0, 1))); b.step(); "
-            "print(' '.join(e for e in rigid.ENGINES if e in sys.modules))")
+            "print(' '.join(e.package for e in rigid.REGISTRY.values() "
+            "if e.package and e.package in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
-    assert out.stdout.split() == ([name] if name in rigid.ENGINES else [])
+    assert out.stdout.split() == [p for p in [rigid.engine(name).package] if p]
 
 
 def test_a_missing_engine_is_named_with_how_to_install_it(monkeypatch):
-    monkeypatch.setitem(rigid.ENGINES, "mujoco", ("no_such_engine_pkg", "pip install -e '.[mujoco]'"))
+    monkeypatch.setitem(rigid.REGISTRY, "mujoco",
+                        dataclasses.replace(rigid.engine("mujoco"), package="no_such_engine_pkg"))
     assert "no_such_engine_pkg" in rigid.unavailable("mujoco")
     with pytest.raises(ImportError, match=r"'mujoco' needs the no_such_engine_pkg package.*"
                                           r"\[mujoco\]"):

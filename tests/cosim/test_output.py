@@ -1,0 +1,69 @@
+"""The run file's schema (cosim.output's fields) drives the writer, the reader,
+the XDMF index and the size estimate; files written before a field existed
+stay readable."""
+
+import math
+import pathlib
+
+import h5py
+import numpy as np
+import pytest
+
+import cosim
+from cosim.output import (BODY_FIELDS, CONTACT_FIELDS, CONTACT_MARGINS, FRAME_BYTES_PER_PARTICLE,
+                          FRAME_FIELDS, xdmf_path)
+from cosim.studies.validation import tank_with_block
+
+DOCS = pathlib.Path(__file__).resolve().parents[2] / "docs" / "output.md"
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "r.h5"
+    cosim.run(tank_with_block(0.5, 0.25, end_time=0.02), out=str(out), progress=False)
+    return out
+
+
+def test_every_field_is_documented():
+    layout = DOCS.read_text(encoding="utf-8")
+    for field in FRAME_FIELDS + BODY_FIELDS + CONTACT_FIELDS + CONTACT_MARGINS:
+        assert field.name in layout, field.name
+
+
+def test_the_file_holds_the_schema(run_file):
+    with h5py.File(run_file, "r") as f:
+        frame = f["frames"]["000000"]
+        n = frame["kind"].shape[0]
+        assert [name for name in frame if name != "blocks"] == sorted(x.name for x in FRAME_FIELDS)
+        assert sum(frame[x.name].dtype.itemsize * math.prod(frame[x.name].shape[1:])
+                   for x in FRAME_FIELDS) == FRAME_BYTES_PER_PARTICLE
+        for x in FRAME_FIELDS:
+            assert frame[x.name].shape == (n, *x.shape) and frame[x.name].dtype == x.dtype
+        body = f["bodies"]["b0"]
+        for x in BODY_FIELDS:
+            assert body[x.name].shape[1:] == x.shape and body[x.name].dtype == x.dtype
+        for x in CONTACT_FIELDS + CONTACT_MARGINS:
+            assert f["contacts"][x.name].dtype == x.dtype
+    index = pathlib.Path(xdmf_path(str(run_file))).read_text()
+    for x in FRAME_FIELDS:
+        assert (f'Attribute Name="{x.name}"' in index) == (x.xdmf is not None)
+
+
+def test_a_file_from_before_the_margins_reads_them_as_nan(run_file, tmp_path):
+    old = tmp_path / "old.h5"
+    old.write_bytes(run_file.read_bytes())
+    with h5py.File(old, "a") as f:
+        for x in BODY_FIELDS + CONTACT_MARGINS:
+            if x.since is not None:
+                for group in (f["bodies"]["b0"], f["contacts"]):
+                    if x.name in group:
+                        del group[x.name]
+    new, before = cosim.open_run(run_file), cosim.open_run(old)
+    body, body_before = new.body("b0"), before.body("b0")
+    assert np.array_equal(body.position, body_before.position)
+    assert np.isnan(body_before.tipping).all() and body_before.tipping.shape == body.tipping.shape
+    assert np.isnan(body_before.lift_off).all()
+    tipping, lift_off = before.margins(0.02)["b0"]
+    assert np.isnan(tipping).all() and tipping.shape == (4,) and math.isnan(lift_off)
+    assert all(math.isnan(u) for u in before.utilisation(0.02))
+    assert len(before.utilisation(0.02)) == len(new.utilisation(0.02)) > 0
