@@ -18,11 +18,6 @@ from .scene import Scene, SceneError, load_scene, override
 SCENES = pathlib.Path(__file__).resolve().parent / "scenes"
 CASES = ("case1", "case2", "case3", "case4")
 
-#: Block–block friction 0.16 / 0.12, every other pair kept at 0.4 / 0.3: a
-#: sensitivity run, not the Cases' friction (docs/f4.md). Under it Case 4's
-#: upper blocks fall (F4).
-LOW_INTERFACE_FRICTION = ["friction.0.static=0.16", "friction.0.dynamic=0.12"]
-
 #: the overrides each preset applies to a Case. At the quick preset's spacing the
 #: paper's 0.1 m film is one particle layer, 0.125 m deep: the preset says so
 #: (a water box thinner than the spacing is refused), and the film carries 25 %

@@ -33,10 +33,41 @@ class Stage:
 
 
 @dataclass(frozen=True)
+class FluidAdvance:
+    """The MPS advance over a coupling step (Courant substeps inside); the
+    dynamic blocks' particles are placed at their poses first when
+    ``moving_bodies``; the bodies' time-averaged pressure wrench comes back."""
+
+    moving_bodies: bool
+
+
+@dataclass(frozen=True)
+class DryFaceUplift:
+    """Faces of dynamic blocks in contact feel the surrounding water pressure
+    (:mod:`cosim.uplift`), added to the fluid's wrench."""
+
+
+@dataclass(frozen=True)
+class RigidAdvance:
+    """The dynamic blocks' wrenches applied, the rigid world (``backend``, in
+    ``substeps``) advanced over the same time, their poses read back."""
+
+    backend: str
+    substeps: int
+
+
+#: what one coupling step runs, in order (:attr:`Plan.coupling`)
+CouplingStage = FluidAdvance | DryFaceUplift | RigidAdvance
+
+
+@dataclass(frozen=True)
 class Plan:
-    """The stages of a scene, in the order they run."""
+    """The stages of a scene, in the order they run: ``stages`` says what is
+    simulated and why (``cosim plan``), ``coupling`` is what a coupling step
+    runs (:class:`cosim.Simulation`), a stage that is off absent from it."""
 
     stages: tuple[Stage, ...]
+    coupling: tuple[CouplingStage, ...] = ()
 
     def has(self, name: str) -> bool:
         """Whether the stage ``name`` is on; ValueError for a name the plan does
@@ -165,7 +196,15 @@ def make_plan(scene: Scene) -> Plan:
     table = list(friction_table(scene).values())
     stages.append(_pair_friction_stage(scene, table))
     stages.append(_kinetic_friction_stage(scene, table))
-    return Plan(tuple(stages))
+    on = {s.name for s in stages if s.on}
+    coupling = []
+    if f"fluid-{dim}d" in on:
+        coupling.append(FluidAdvance(moving_bodies=bool(dynamic)))
+    if "uplift" in on:
+        coupling.append(DryFaceUplift())
+    if f"rigid-{scene.rigid.backend}" in on:
+        coupling.append(RigidAdvance(scene.rigid.backend, scene.rigid.substeps))
+    return Plan(tuple(stages), tuple(coupling))
 
 
 def _kinetic_friction_stage(scene: Scene, table: list) -> Stage:

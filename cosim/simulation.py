@@ -4,8 +4,11 @@ Each step of ``numerics.dt``: every dynamic block's particles are placed at its
 pose with its rigid velocity; the fluid advances (Courant substeps inside); the
 time-averaged pressure force and torque of each dynamic block, plus the uplift
 on its faces in contact (default on), go to the rigid backend, which advances
-``dt`` in its own substeps; the new poses are read back. A scene with no dynamic
-block builds no rigid world and imports no pybullet; a dry scene builds no fluid.
+``dt`` in its own substeps; the new poses are read back. The step runs the
+plan's coupling stages (:attr:`cosim.plan.Plan.coupling`), so a stage that is
+off is never looked at; observers (the blocks' margins first) then look at the
+step's report. A scene with no dynamic block builds no rigid world and imports
+no pybullet; a dry scene builds no fluid.
 """
 
 from __future__ import annotations
@@ -23,7 +26,8 @@ from rigid.rotation import matrix as rotation_matrix
 from .build import fluid_system, rigid_world
 from .friction import friction_table
 from .margins import block_margins, support_box, supporters, utilisation
-from .plan import LightBodyWarning, Plan, light_body_warnings, make_plan
+from .plan import (DryFaceUplift, FluidAdvance, LightBodyWarning, Plan, RigidAdvance,
+                   light_body_warnings, make_plan)
 from .schema import Scene
 from .scene import validate
 from .uplift import face_uplift
@@ -110,50 +114,66 @@ class Simulation:
         self.last_torque = np.zeros((n, 3))
         #: the uplift model's share of last_force (N or N/m, (B, 3))
         self.last_uplift = np.zeros((n, 3))
+        #: what runs each coupling stage of the plan, by its type
+        self._stages = {FluidAdvance: self._advance_fluid, DryFaceUplift: self._dry_face_uplift,
+                        RigidAdvance: self._advance_rigid}
+        #: what looks at each step's report once it is made (``observe(sim,
+        #: report)``); the blocks' margins first, a user may add more
+        self.observers: list = [BlockMargins()]
 
     # ------------------------------------------------------------- one step
     def step(self, dt: float | None = None, stop=None) -> StepReport:
-        """One coupled step of ``dt`` (s; default ``numerics.dt``).
+        """One coupled step of ``dt`` (s; default ``numerics.dt``): the plan's
+        coupling stages in order (:attr:`Plan.coupling`), then the observers.
 
         ``stop`` (a callable) is asked between the fluid's Courant substeps; when
         it returns true the step ends after the current substep and the rigid
         world advances the same, shorter time (:attr:`StepReport.dt`).
         """
-        dt = self.scene.numerics.dt if dt is None else dt
-        substeps = iterations = 0
-        seconds = {"coupling": 0.0, "rigid": 0.0}
-        if self.solver is not None:
-            started = time.perf_counter()
-            if self.dynamic:
-                fluid.place_bodies(self.state, self.frames)
-            seconds["coupling"] += time.perf_counter() - started
-            info = self.solver.advance(self.state, dt, self.frames, stop=stop)
-            dt = info.dt
-            substeps = info.substeps
-            iterations = sum(s.iterations for s in info.steps)
-            for s in info.steps:
-                for stage, value in s.seconds.items():
-                    seconds[stage] = seconds.get(stage, 0.0) + value
-            self.last_force, self.last_torque = info.force, info.torque
-            if self.plan.has("uplift"):
-                started = time.perf_counter()
-                self._add_uplift()
-                seconds["coupling"] += time.perf_counter() - started
-        if self.rigid is not None:
-            started = time.perf_counter()
-            for k in self.dynamic:
-                self.rigid.apply_wrench(self.handles[self.blocks[k].name], self.last_force[k],
-                                        self.last_torque[k])
-            self.rigid.step(dt)
-            self._read_poses()
-            seconds["rigid"] += time.perf_counter() - started
-        self.coupling_seconds += seconds["coupling"] + seconds["rigid"]
-        self.time += dt
+        step = _Step(self.scene.numerics.dt if dt is None else dt, stop)
+        for stage in self.plan.coupling:
+            self._stages[type(stage)](stage, step)
+        self.coupling_seconds += step.seconds["coupling"] + step.seconds["rigid"]
+        self.time += step.dt
         self.steps += 1
         contacts = self.rigid.contacts() if self.rigid is not None else []
-        return StepReport(self.time, dt, substeps, iterations,
-                          0 if self.state is None else self.state.size,
-                          self.records(contacts), contacts, self.utilisation(contacts), seconds)
+        report = StepReport(self.time, step.dt, step.substeps, step.iterations,
+                            0 if self.state is None else self.state.size,
+                            self._block_records(), contacts, self.utilisation(contacts),
+                            step.seconds)
+        for observer in self.observers:
+            observer.observe(self, report)
+        return report
+
+    def _advance_fluid(self, stage: FluidAdvance, step: "_Step") -> None:
+        """The fluid's advance; the time it reached (a stop may cut it short)
+        is the step's."""
+        started = time.perf_counter()
+        if stage.moving_bodies:
+            fluid.place_bodies(self.state, self.frames)
+        step.seconds["coupling"] += time.perf_counter() - started
+        info = self.solver.advance(self.state, step.dt, self.frames, stop=step.stop)
+        step.dt = info.dt
+        step.substeps = info.substeps
+        step.iterations = sum(s.iterations for s in info.steps)
+        for s in info.steps:
+            for name, value in s.seconds.items():
+                step.seconds[name] = step.seconds.get(name, 0.0) + value
+        self.last_force, self.last_torque = info.force, info.torque
+
+    def _dry_face_uplift(self, stage: DryFaceUplift, step: "_Step") -> None:
+        started = time.perf_counter()
+        self._add_uplift()
+        step.seconds["coupling"] += time.perf_counter() - started
+
+    def _advance_rigid(self, stage: RigidAdvance, step: "_Step") -> None:
+        started = time.perf_counter()
+        for k in self.dynamic:
+            self.rigid.apply_wrench(self.handles[self.blocks[k].name], self.last_force[k],
+                                    self.last_torque[k])
+        self.rigid.step(step.dt)
+        self._read_poses()
+        step.seconds["rigid"] += time.perf_counter() - started
 
     def utilisation(self, contacts) -> list[float]:
         """|F_t| / (μs N) of each contact, μs the pair's (cosim.friction)."""
@@ -240,25 +260,18 @@ class Simulation:
     def records(self, contacts=()) -> dict:
         """The current :class:`BlockRecord` of every block, by name, its margins
         from the fluid wrench and ``contacts`` (the rigid world's)."""
+        records = self._block_records()
+        BlockMargins.fill(self, records, contacts)
+        return records
+
+    def _block_records(self) -> dict:
+        """:meth:`records` without the margins (NaN until an observer fills them)."""
         f = self.frames
-        gravity = self.scene.fluid.gravity
-        index = {b.name: k for k, b in enumerate(self.blocks)}
-        out = {}
-        for k, b in enumerate(self.blocks):
-            below = supporters(b.name, contacts)
-            support = None
-            if below and all(name in index for name in below):
-                support = support_box(self.sizes[k], f.rotation[k], f.center[k],
-                                      [(f.center[index[n]], f.rotation[index[n]],
-                                        self.sizes[index[n]]) for n in below])
-            m = block_margins(b.name, f.center[k], f.rotation[k], self.sizes[k], self.masses[k],
-                              gravity, self.last_force[k], self.last_torque[k], contacts,
-                              support)
-            out[b.name] = BlockRecord(f.center[k].copy(), self.orientation[k].copy(),
-                                      f.velocity[k].copy(),
-                                      f.angular_velocity[k].copy(), self.last_force[k].copy(),
-                                      self.last_torque[k].copy(), m.tipping, m.lift_off)
-        return out
+        return {b.name: BlockRecord(f.center[k].copy(), self.orientation[k].copy(),
+                                    f.velocity[k].copy(), f.angular_velocity[k].copy(),
+                                    self.last_force[k].copy(), self.last_torque[k].copy(),
+                                    np.full(4, np.nan), float("nan"))
+                for k, b in enumerate(self.blocks)}
 
     def block_corners(self) -> np.ndarray:
         """(B, 8, 3) each block's box corners (m) at its pose, in hexahedron
@@ -281,6 +294,46 @@ class Simulation:
             local = np.abs((pos - self.frames.center[k]) @ self.frames.rotation[k])
             count += int(np.all(local[:, axes] < half[axes], axis=1).sum())
         return count
+
+
+@dataclass
+class _Step:
+    """What a coupling step carries from stage to stage: its length (s, cut
+    short by a stop), the stop callable, and what it did."""
+
+    dt: float
+    stop: object = None
+    substeps: int = 0
+    iterations: int = 0
+    seconds: dict = field(default_factory=lambda: {"coupling": 0.0, "rigid": 0.0})
+
+
+class BlockMargins:
+    """The observer that gives each block's record its tipping and lift-off
+    margins (:mod:`cosim.margins`) from the step's fluid wrench and contacts."""
+
+    def observe(self, sim: "Simulation", report: StepReport) -> None:
+        """Fill the margins of ``report.blocks``."""
+        self.fill(sim, report.blocks, report.contacts)
+
+    @staticmethod
+    def fill(sim: "Simulation", records: dict, contacts) -> None:
+        """Set ``tipping`` and ``lift_off`` of each record in ``records`` (by
+        block name) from ``contacts``."""
+        f = sim.frames
+        gravity = sim.scene.fluid.gravity
+        index = {b.name: k for k, b in enumerate(sim.blocks)}
+        for k, b in enumerate(sim.blocks):
+            below = supporters(b.name, contacts)
+            support = None
+            if below and all(name in index for name in below):
+                support = support_box(sim.sizes[k], f.rotation[k], f.center[k],
+                                      [(f.center[index[n]], f.rotation[index[n]],
+                                        sim.sizes[index[n]]) for n in below])
+            m = block_margins(b.name, f.center[k], f.rotation[k], sim.sizes[k], sim.masses[k],
+                              gravity, sim.last_force[k], sim.last_torque[k], contacts,
+                              support)
+            records[b.name].tipping, records[b.name].lift_off = m.tipping, m.lift_off
 
 
 def _channel_box(scene: Scene, sizes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -25,6 +25,10 @@ from ..world import block_size
 from ..margins import EDGES
 from ..output import Run
 
+#: Block–block friction 0.16 / 0.12 (``--set`` assignments on a Case), every
+#: other pair kept at 0.4 / 0.3: a sensitivity run, not the Cases' friction
+#: (docs/f4.md). Under it Case 4's upper blocks fall (F4).
+LOW_INTERFACE_FRICTION = ["friction.0.static=0.16", "friction.0.dynamic=0.12"]
 #: a block has fallen once its centre is this share of its height below its start
 DROP = 0.25
 #: the bore has arrived once a block's horizontal fluid force exceeds this share

@@ -9,8 +9,8 @@ import pytest
 
 import cosim
 import rigid
-from cosim.cases import LOW_INTERFACE_FRICTION, resolve
-from cosim.studies.findings import stack_outcome
+from cosim.cases import resolve
+from cosim.studies.findings import LOW_INTERFACE_FRICTION, stack_outcome
 from fluid import Kind
 
 

@@ -10,7 +10,8 @@ import pytest
 from cosim import Simulation
 from cosim.cases import resolve
 from cosim.cli import main
-from cosim.plan import LightBodyWarning, light_body_limit, light_body_warnings, make_plan
+from cosim.plan import (DryFaceUplift, FluidAdvance, LightBodyWarning, RigidAdvance,
+                        light_body_limit, light_body_warnings, make_plan)
 from cosim.scene import scene_from_dict
 from cosim.studies.validation import tank_with_block
 
@@ -39,6 +40,36 @@ def test_plan_of_a_dry_scene_and_of_a_fluid_only_scene():
                            "fluid": {"viscosity": 0.0},
                            "water": [{"min": [0, 0, 0], "max": [1.0, 1.0, 0.5]}]})
     assert on(make_plan(wet)) == {"fluid-2d"}
+
+
+def test_the_plan_yields_the_coupling_stages_a_step_runs():
+    assert make_plan(resolve("case1")).coupling == (FluidAdvance(moving_bodies=False),)
+    assert make_plan(resolve("case4", "quick", ['rigid.backend="reference"',
+                                                "rigid.substeps=2"])).coupling == (
+        FluidAdvance(moving_bodies=True), DryFaceUplift(), RigidAdvance("reference", 2))
+    no_uplift = make_plan(resolve("case2", "quick", ["numerics.uplift=false"]))
+    assert no_uplift.coupling == (FluidAdvance(True), RigidAdvance("pybullet", 1))
+    dry = scene_from_dict({"scene": {"dimension": 3, "end_time": 1.0},
+                           "block": [{"name": "b0", "size": [0.5, 1.5, 0.5],
+                                      "center": [10.25, 2.45, 0.25]}]})
+    assert make_plan(dry).coupling == (RigidAdvance("pybullet", 1),)
+
+
+def test_observers_see_every_step_after_the_margins():
+    class Seen:
+        def __init__(self):
+            self.reports = []
+
+        def observe(self, sim, report):
+            self.reports.append((report.time, report.blocks["b0"].lift_off))
+
+    sim = Simulation(tank_with_block(0.5, 0.25, end_time=0.02))
+    seen = Seen()
+    sim.observers.append(seen)
+    reports = [sim.step() for _ in range(3)]
+    assert [t for t, _ in seen.reports] == [r.time for r in reports]
+    assert all(math.isfinite(m) for _, m in seen.reports)
+    assert reports[-1].blocks["b0"].lift_off == sim.records(reports[-1].contacts)["b0"].lift_off
 
 
 def test_equal_friction_needs_no_kinetic_correction():
