@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import contextlib
 import dataclasses
 import errno
+import fcntl
 import functools
 import json
 import math
@@ -109,6 +110,11 @@ CONTACT_MARGINS = (Field("utilisation", (), "f8", "|F_t| / (μs N)", since="marg
                    Field("slipping", (), "i1", since="margins"))
 
 
+#: the run file attribute with the SHA-256 of every checkpoint it accepts (a
+#: JSON list: the last one, and the next while it replaces the last;
+#: cosim.checkpoint)
+CHECKPOINT_HASHES = "checkpoint_sha256"
+
 #: bytes kept free beyond what a write needs (HDF5's metadata, chunk allocation)
 SPACE_MARGIN = 256 * 1024
 #: bytes per particle of a frame before compression (FRAME_FIELDS)
@@ -128,6 +134,30 @@ def _as_os_error(method):
             code = int(found.group(1)) if found else errno.EIO
             raise OSError(code, os.strerror(code), self.path) from err
     return wrapped
+
+
+def lock_path(h5_path: str) -> str:
+    """The run's lock file beside its run file (cosim.run holds it for the
+    whole run, and the writer and readers take turns on it per write)."""
+    return f"{h5_path}.lock"
+
+
+@contextlib.contextmanager
+def _turn(h5_path: str, exclusive: bool):
+    """Hold the run's read/write turn: a POSIX record lock on the lock file
+    (independent of the run's own ``flock`` on it), exclusive for a write and
+    its flush, shared for a read. Nothing to take when there is no lock file
+    (no run is writing). A kill releases it with the process."""
+    try:
+        fd = os.open(lock_path(h5_path), os.O_RDWR if exclusive else os.O_RDONLY)
+    except FileNotFoundError:
+        yield
+        return
+    try:
+        fcntl.lockf(fd, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+        yield
+    finally:
+        os.close(fd)
 
 
 def _append(group, name, row):
@@ -151,7 +181,7 @@ def _resizable(group, field: Field) -> None:
 
 def _new_file(path: str, body_names: list[str]) -> h5py.File:
     """An empty run file: the frames group and the per-step tables."""
-    f = h5py.File(path, "w")
+    f = h5py.File(path, "w", locking=False)
     f.attrs["version"] = __version__
     f.create_group("frames")
     bodies = f.create_group("bodies")
@@ -168,6 +198,16 @@ def _new_file(path: str, body_names: list[str]) -> h5py.File:
     return f
 
 
+def _writing(method):
+    """Run a writer's method in the run's exclusive turn, so that a reader
+    never sees a write half done (:func:`_turn`)."""
+    @functools.wraps(method)
+    def wrapped(self, *args, **kwargs):
+        with _turn(self.path, exclusive=True):
+            return method(self, *args, **kwargs)
+    return wrapped
+
+
 class RunWriter:
     """Writes a run as it goes (frames, per-step bodies and contacts).
 
@@ -177,16 +217,24 @@ class RunWriter:
     after the checkpoint is never read or built on.
     """
 
-    @_as_os_error
     def __init__(self, path, scene: Scene, body_names: list[str], identity: dict,
                  resume_at: float | None = None):
         self.path = str(path)
         self.body_names = list(body_names)
         self._xdmf: list[XdmfFrame] = []
+        self._start(scene, identity, resume_at)
+
+    @_as_os_error
+    @_writing
+    def _start(self, scene: Scene, identity: dict, resume_at: float | None) -> None:
+        """Make the file (or rebuild it up to ``resume_at``) and describe the run."""
         if resume_at is not None:
             self._rebuild(resume_at)
         else:
-            self.file = _new_file(self.path, body_names)
+            self.file = _new_file(self.path, self.body_names)
+        #: the SHA-256 of the checkpoints the file accepts
+        self.checkpoints = (json.loads(_text(self.file.attrs[CHECKPOINT_HASHES]))
+                            if CHECKPOINT_HASHES in self.file.attrs else [])
         self._describe(scene, identity)
 
     def _describe(self, scene: Scene, identity: dict) -> None:
@@ -205,14 +253,15 @@ class RunWriter:
         which replaces the old one."""
         tmp = f"{self.path}.resume.tmp"
         try:
-            with h5py.File(self.path, "r") as old, _new_file(tmp, self.body_names) as new:
+            with h5py.File(self.path, "r", locking=False) as old, \
+                    _new_file(tmp, self.body_names) as new:
                 self._copy_until(old, new, t + 1e-9)
             os.replace(tmp, self.path)
         except BaseException:
             with contextlib.suppress(OSError):
                 os.remove(tmp)
             raise
-        self.file = h5py.File(self.path, "a")
+        self.file = h5py.File(self.path, "a", locking=False)
 
     def _copy_until(self, old: h5py.File, new: h5py.File, t: float) -> None:
         """Copy attributes, frames, steps and contacts up to ``t`` (s); a frame
@@ -240,6 +289,14 @@ class RunWriter:
         for field in CONTACT_FIELDS + CONTACT_MARGINS:
             _extend(new["contacts"][field.name], c[field.name][:total])
 
+    @_as_os_error
+    @_writing
+    def accept_checkpoints(self, hashes: list[str]) -> None:
+        """Keep ``hashes`` (SHA-256, hex) as the checkpoints this run may resume from."""
+        self.checkpoints = list(hashes)
+        self.file.attrs[CHECKPOINT_HASHES] = json.dumps(self.checkpoints)
+        self.file.flush()
+
     def reserve(self, nbytes: float) -> None:
         """Raise OSError(ENOSPC) unless the file's disk has ``nbytes`` plus a
         margin free: HDF5 is not crash-safe, and a write that fails half-way
@@ -249,6 +306,7 @@ class RunWriter:
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), self.path)
 
     @_as_os_error
+    @_writing
     def frame(self, time: float, state, corners: np.ndarray, force: np.ndarray) -> None:
         """Write the particles and the blocks at ``time`` (s), and the XDMF index.
 
@@ -273,6 +331,7 @@ class RunWriter:
                    self.body_names)
 
     @_as_os_error
+    @_writing
     def step(self, time: float, records: dict, contacts: list, utilisation: list) -> None:
         """Write one step's block records and contacts, with each contact's
         friction utilisation (its slip state is its slip speed above
@@ -300,6 +359,7 @@ class RunWriter:
         self.file.flush()
 
     @_as_os_error
+    @_writing
     def close(self, complete: bool) -> None:
         """Mark the run complete (or not) and close the file."""
         if self.file:
@@ -417,53 +477,65 @@ class BodyHistory(BlockRecord):
     time: np.ndarray
 
 
-def _open_h5(path: str) -> h5py.File:
-    """A run file opened for reading; ValueError naming it when it cannot be.
+@contextlib.contextmanager
+def _reading(path: str):
+    """A run file open for one read, in the run's shared turn; ValueError naming
+    it when it cannot be read.
 
-    A run still being written holds HDF5's file lock; since every step is
-    flushed, it is read without the lock (what was flushed so far)."""
+    A run still being written is read as it stands between two of its writes:
+    the writer flushes every write and holds the exclusive turn while it
+    writes, and the file is opened without HDF5's own lock (which the writer
+    does not take either), so that readers, ParaView included, can open it
+    mid-run."""
     if os.path.isdir(path):
         raise ValueError(f"{path} is a directory, not a run file")
-    try:
+    with _turn(path, exclusive=False):
         try:
-            f = h5py.File(path, "r")
-        except BlockingIOError:
             f = h5py.File(path, "r", locking=False)
-    except OSError as err:
-        raise ValueError(f"{path}: not a readable run file ({err})") from None
-    if "frames" not in f or "bodies" not in f:
-        f.close()
-        raise ValueError(f"{path}: not a cosim run file (no frames/bodies)")
-    return f
+        except OSError as err:
+            raise ValueError(f"{path}: not a readable run file ({err})") from None
+        with f:
+            if "frames" not in f or "bodies" not in f:
+                raise ValueError(f"{path}: not a cosim run file (no frames/bodies)")
+            yield f
 
 
 def read_identity(path: str) -> dict:
     """The run id and scene hash a run file carries (None for files written before
-    runs had identities)."""
-    with _open_h5(path) as f:
-        return {k: (_text(f.attrs[k]) if k in f.attrs else None)
-                for k in ("run_id", "scene_hash")}
+    runs had identities), and ``checkpoints``: the SHA-256 of the checkpoints it
+    accepts (empty for files written before checkpoints had them)."""
+    with _reading(path) as f:
+        out = {k: (_text(f.attrs[k]) if k in f.attrs else None) for k in ("run_id", "scene_hash")}
+        out["checkpoints"] = (json.loads(_text(f.attrs[CHECKPOINT_HASHES]))
+                              if CHECKPOINT_HASHES in f.attrs else [])
+    return out
 
 
 class Run:
-    """A run read back from its HDF5 file (see :func:`open_run`)."""
+    """A run read back from its HDF5 file (see :func:`open_run`).
+
+    Each read opens the file for itself and closes it, in the run's shared
+    turn (:func:`_reading`): a run still being written can be read while it
+    runs. The frames are those written when the run was opened; the per-step
+    histories and contacts are those written when they are asked for.
+    """
 
     def __init__(self, path):
         self.path = str(path)
-        self._file = f = _open_h5(self.path)
-        self.scene = scene_from_dict(tomllib.loads(f.attrs["scene"]),
-                                     source=f.attrs["scene_source"])
-        self._frames, times, self.damaged = [], [], []
-        for key in sorted(f["frames"]):
-            try:
-                times.append(float(f["frames"][key].attrs["time"]))
-                self._frames.append(key)
-            except (KeyError, OSError, RuntimeError):  # a write cut short
-                self.damaged.append(key)
-        self.times = np.array(times)
-        self.body_names = list(f["bodies"])
-        self.complete = bool(f.attrs["complete"])
-        self.run_id = _text(f.attrs["run_id"]) if "run_id" in f.attrs else None
+        with _reading(self.path) as f:
+            self.scene = scene_from_dict(tomllib.loads(f.attrs["scene"]),
+                                         source=f.attrs["scene_source"])
+            self._frames, times, self.damaged = [], [], []
+            for key in sorted(f["frames"]):
+                try:
+                    times.append(float(f["frames"][key].attrs["time"]))
+                    self._frames.append(key)
+                except (KeyError, OSError, RuntimeError):  # a write cut short
+                    self.damaged.append(key)
+            self.times = np.array(times)
+            self.body_names = list(f["bodies"])
+            self.complete = bool(f.attrs["complete"])
+            self.run_id = _text(f.attrs["run_id"]) if "run_id" in f.attrs else None
 
     @staticmethod
     def _nearest(t, times, what: str) -> int:
@@ -483,54 +555,63 @@ class Run:
     def reaches(self, t: float) -> bool:
         """Whether the run is finished or holds its steps up to ``t`` (s): a run
         stopped early can still answer for the times it has."""
-        steps = self._file["contacts"]["time"]
-        return self.complete or (len(steps) > 0 and float(steps[-1]) >= t - 1e-9)
+        with _reading(self.path) as f:
+            steps = f["contacts"]["time"]
+            return self.complete or (len(steps) > 0 and float(steps[-1]) >= t - 1e-9)
 
     def step_time(self, t: float) -> float:
         """The time (s) of the step nearest ``t``: what :meth:`contacts` returns."""
-        times = self._file["contacts"]["time"][()]
+        with _reading(self.path) as f:
+            times = f["contacts"]["time"][()]
         return float(times[self._nearest(t, times, "steps")])
 
     def frame(self, t: float) -> Frame:
         """The saved frame nearest ``t`` (s)."""
-        g = self._file["frames"][self._frames[self._nearest(t, self.times, "frames")]]
-        return Frame(float(g.attrs["time"]), *(g[f.name][()] for f in FRAME_FIELDS))
+        key = self._frames[self._nearest(t, self.times, "frames")]
+        with _reading(self.path) as f:
+            g = f["frames"][key]
+            return Frame(float(g.attrs["time"]), *(g[x.name][()] for x in FRAME_FIELDS))
 
     def body(self, name: str) -> BodyHistory:
         """The per-step history of block ``name`` (margins NaN in a file written
         before runs recorded them)."""
         if name not in self.body_names:
             raise ValueError(f"no block '{name}' in this run ({', '.join(self.body_names)})")
-        g = self._file["bodies"][name]
-        return BodyHistory(**{f.name: _read(g, f, g["time"].shape[0]) for f in BODY_FIELDS})
+        with _reading(self.path) as f:
+            g = f["bodies"][name]
+            return BodyHistory(**{x.name: _read(g, x, g["time"].shape[0]) for x in BODY_FIELDS})
 
     def margins(self, t: float) -> dict:
         """{block name: (tipping (4,) about x+, x−, y+, y−, lift-off)} at the step
         nearest ``t`` (s)."""
-        k = self._nearest(t, self._file["contacts"]["time"][()], "steps")
-        tipping, lift_off = (f for f in BODY_FIELDS if f.name in ("tipping", "lift_off"))
+        tipping, lift_off = (x for x in BODY_FIELDS if x.name in ("tipping", "lift_off"))
         out = {}
-        for name in self.body_names:
-            g = self._file["bodies"][name]
-            out[name] = (_row(g, tipping, k), float(_row(g, lift_off, k)))
+        with _reading(self.path) as f:
+            k = self._nearest(t, f["contacts"]["time"][()], "steps")
+            for name in self.body_names:
+                g = f["bodies"][name]
+                out[name] = (_row(g, tipping, k), float(_row(g, lift_off, k)))
         return out
 
     def utilisation(self, t: float) -> list[float]:
         """|F_t| / (μs N) of each contact of :meth:`contacts` at the step nearest ``t``."""
-        c = self._file["contacts"]
-        k = self._nearest(t, c["time"][()], "steps")
-        a, b = c["offset"][k], c["offset"][k + 1]
-        return [float(u) for u in _read(c, _contact_field("utilisation"), b)[a:b]]
+        with _reading(self.path) as f:
+            c = f["contacts"]
+            k = self._nearest(t, c["time"][()], "steps")
+            a, b = c["offset"][k], c["offset"][k + 1]
+            return [float(u) for u in _read(c, _contact_field("utilisation"), b)[a:b]]
 
     def pairs(self) -> dict:
         """Every contact pair's history: {(body_a, body_b): PairHistory}."""
-        c = self._file["contacts"]
-        times, offset = c["time"][()], c["offset"][()]
-        step = np.repeat(np.arange(times.size), np.diff(offset))
-        a = [_text(v) for v in c["body_a"][()]]
-        b = [_text(v) for v in c["body_b"][()]]
-        fields = {name: c[name][()] for name in ("normal_force", "friction_force", "slip_speed")}
-        use = _read(c, _contact_field("utilisation"), step.size)
+        with _reading(self.path) as f:
+            c = f["contacts"]
+            times, offset = c["time"][()], c["offset"][()]
+            step = np.repeat(np.arange(times.size), np.diff(offset))
+            a = [_text(v) for v in c["body_a"][()]]
+            b = [_text(v) for v in c["body_b"][()]]
+            fields = {name: c[name][()]
+                      for name in ("normal_force", "friction_force", "slip_speed")}
+            use = _read(c, _contact_field("utilisation"), step.size)
         rows: dict = {}
         for i, key in enumerate(zip(a, b)):
             rows.setdefault(key, []).append(i)
@@ -542,16 +623,18 @@ class Run:
     def contacts(self, t: float) -> list:
         """The contacts at the step nearest ``t`` (s)."""
         import rigid
-        c = self._file["contacts"]
-        k = self._nearest(t, c["time"][()], "steps")
-        a, b = c["offset"][k], c["offset"][k + 1]
-        return [rigid.Contact(_text(c["body_a"][i]), _text(c["body_b"][i]), c["point"][i],
-                              c["normal"][i], float(c["normal_force"][i]),
-                              c["friction_force"][i], float(c["slip_speed"][i]))
-                for i in range(a, b)]
+        with _reading(self.path) as f:
+            c = f["contacts"]
+            k = self._nearest(t, c["time"][()], "steps")
+            a, b = c["offset"][k], c["offset"][k + 1]
+            return [rigid.Contact(_text(c["body_a"][i]), _text(c["body_b"][i]), c["point"][i],
+                                  c["normal"][i], float(c["normal_force"][i]),
+                                  c["friction_force"][i], float(c["slip_speed"][i]))
+                    for i in range(a, b)]
 
     def close(self) -> None:
-        self._file.close()
+        """Nothing is held open between reads: kept so that ``contextlib.closing``
+        and code written for files held open still work."""
 
 
 @dataclass

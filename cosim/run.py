@@ -19,7 +19,6 @@ import errno
 import fcntl
 import math
 import os
-import pickle
 import signal
 import sys
 import time as clock
@@ -27,7 +26,7 @@ import uuid
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from . import estimate
+from . import checkpoint, estimate
 from .output import FRAME_BYTES_PER_PARTICLE, RunWriter, open_run, read_identity, xdmf_path
 from .schema import Scene, changed_keys, scene_hash
 from .simulation import Simulation
@@ -69,13 +68,18 @@ def run_files(out: str) -> tuple[str, str, str]:
     return out, xdmf_path(out), checkpoint_path(out)
 
 
-def write_checkpoint(path: str, sim: Simulation, identity: dict) -> None:
-    """Pickle the simulation's checkpoint with the run's identity, atomically (a
-    kill, or a full disk, leaves the previous checkpoint)."""
+def write_checkpoint(path: str, sim: Simulation, identity: dict, writer: RunWriter) -> None:
+    """Write the simulation's checkpoint with the run's identity, as data only
+    (:mod:`cosim.checkpoint`), atomically: the run file accepts its SHA-256
+    before it replaces the last one and forgets the last one after, so that a
+    kill, or a full disk, leaves a checkpoint the run file accepts."""
+    data = checkpoint.dump({**sim.checkpoint(), **identity})
+    new = checkpoint.digest(data)
+    writer.accept_checkpoints([*writer.checkpoints[-1:], new])
     tmp = path + ".tmp"
     try:
         with open(tmp, "wb") as fh:
-            pickle.dump({**sim.checkpoint(), **identity}, fh, protocol=pickle.HIGHEST_PROTOCOL)
+            fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -83,17 +87,22 @@ def write_checkpoint(path: str, sim: Simulation, identity: dict) -> None:
         with contextlib.suppress(OSError):
             os.remove(tmp)
         raise
+    writer.accept_checkpoints([new])
 
 
-def read_checkpoint(path: str) -> dict:
-    """A checkpoint written by :func:`write_checkpoint` (only open your own files)."""
+def read_checkpoint(path: str, accepted: list[str]) -> dict:
+    """The checkpoint at ``path``, verified against the SHA-256 its run file
+    accepts before anything of it is parsed (RunError naming the file)."""
     if not os.path.exists(path):
         raise RunError(f"no checkpoint {path}: nothing to resume")
     try:
         with open(path, "rb") as fh:
-            return pickle.load(fh)
-    except (pickle.UnpicklingError, EOFError, AttributeError, ImportError) as err:
-        raise RunError(f"{path}: not a readable checkpoint ({err})") from None
+            data = fh.read()
+        return checkpoint.load(data, path, accepted)
+    except OSError as err:
+        raise RunError(f"{path}: cannot read the checkpoint ({err.strerror})") from None
+    except checkpoint.CheckpointError as err:
+        raise RunError(str(err)) from None
 
 
 @contextlib.contextmanager
@@ -143,8 +152,9 @@ def _resume_point(out: str, scene: Scene | None, backend: str | None):
     checkpoint is this file's and that only extensible keys changed."""
     if not os.path.exists(out):
         raise RunError(f"no run file {out}: nothing to resume")
-    on_file = read_identity(out)["run_id"]
-    snapshot = read_checkpoint(checkpoint_path(out))
+    identity = read_identity(out)
+    on_file = identity["run_id"]
+    snapshot = read_checkpoint(checkpoint_path(out), identity["checkpoints"])
     mine = snapshot.get("run_id")
     if on_file is None or mine != on_file:
         raise RunError(f"{checkpoint_path(out)} belongs to another run (run id {mine}, "
@@ -321,7 +331,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
         writer = (RunWriter(path, scene, [b.name for b in sim.blocks], identity,
                             resume_at=sim.time if resumed else None) if path else None)
         if resumed and snapshot["scene_hash"] != identity["scene_hash"]:
-            write_checkpoint(ckpt, sim, identity)  # an extension survives a kill from here
+            write_checkpoint(ckpt, sim, identity, writer)  # an extension survives a kill from here
     except OSError as err:
         raise _write_failed(path, err, sim, saved) from None
     next_frame = _next_time(sim.time, scene.output.every, eps)
@@ -352,7 +362,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
                                  sim.last_force)
                     next_frame = _next_time(sim.time, scene.output.every, eps)
                 if checkpoint_due:
-                    write_checkpoint(ckpt, sim, identity)
+                    write_checkpoint(ckpt, sim, identity, writer)
                     saved = sim.time
                     next_checkpoint = _next_time(sim.time, scene.output.checkpoint_every, eps)
             bar.update(sim, report)
@@ -361,7 +371,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
                 break
         complete = not interrupted
         if writer and saved != sim.time:
-            write_checkpoint(ckpt, sim, identity)
+            write_checkpoint(ckpt, sim, identity, writer)
             saved = sim.time
     except OSError as err:
         raise _write_failed(path, err, sim, saved) from None

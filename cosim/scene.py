@@ -7,6 +7,8 @@ Python alone (``dataclasses.replace``, then :func:`validate`, or :func:`override
 
 from __future__ import annotations
 
+import math
+
 import fluid
 import rigid
 
@@ -40,6 +42,20 @@ def override(scene: Scene, assignments: list[str]) -> Scene:
     return scene_from_dict(assign(to_dict(scene), assignments), source=scene.source)
 
 
+#: the most steps of numerics.dt a run may take (at a millisecond a step, 11 days)
+MAX_STEPS = 10 ** 9
+#: the longest channel edge (m) and the most particles a scene may ask for
+#: before counting them (counts beyond overflow 64-bit integers long before)
+MAX_EXTENT = 1.0e5
+MAX_PARTICLES = 10 ** 12
+#: the most rigid substeps a coupling step may take
+MAX_SUBSTEPS = 10 ** 4
+#: the most Courant substeps a speed may ask of one coupling step
+MAX_COURANT_SUBSTEPS = 10 ** 6
+#: the densest fluid or block a scene may have (kg/m³; osmium is 2.3e4)
+MAX_DENSITY = 1.0e5
+
+
 def _positive(value, key):
     if not value > 0:
         raise SceneError(f"{key}: must be > 0 (got {value!r})")
@@ -61,6 +77,7 @@ def validate(scene: Scene) -> None:
     if scene.numerics.dt > scene.info.end_time:
         raise SceneError(f"numerics.dt: {scene.numerics.dt} s is longer than scene.end_time "
                          f"{scene.info.end_time} s")
+    _check_step_count(scene)
     try:
         settings = scene.settings
     except fluid.SettingError as err:
@@ -69,6 +86,11 @@ def validate(scene: Scene) -> None:
     ch = scene.channel
     for name in ("length", "width", "height"):
         _positive(getattr(ch, name), f"channel.{name}")
+        if getattr(ch, name) > MAX_EXTENT:
+            raise SceneError(f"channel.{name}: {getattr(ch, name):g} m is longer than the "
+                             f"{MAX_EXTENT:g} m a scene may be")
+    _check_particle_bound(scene, settings)
+    _check_speeds(scene, settings)
     try:
         rigid.check_friction(ch.static_friction, ch.dynamic_friction)
     except rigid.SpecError as err:
@@ -130,10 +152,63 @@ def validate(scene: Scene) -> None:
                          f"(got {scene.rigid.backend!r})")
     if scene.dynamic_blocks and rigid.unavailable(scene.rigid.backend):
         raise SceneError(f"rigid.backend: {rigid.unavailable(scene.rigid.backend)}")
-    if scene.rigid.substeps < 1:
-        raise SceneError(f"rigid.substeps: must be >= 1 (got {scene.rigid.substeps})")
+    if not 1 <= scene.rigid.substeps <= MAX_SUBSTEPS:
+        raise SceneError(f"rigid.substeps: must be 1 to {MAX_SUBSTEPS} "
+                         f"(got {scene.rigid.substeps})")
     _positive(scene.output.every, "output.every")
     _positive(scene.output.checkpoint_every, "output.checkpoint_every")
+    _check_something_to_simulate(scene)
+
+
+def _check_step_count(scene: Scene) -> None:
+    """The run's steps must be countable: end_time / dt at most MAX_STEPS."""
+    end, dt = scene.info.end_time, scene.numerics.dt
+    if end / dt > MAX_STEPS:
+        key = "scene.end_time" if dt >= 1e-6 else "numerics.dt"
+        raise SceneError(f"{key}: scene.end_time = {end:g} s at numerics.dt = {dt:g} s takes "
+                         f"more than the {MAX_STEPS:.0e} steps a run may")
+
+
+def _check_particle_bound(scene: Scene, settings) -> None:
+    """The channel at the spacing must not hold more than MAX_PARTICLES lattice
+    cells (checked before anything is counted exactly)."""
+    ch = scene.channel
+    extent = [ch.length, ch.width, ch.height][:: 1 if scene.dimension == 3 else 2]
+    cells = 1.0
+    for size in extent:
+        cells *= size / settings.spacing + 1.0
+    if cells > MAX_PARTICLES:
+        raise SceneError(f"numerics.spacing: {settings.spacing:g} m fills the channel with more "
+                         f"than the {MAX_PARTICLES:.0e} particles a scene may have")
+
+
+def _check_speeds(scene: Scene, settings) -> None:
+    """Every speed the run starts with (water, inflow) and gravity's over a step
+    must fit in MAX_COURANT_SUBSTEPS substeps of numerics.dt, and every density
+    below MAX_DENSITY."""
+    limit = MAX_COURANT_SUBSTEPS * settings.courant * settings.spacing / scene.numerics.dt
+    speeds = [(f"water[{k}].velocity", math.hypot(*w.velocity)) for k, w in enumerate(scene.water)]
+    if scene.inflow is not None:
+        speeds.append(("inflow.velocity", scene.inflow.velocity))
+    speeds.append(("fluid.gravity", math.hypot(*scene.fluid.gravity) * scene.numerics.dt))
+    for key, speed in speeds:
+        if speed > limit:
+            raise SceneError(f"{key}: {speed:g} m/s needs more than {MAX_COURANT_SUBSTEPS:.0e} "
+                             "Courant substeps of each numerics.dt")
+    densities = [("fluid.density", scene.fluid.density)]
+    densities += [(f"block[{k}].density", b.density) for k, b in enumerate(scene.block)]
+    for key, density in densities:
+        if density > MAX_DENSITY:
+            raise SceneError(f"{key}: {density:g} kg/m³ is denser than the {MAX_DENSITY:g} "
+                             "kg/m³ a scene may have")
+
+
+def _check_something_to_simulate(scene: Scene) -> None:
+    """A scene with no fluid and no dynamic block would run to its end doing nothing."""
+    if not scene.water and scene.inflow is None and not scene.dynamic_blocks:
+        fixed = " (its blocks are all fixed)" if scene.block else ""
+        raise SceneError(f"scene: nothing to simulate: no [[water]], no [inflow] and no "
+                         f"dynamic [[block]]{fixed}")
 
 
 def _check_friction(scene: Scene) -> None:

@@ -183,8 +183,8 @@ def _validate(s: Settings) -> None:
              "must lie in [0, 1]", s.relaxation_standard)
     _require(0.0 <= s.relaxation_mixed <= 1.0, "relaxation_mixed",
              "must lie in [0, 1]", s.relaxation_mixed)
-    _require(isinstance(s.max_iterations, int) and s.max_iterations > 0, "max_iterations",
-             "must be a positive integer", s.max_iterations)
+    _require(isinstance(s.max_iterations, int) and 0 < s.max_iterations <= 10 ** 9,
+             "max_iterations", "must be an integer from 1 to 10^9", s.max_iterations)
     _require(s.preconditioner in PRECONDITIONERS, "preconditioner",
              f"must be one of {PRECONDITIONERS}", s.preconditioner)
     _finite_positive(s, "deflation_cell")
@@ -197,7 +197,7 @@ def _validate(s: Settings) -> None:
     _require(s.collision_distance < 1.0, "collision_distance", "must be below 1 (in l0)",
              s.collision_distance)
     _require(0.0 <= s.restitution <= 1.0, "restitution", "must lie in [0, 1]", s.restitution)
-    _require(isinstance(s.wall_layers, int) and s.wall_layers >= 1, "wall_layers",
-             "must be an integer >= 1", s.wall_layers)
+    _require(isinstance(s.wall_layers, int) and 1 <= s.wall_layers <= 100, "wall_layers",
+             "must be an integer from 1 to 100", s.wall_layers)
     _require(math.isfinite(s.neighbor_skin) and s.neighbor_skin >= 0, "neighbor_skin",
              "must be a finite number >= 0", s.neighbor_skin)

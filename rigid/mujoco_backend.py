@@ -44,8 +44,8 @@ import mujoco
 import numpy as np
 
 from .stack import SLIP_SPEED
-from .types import (BoxSpec, Contact, FrictionPairs, check_step, check_wrench, point_velocity,
-                    sum_points, tangential)
+from .types import (BoxSpec, Contact, FrictionPairs, check_step, check_wrench, contacts_as_data,
+                    contacts_from_data, point_velocity, sum_points, tangential)
 
 #: the parts of MuJoCo's state a snapshot carries: time, qpos, qvel, warm start,
 #: applied forces (mjSTATE_INTEGRATION)
@@ -403,19 +403,20 @@ class MuJoCoBackend:
         mujoco.mj_setState(self._model, self._data, np.asarray(physics), _STATE)
 
     def state(self) -> dict:
-        """A picklable snapshot: MuJoCo's integration state (time, qpos, qvel,
+        """A snapshot as plain data: MuJoCo's integration state (time, qpos, qvel,
         warm start), the fixed bodies' poses, the last contacts and their points
         (the next step's slip and kinetic friction come from them) and the held
         wrenches."""
         fixed = {k: self.pose(k) for k in range(len(self._specs)) if k not in self._dof}
-        return {"mujoco": self._snapshot(), "fixed": fixed, "contacts": list(self._contacts),
-                "points": dict(self._points), "wrench": dict(self._wrench)}
+        return {"mujoco": self._snapshot(), "fixed": fixed,
+                "contacts": contacts_as_data(self._contacts), "points": dict(self._points),
+                "wrench": dict(self._wrench)}
 
     def restore(self, state: dict) -> None:
         """Return to a snapshot of a backend with the same bodies."""
         self._restore_physics(state["mujoco"])
         for k, (position, orientation) in state["fixed"].items():
             self.set_pose(k, position, orientation)
-        self._contacts = list(state["contacts"])
+        self._contacts = contacts_from_data(state["contacts"])
         self._points = dict(state["points"])
         self._wrench = dict(state["wrench"])

@@ -62,7 +62,9 @@ class RigidBackend(Protocol):
         """The contacts of the last step, one per touching pair."""
 
     def state(self) -> object:
-        """An opaque snapshot for :meth:`restore`."""
+        """A snapshot for :meth:`restore`, as plain data only — dicts, lists,
+        tuples, NumPy arrays, bytes, numbers, strings, None — so that a
+        checkpoint stores it without pickle (the engine's own state as bytes)."""
 
     def restore(self, state: object) -> None:
         """Return to a snapshot taken by :meth:`state`."""

@@ -36,7 +36,7 @@ import pybullet
 
 from .stack import SLIP_SPEED
 from .types import (BoxSpec, Contact, FrictionPairs, SpecError, check_step, check_wrench,
-                    point_velocity, sum_points, tangential)
+                    contacts_as_data, contacts_from_data, point_velocity, sum_points, tangential)
 
 
 class PyBulletBackend:
@@ -276,16 +276,16 @@ class PyBulletBackend:
 
     # ------------------------------------------------------------- snapshots
     def state(self) -> dict:
-        """A picklable snapshot: Bullet's world as ``saveBullet`` bytes (contact caches
-        included), the last contacts (for the kinetic correction) and held wrenches.
-        Restoring it, in this or a fresh backend built the same way, replays
-        bit-identically (docs/rigid.md)."""
+        """A snapshot as plain data: Bullet's world as ``saveBullet`` bytes (contact
+        caches included), the last contacts (for the kinetic correction) and held
+        wrenches. Restoring it, in this or a fresh backend built the same way,
+        replays bit-identically (docs/rigid.md)."""
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "world.bullet")
             pybullet.saveBullet(path, physicsClientId=self._c)
             with open(path, "rb") as fh:
                 world = fh.read()
-        return {"bullet": world, "contacts": list(self._contacts),
+        return {"bullet": world, "contacts": contacts_as_data(self._contacts),
                 "wrench": dict(self._wrench)}
 
     def restore(self, state: dict) -> None:
@@ -295,5 +295,5 @@ class PyBulletBackend:
             with open(path, "wb") as fh:
                 fh.write(state["bullet"])
             pybullet.restoreState(fileName=path, physicsClientId=self._c)
-        self._contacts = list(state["contacts"])
+        self._contacts = contacts_from_data(state["contacts"])
         self._wrench = dict(state["wrench"])

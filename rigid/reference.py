@@ -40,6 +40,10 @@ class _Body:
                      self.velocity.copy(), self.angular_velocity.copy())
 
 
+#: the fields of a body that a step changes (what a snapshot holds)
+_MOTION = ("position", "orientation", "velocity", "angular_velocity")
+
+
 class ReferenceBackend:
     """See the module docstring. Arguments as :func:`rigid.make_backend`."""
 
@@ -102,11 +106,14 @@ class ReferenceBackend:
     def contacts(self) -> list[Contact]:
         return list(self._contacts)
 
-    def state(self) -> list[_Body]:
-        return [b.copy() for b in self._bodies]
+    def state(self) -> list[dict]:
+        """A snapshot as plain data: each body's pose and velocities."""
+        return [{name: getattr(b, name).copy() for name in _MOTION} for b in self._bodies]
 
-    def restore(self, state: list[_Body]) -> None:
-        self._bodies = [b.copy() for b in state]
+    def restore(self, state: list[dict]) -> None:
+        """Return to a snapshot of a backend with the same bodies."""
+        self._bodies = [dataclasses.replace(b, **{name: np.array(s[name]) for name in _MOTION})
+                        for b, s in zip(self._bodies, state)]
         self._contacts = []
 
     # ------------------------------------------------------------------ step

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -122,6 +123,16 @@ class Contact:
     normal_force: float
     friction_force: np.ndarray
     slip_speed: float
+
+
+def contacts_as_data(contacts) -> list[dict]:
+    """Contacts as plain data (a dict of each one's fields), for a snapshot."""
+    return [dataclasses.asdict(c) for c in contacts]
+
+
+def contacts_from_data(rows) -> list[Contact]:
+    """:func:`contacts_as_data`'s inverse."""
+    return [Contact(**row) for row in rows]
 
 
 def sum_points(points) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:

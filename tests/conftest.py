@@ -11,3 +11,11 @@ def _private_rate_cache(tmp_path_factory):
     mp.setenv("COSIM_CACHE_DIR", str(tmp_path_factory.mktemp("cosim-cache")))
     yield
     mp.undo()
+
+
+@pytest.fixture(autouse=True)
+def _own_folder(tmp_path, monkeypatch):
+    """Every test runs in its own temporary folder: nothing a user has in the
+    folder pytest was started from (a run file of the README's first command)
+    can change a result, and nothing a test writes lands there."""
+    monkeypatch.chdir(tmp_path)

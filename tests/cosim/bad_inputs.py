@@ -58,7 +58,7 @@ CATALOGUE = [
              "s.toml: not a readable run file"),
     BadInput("resume with another run's checkpoint", ("run", "--resume", "other.h5", "--set",
                                                       "scene.end_time=0.02"),
-             "belongs to another run"),
+             "other.h5.ckpt: damaged, truncated or not this run's checkpoint"),
     BadInput("output in a missing folder", ("run", SCENE, "--out", "nowhere/r.h5"),
              "no directory nowhere"),
     BadInput("output is a folder", ("run", SCENE, "--out", "study"), "study is a directory"),
@@ -119,7 +119,24 @@ CATALOGUE = [
     BadInput("negative friction", _set("channel.static_friction=-0.1"),
              "channel.static_friction: must be a finite number >= 0"),
     BadInput("an unknown rigid backend", _set('rigid.backend="havok"'), "rigid.backend: must be one of"),
-    BadInput("zero rigid substeps", _set("rigid.substeps=0"), "rigid.substeps: must be >= 1"),
+    BadInput("zero rigid substeps", _set("rigid.substeps=0"), "rigid.substeps: must be 1 to"),
+    BadInput("an empty scene file", ("run", "empty.toml", "--quiet", "--out", "new.h5"),
+             "scene: nothing to simulate: no [[water]], no [inflow] and no dynamic [[block]]"),
+    BadInput("an end time no step count holds", _set("scene.end_time=1e308"),
+             "scene.end_time: scene.end_time = 1e+308 s at numerics.dt = 0.002 s takes more"),
+    BadInput("a spacing no particle count holds", _set("numerics.spacing=1e-300"),
+             "numerics.spacing: 1e-300 m fills the channel with more than the 1e+12"),
+    BadInput("a channel longer than any", _set("channel.length=1e308"),
+             "channel.length: 1e+308 m is longer than"),
+    BadInput("water faster than any", _set("water.0.velocity=[1e308, 0.0, 0.0]"),
+             "water[0].velocity: 1e+308 m/s needs more than 1e+06 Courant substeps"),
+    BadInput("a block denser than any", _set("block.b0.density=1e308"),
+             "block[0].density: 1e+308 kg/m³ is denser than"),
+    BadInput("more rigid substeps than an engine counts", _set("rigid.substeps=100000000000000000000"),
+             "rigid.substeps: must be 1 to 10000"),
+    BadInput("more CG iterations than a counter holds",
+             _set("numerics.max_iterations=100000000000000000000"),
+             "numerics.max_iterations: must be an integer from 1 to 10^9"),
     BadInput("a frame interval of 0", _set("output.every=0"), "output.every: must be > 0"),
     BadInput("two blocks with one name", ("run", SCENE, "--quiet", "--out", "new.h5"),
              "block[1].name: 'b0' used twice",
@@ -149,7 +166,7 @@ CATALOGUE = [
 
 def prepare(folder: str) -> None:
     """The folder every entry runs in: a finished run, a second run whose
-    checkpoint is done.h5's, a scene file, a study report."""
+    checkpoint is done.h5's, a scene file, an empty file, a study report."""
     import cosim
     from cosim.scene import to_toml
     from cosim.studies import accuracy_cost as study
@@ -157,6 +174,7 @@ def prepare(folder: str) -> None:
     scene = tank_with_block(0.5, 0.25, end_time=0.01)
     with open(os.path.join(folder, SCENE), "w") as fh:
         fh.write(to_toml(scene))
+    open(os.path.join(folder, "empty.toml"), "w").close()
     for name in ("done.h5", "other.h5"):
         cosim.run(scene, out=os.path.join(folder, name), progress=False)
     shutil.copy(os.path.join(folder, "done.h5.ckpt"), os.path.join(folder, "other.h5.ckpt"))

@@ -67,3 +67,49 @@ def test_a_file_from_before_the_margins_reads_them_as_nan(run_file, tmp_path):
     assert np.isnan(tipping).all() and tipping.shape == (4,) and math.isnan(lift_off)
     assert all(math.isnan(u) for u in before.utilisation(0.02))
     assert len(before.utilisation(0.02)) == len(new.utilisation(0.02)) > 0
+
+
+def test_a_run_is_readable_while_it_runs(tmp_path):
+    """Readers in another process, while the run writes: every read succeeds
+    and sees whole steps and frames, the command line's readers too, and the
+    XDMF index names only frames the file holds."""
+    import subprocess
+    import sys
+    import time
+    import xml.etree.ElementTree as ElementTree
+
+    from cosim.cli import main
+    from cosim.scene import to_toml
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=3.0), ["output.every=0.01"])
+    (tmp_path / "s.toml").write_text(to_toml(scene))
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", "s.toml", "--out", "r.h5",
+                             "--quiet"], cwd=tmp_path, stderr=subprocess.PIPE)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (tmp_path / "r.h5.xdmf").exists():
+            time.sleep(0.05)
+        reads, last = 0, -1.0
+        until = time.time() + 4.0
+        while time.time() < until and proc.poll() is None:
+            run = cosim.open_run(tmp_path / "r.h5")
+            frame = run.frame(run.times[-1])
+            body = run.body("b0")
+            assert frame.position.shape[0] == frame.kind.shape[0] > 0
+            assert body.time.shape[0] == body.tipping.shape[0] == body.position.shape[0]
+            if body.time.size == 0:  # frame 0 is written before the first step
+                continue
+            assert body.time[-1] >= last and run.contacts(body.time[-1])
+            assert len(run.utilisation(body.time[-1])) == len(run.contacts(body.time[-1]))
+            last = body.time[-1]
+            reads += 1
+        assert proc.poll() is None and reads >= 10, (reads, proc.stderr)
+        assert main(["contacts", str(tmp_path / "r.h5"), "--time", "0.02"]) == 0
+        assert main(["plot", str(tmp_path / "r.h5"), "--time", "0.02"]) == 0
+        index = ElementTree.parse(tmp_path / "r.h5.xdmf")
+        keys = {g.get("Name") for g in index.iter("Grid") if g.get("GridType") == "Uniform"
+                and g.find("Topology").get("TopologyType") == "Polyvertex"}
+        with h5py.File(tmp_path / "r.h5", "r", locking=False) as f:
+            assert keys and keys <= set(f["frames"])
+    finally:
+        proc.kill()
+        proc.wait(timeout=60)

@@ -6,6 +6,7 @@ Tiny 2D scenes (a 3 m tank with one block, 1,250 particles), seconds each.
 import contextlib
 import dataclasses
 import errno
+import json
 import os
 import random
 import signal
@@ -104,7 +105,7 @@ def test_resume_refuses_another_runs_checkpoint_and_changes_nothing(tmp_path, ca
     before = _bytes(run_files(b))
     assert main(["run", "--resume", b, "--set", "scene.end_time=0.03", "--quiet"]) == 2
     err = capsys.readouterr().err
-    assert "belongs to another run" in err and "nothing changed" in err
+    assert "not this run's checkpoint" in err and "nothing changed" in err
     assert _bytes(run_files(b)) == before
 
 
@@ -145,14 +146,23 @@ def test_an_extension_killed_before_its_next_checkpoint_resumes(tmp_path):
 
 
 def test_a_checkpoint_whose_scene_does_not_match_its_hash_is_refused(tmp_path, capsys):
-    import pickle
+    """A forger who edits the scene of a checkpoint and makes the run file
+    accept the edited file still meets the scene hash."""
+    import h5py
+
+    from cosim import checkpoint
+    from cosim.output import CHECKPOINT_HASHES
     out = str(tmp_path / "r.h5")
     cosim.run(tank_with_block(0.5, 0.25, end_time=0.01), out=out, progress=False)
     with open(checkpoint_path(out), "rb") as fh:
-        snapshot = pickle.load(fh)
+        data = fh.read()
+    snapshot = checkpoint.load(data, out, [checkpoint.digest(data)])
     snapshot["scene"] = cosim.override(snapshot["scene"], ["block.b0.density=900"])
+    forged = checkpoint.dump(snapshot)
     with open(checkpoint_path(out), "wb") as fh:
-        pickle.dump(snapshot, fh)
+        fh.write(forged)
+    with h5py.File(out, "a") as f:
+        f.attrs[CHECKPOINT_HASHES] = json.dumps([checkpoint.digest(forged)])
     before = _bytes(run_files(out))
     assert main(["run", "--resume", out, "--set", "scene.end_time=0.02", "--quiet"]) == 2
     assert "does not match its hash" in capsys.readouterr().err

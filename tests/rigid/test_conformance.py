@@ -396,9 +396,27 @@ def test_determinism_and_state_restore(name):
     first, second = make(), make()
     assert all(np.array_equal(p, q) for p, q in zip(run(first, 300), run(second, 300)))
     snapshot = first.state()
+    assert _plain(snapshot), "a snapshot is plain data (a checkpoint stores it without pickle)"
     after = run(first, 200)
     first.restore(snapshot)
     assert all(np.array_equal(p, q) for p, q in zip(after, run(first, 200)))
+    fresh = make()
+    fresh.restore(snapshot)
+    assert all(np.array_equal(p, q) for p, q in zip(after, run(fresh, 200)))
+
+
+def _plain(value) -> bool:
+    """Whether ``value`` is made of dicts, lists, tuples, arrays (no objects),
+    bytes, numbers, strings and None only."""
+    if value is None or isinstance(value, (bool, int, float, str, bytes, np.generic)):
+        return True
+    if isinstance(value, np.ndarray):
+        return not value.dtype.hasobject
+    if isinstance(value, (list, tuple)):
+        return all(_plain(v) for v in value)
+    if isinstance(value, dict):
+        return all(_plain(k) and _plain(v) for k, v in value.items())
+    return False
 
 
 @pytest.mark.parametrize("name", [backend_param("pybullet"), backend_param("mujoco")])
