@@ -17,9 +17,12 @@ Facts it rests on (mujoco 4.1; the measurements are in docs/rigid.md):
   ``slip_threshold`` at its contact centroid) is frictionless in MuJoCo for
   that step and gets, at each contact point, μd N_i against the slip there
   from the backend (N_i from the last step; point by point, so that friction
-  resists turning as well as sliding), and a step in which that force would turn a slip back is taken
-  again with the pair sticking — so a pair stops where Coulomb's law stops
-  it and holds with μs afterwards. This applies where μs = μd as well;
+  resists turning as well as sliding); a step in which that force would turn
+  a slip back is taken again with the pair sticking — so a pair stops where
+  Coulomb's law stops it and holds with μs afterwards — and a step in which
+  a sticking pair breaks away is taken again with the pair sliding from its
+  start, so that MuJoCo's friction never carries a slip. This applies where
+  μs = μd as well;
 - contacts are soft in MuJoCo: a resting box sinks until the constraint's
   spring carries it, and static friction creeps. The defaults (impedance
   0.999, time constant twice the substep, elliptic cones with impratio 10, 20
@@ -271,22 +274,34 @@ class MuJoCoBackend:
     # ------------------------------------------------------------------ step
     def step(self, dt: float | None = None) -> None:
         """Apply the held wrenches and the kinetic friction of the sliding pairs;
-        advance ``dt`` (default :attr:`dt`) in ``substeps`` MuJoCo steps. A
-        step in which a sliding pair's slip would turn back is taken again with
-        that pair sticking, so kinetic friction stops a pair but never drives it
-        back."""
+        advance ``dt`` (default :attr:`dt`) in ``substeps`` MuJoCo steps.
+
+        A pair that slips at the step's start slides (frictionless in MuJoCo,
+        μd N from the backend). A step in which that force would turn a
+        slip back is taken again with the pair sticking, so kinetic friction
+        stops a pair but never drives it back; a step in which a sticking pair
+        breaks away is taken again with it sliding from the start, so that
+        MuJoCo's own friction never carries a slip (it lifts a box, and the box
+        then meets the next step in the air).
+        """
         h = check_step(self.dt if dt is None else dt) / self.substeps
         kinetic = self._kinetic_friction()
-        start = self._snapshot() if kinetic else None
+        start = self._snapshot()
+        sticking: set = set()
         while True:
             self._advance(h, kinetic)
             turned = [pair for pair, (point, direction, _) in kinetic.items()
                       if self._slip(*pair, point) @ direction < 0.0]
-            if not turned:
+            broke = {} if turned else {
+                pair: entry for pair, entry in self._kinetic_from(self._pair_points()).items()
+                if pair not in kinetic and pair not in sticking}
+            if not (turned or broke):
                 break
             self._restore_physics(start)
             for pair in turned:
                 del kinetic[pair]
+                sticking.add(pair)
+            kinetic.update(broke)
         self._wrench.clear()
         self._contacts = self._gather_contacts(kinetic)
 
@@ -333,37 +348,48 @@ class MuJoCoBackend:
         return relative if normal is None else tangential(relative, normal)
 
     def _kinetic_friction(self) -> dict:
-        """(centroid, slip direction there, [(point, force on A)]) by (A, B) of
-        every pair of the last step's contacts that slips now (tangential speed
-        above ``slip_threshold`` at its centroid, from the velocities at the
-        step's start): at each of its contact points μd N_i against the slip of
-        A on B there, N_i from the last step — point by point, so that the
-        friction also resists the pair's turning."""
-        out = {}
+        """:meth:`_kinetic_from` the last step's contacts, at the velocities of
+        the step's start."""
         index = {s.name: k for k, s in enumerate(self._specs)}
-        for c in self._contacts:
-            a, b = index[c.body_a], index[c.body_b]
-            slip = self._slip(a, b, c.point, c.normal)
+        return self._kinetic_from({(index[c.body_a], index[c.body_b]): (
+            c.point, c.normal, c.normal_force, self._points[(index[c.body_a], index[c.body_b])])
+            for c in self._contacts})
+
+    def _kinetic_from(self, pairs: dict) -> dict:
+        """(centroid, slip direction there, [(point, force on A)]) by (A, B) of
+        every pair of ``pairs`` — (A, B) → (centroid, normal, total normal
+        force, [(point, normal, N_i)]) — that slips at the current velocities
+        (tangential speed above ``slip_threshold`` at its centroid): at each of
+        its contact points μd N_i against the slip of A on B there — point by
+        point, so that the friction also resists the pair's turning."""
+        out = {}
+        for (a, b), (centroid, normal, total, points) in pairs.items():
+            slip = self._slip(a, b, centroid, normal)
             speed = float(np.linalg.norm(slip))
-            if c.normal_force <= 0 or speed <= self.slip_threshold:
+            if total <= 0 or speed <= self.slip_threshold:
                 continue
             mu_d = self._mu(a, b)[1]
             forces = []
-            for point, normal, load in self._points[(a, b)]:
-                local = self._slip(a, b, point, normal)
+            for point, point_normal, load in points:
+                local = self._slip(a, b, point, point_normal)
                 size = float(np.linalg.norm(local))
                 if load > 0 and size > 0:
                     forces.append((point, -mu_d * load * local / size))
-            out[(a, b)] = (c.point, slip / speed, forces)
+            out[(a, b)] = (centroid, slip / speed, forces)
         return out
 
-    def _gather_contacts(self, kinetic: dict) -> list[Contact]:
-        """The contact points of the last substep summed per pair of bodies, A
-        the body of lower handle (the force on A is minus MuJoCo's force on geom2
-        when A is geom1); a sliding pair's friction is the kinetic friction
-        applied through the step (``kinetic``, :meth:`_kinetic_friction`).
-        Keeps each pair's points with their normal forces for the next step's
-        kinetic friction."""
+    def _pair_points(self) -> dict:
+        """The pairs touching now, as :meth:`_kinetic_from` takes them."""
+        out = {}
+        for pair, points in self._contact_points().items():
+            centroid, normal, total, _ = sum_points(points)
+            out[pair] = (centroid, normal, total, [(p[0], p[1], p[2]) for p in points])
+        return out
+
+    def _contact_points(self) -> dict:
+        """MuJoCo's contacts now, by pair (A, B), A the body of lower handle:
+        [(point, normal from B to A, normal force N, friction force on A)] —
+        the force on A is minus MuJoCo's force on geom2 when A is geom1."""
         pairs: dict[tuple[int, int], list] = {}
         force6 = np.zeros(6)
         for i in range(self._data.ncon):
@@ -377,6 +403,15 @@ class MuJoCoBackend:
             normal = -frame[0] if a == g1 else frame[0]
             pairs.setdefault((a, b), []).append((con.pos.copy(), normal, force6[0],
                                                  on_a - on_a.dot(normal) * normal))
+        return pairs
+
+    def _gather_contacts(self, kinetic: dict) -> list[Contact]:
+        """The contact points of the last substep summed per pair of bodies
+        (:meth:`_contact_points`); a sliding pair's friction is the kinetic
+        friction applied through the step (``kinetic``, :meth:`_kinetic_from`).
+        Keeps each pair's points with their normal forces for the next step's
+        kinetic friction."""
+        pairs = self._contact_points()
         self._points = {pair: [(p[0], p[1], p[2]) for p in points]
                         for pair, points in pairs.items()}
         applied = {pair: sum(f for _, f in forces) for pair, (_, _, forces) in kinetic.items()}

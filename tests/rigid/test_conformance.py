@@ -233,6 +233,29 @@ def test_a_sliding_spinning_block_turns_the_coulomb_angle(name):
     assert turned == pytest.approx(coulomb_turn(2.0, 1.0, 0.3, BLOCK["size"]), rel=0.02)
 
 
+#: the onset push, in W through the centre: Coulomb's acceleration from the
+#: first step is (0.5 − μd) g
+ONSET_PUSH = 0.5
+
+
+def onset_errors(backend, body, press, axis, steps):
+    """Pushed with ONSET_PUSH W from rest: (v − a n dt) / (a dt) after each of
+    ``steps`` steps, the velocity's error in steps' worth of Coulomb's."""
+    force = np.add(press, along(axis, ONSET_PUSH * MASS * G))
+    v = push(backend, body, force, max(steps))[:, axis]
+    a = (ONSET_PUSH - 0.3) * G
+    return [(v[n - 1] - a * n * DT) / (a * DT) for n in steps]
+
+
+@pytest.mark.parametrize("name,make,press,axis", FRICTION_CASES)
+def test_sliding_starts_from_rest_as_coulomb_says(name, make, press, axis):
+    """Within one step's worth (a dt) of Coulomb's velocity after 10, 60 and
+    100 steps: the onset itself, not only the sliding once it has begun."""
+    b, body = make(name)
+    errors = onset_errors(b, body, press, axis, [10, 60, 100])
+    assert max(abs(e) for e in errors) <= 1.0, errors
+
+
 # ------------------------------------------- Case 4's interface: a same-size base
 #: block–block (μs, μd): the Cases' 0.4 / 0.3, and the sensitivity runs' lowest
 #: (docs/f4.md) given to the interface alone, the floor kept at 0.4 / 0.3
@@ -260,6 +283,17 @@ def test_friction_onset_on_a_same_size_base(name, interface):
     push(b, top, (0.99 * mu_s * MASS * G, 0, 0), 400)
     assert abs(b.pose(top)[0][0] - x0[0]) < 1e-5
     assert abs(b.pose(base)[0][0] - 10.25) < 1e-5
+
+
+@pytest.mark.parametrize("name", backends_with("contact"))
+def test_sliding_starts_from_rest_on_a_same_size_base(name):
+    """As on the floor, after 10 and 60 steps (0.088 m slid). By 100 steps the
+    block has slid 0.245 m, past the 0.175 m ahead at which the push tips it
+    about the base's front edge (:func:`test_sliding_on_a_same_size_base`):
+    no longer a question of friction."""
+    b, base, top = upper_on_same_size_base(name, (0.4, 0.3))
+    errors = onset_errors(b, top, (0, 0, 0), 0, [10, 60])
+    assert max(abs(e) for e in errors) <= 1.0, errors
 
 
 @pytest.mark.parametrize("name", backends_with("contact"))
