@@ -292,9 +292,11 @@ class MuJoCoBackend:
             self._advance(h, kinetic)
             turned = [pair for pair, (point, direction, _) in kinetic.items()
                       if self._slip(*pair, point) @ direction < 0.0]
-            broke = {} if turned else {
-                pair: entry for pair, entry in self._kinetic_from(self._pair_points()).items()
-                if pair not in kinetic and pair not in sticking}
+            points = self._contact_points()
+            summed = {pair: sum_points(p) for pair, p in points.items()}
+            broke = {} if turned else self._kinetic_from({
+                pair: (*summed[pair][:3], [q[:3] for q in p]) for pair, p in points.items()
+                if pair not in kinetic and pair not in sticking})
             if not (turned or broke):
                 break
             self._restore_physics(start)
@@ -303,7 +305,7 @@ class MuJoCoBackend:
                 sticking.add(pair)
             kinetic.update(broke)
         self._wrench.clear()
-        self._contacts = self._gather_contacts(kinetic)
+        self._contacts = self._gather_contacts(kinetic, points, summed)
 
     def _advance(self, h: float, kinetic: dict) -> None:
         """``substeps`` MuJoCo steps of ``h`` (s) with the held wrenches and the
@@ -378,14 +380,6 @@ class MuJoCoBackend:
             out[(a, b)] = (centroid, slip / speed, forces)
         return out
 
-    def _pair_points(self) -> dict:
-        """The pairs touching now, as :meth:`_kinetic_from` takes them."""
-        out = {}
-        for pair, points in self._contact_points().items():
-            centroid, normal, total, _ = sum_points(points)
-            out[pair] = (centroid, normal, total, [(p[0], p[1], p[2]) for p in points])
-        return out
-
     def _contact_points(self) -> dict:
         """MuJoCo's contacts now, by pair (A, B), A the body of lower handle:
         [(point, normal from B to A, normal force N, friction force on A)] —
@@ -405,19 +399,18 @@ class MuJoCoBackend:
                                                  on_a - on_a.dot(normal) * normal))
         return pairs
 
-    def _gather_contacts(self, kinetic: dict) -> list[Contact]:
-        """The contact points of the last substep summed per pair of bodies
-        (:meth:`_contact_points`); a sliding pair's friction is the kinetic
-        friction applied through the step (``kinetic``, :meth:`_kinetic_from`).
-        Keeps each pair's points with their normal forces for the next step's
-        kinetic friction."""
-        pairs = self._contact_points()
+    def _gather_contacts(self, kinetic: dict, pairs: dict, summed: dict) -> list[Contact]:
+        """The contact points of the last substep (``pairs``,
+        :meth:`_contact_points`, and ``summed``, each pair's
+        :func:`rigid.types.sum_points`) per pair of bodies; a sliding pair's
+        friction is the kinetic friction applied through the step
+        (``kinetic``, :meth:`_kinetic_from`). Keeps each pair's points with
+        their normal forces for the next step's kinetic friction."""
         self._points = {pair: [(p[0], p[1], p[2]) for p in points]
                         for pair, points in pairs.items()}
         applied = {pair: sum(f for _, f in forces) for pair, (_, _, forces) in kinetic.items()}
         contacts = []
-        for (a, b), points in pairs.items():
-            centroid, normal, total, friction = sum_points(points)
+        for (a, b), (centroid, normal, total, friction) in summed.items():
             slip = float(np.linalg.norm(self._slip(a, b, centroid, normal)))
             contacts.append(Contact(self._specs[a].name, self._specs[b].name, centroid, normal,
                                     total, friction + applied.get((a, b), 0.0), slip))
