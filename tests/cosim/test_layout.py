@@ -43,11 +43,14 @@ def _imports(path: pathlib.Path, top_level: bool) -> set[str]:
         if isinstance(node, ast.Import):
             found |= {a.name for a in node.names}
         elif isinstance(node, ast.ImportFrom):
-            if node.level:
-                base = package.split(".")[:len(package.split(".")) - node.level + 1]
-                found.add(".".join(base + ([node.module] if node.module else [])))
-            else:
+            if not node.level:
                 found.add(node.module)
+                continue
+            base = package.split(".")[:len(package.split(".")) - node.level + 1]
+            if node.module:
+                found.add(".".join(base + [node.module]))
+            else:  # from . import a, b
+                found |= {".".join(base + [a.name]) for a in node.names}
     return found
 
 
@@ -71,3 +74,16 @@ def test_the_schema_is_the_bottom_and_the_core_never_loads_the_studies():
     for path in _files("cosim"):
         if "studies" not in path.parts:
             assert not {m for m in _imports(path, True) if m.startswith("cosim.studies")}, path
+
+
+#: cosim's core modules, each importing only modules after it (docs/architecture.md)
+CORE_ORDER = ("cli", "cases", "run", "checkpoint", "plots", "output", "simulation", "estimate",
+              "scene", "plan", "build", "friction", "world", "schema", "margins", "uplift")
+
+
+def test_the_core_modules_import_in_one_direction():
+    assert {p.stem for p in (ROOT / "cosim").glob("*.py")} == {"__init__", *CORE_ORDER}
+    for k, name in enumerate(CORE_ORDER):
+        imported = {m.split(".")[1] for m in _imports(ROOT / "cosim" / f"{name}.py", False)
+                    if m.startswith("cosim.") and m.split(".")[1] in CORE_ORDER}
+        assert imported <= set(CORE_ORDER[k + 1:]), (name, imported - set(CORE_ORDER[k + 1:]))
