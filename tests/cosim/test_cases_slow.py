@@ -103,9 +103,9 @@ def largest_yaw(body) -> float:
 @pytest.mark.skipif(rigid.unavailable("mujoco") is not None,
                     reason=rigid.unavailable("mujoco") or "")
 def test_case3_under_both_engines(tmp_path, record_property):
-    """The engines agree on how far Case 3's blocks go (measured within 1.4 %)
-    and differ on how much they turn while sliding: MuJoCo's Coulomb friction
-    lets them (measured 2.1–5.7°), PyBullet's holds them (≤ 0.2°; docs/rigid.md)."""
+    """The engines agree on how far Case 3's blocks go and differ on how much
+    they turn while sliding: MuJoCo's Coulomb friction lets them, PyBullet's
+    holds them (the figures: docs/f4.md, F3; docs/rigid.md)."""
     runs = {}
     for engine in ("pybullet", "mujoco"):
         (tmp_path / engine).mkdir()
