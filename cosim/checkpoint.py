@@ -160,11 +160,11 @@ def load(data: bytes, path: str, accepted: list[str]) -> dict:
         if snapshot["fluid"] is not None:
             snapshot["fluid"] = fluid.ParticleState(**snapshot["fluid"])
         engine, version = snapshot["engine"], snapshot["engine_version"]
-    except (ValueError, KeyError, TypeError, AttributeError, OSError,
+        here = _engine(snapshot)
+    except (ValueError, KeyError, TypeError, AttributeError, OSError, RecursionError,
             zipfile.BadZipFile) as err:
         raise CheckpointError(f"{path}: not a {FORMAT} checkpoint ({err}): not resumed, "
                               "nothing changed") from None
-    here = _engine(snapshot)
     if (engine, version) != here:
         raise CheckpointError(f"{path}: holds the state of {engine} {version}, this run "
                               f"would restore it into {here[0]} {here[1]}: not resumed, "
