@@ -233,8 +233,7 @@ class RunWriter:
         else:
             self.file = _new_file(self.path, self.body_names)
         #: the SHA-256 of the checkpoints the file accepts
-        self.checkpoints = (json.loads(_text(self.file.attrs[CHECKPOINT_HASHES]))
-                            if CHECKPOINT_HASHES in self.file.attrs else [])
+        self.checkpoints = _accepted_checkpoints(self.file)
         self._describe(scene, identity)
 
     def _describe(self, scene: Scene, identity: dict) -> None:
@@ -500,14 +499,19 @@ def _reading(path: str):
             yield f
 
 
+def _accepted_checkpoints(f: h5py.File) -> list[str]:
+    """The SHA-256 of the checkpoints a run file accepts (none in a file
+    written before checkpoints had them)."""
+    return json.loads(_text(f.attrs[CHECKPOINT_HASHES])) if CHECKPOINT_HASHES in f.attrs else []
+
+
 def read_identity(path: str) -> dict:
     """The run id and scene hash a run file carries (None for files written before
     runs had identities), and ``checkpoints``: the SHA-256 of the checkpoints it
     accepts (empty for files written before checkpoints had them)."""
     with _reading(path) as f:
         out = {k: (_text(f.attrs[k]) if k in f.attrs else None) for k in ("run_id", "scene_hash")}
-        out["checkpoints"] = (json.loads(_text(f.attrs[CHECKPOINT_HASHES]))
-                              if CHECKPOINT_HASHES in f.attrs else [])
+        out["checkpoints"] = _accepted_checkpoints(f)
     return out
 
 

@@ -243,7 +243,9 @@ class Solver:
         s = self.settings
         kinds = kind_table([FLUID_ROLE, *WallParticles.roles, *BodyParticles.roles,
                             *(InflowBoundary.roles if inflow is not None else ())])
-        self.bodies = BodyParticles(s.spacing, self.weight_n.re, s.dimension, kinds.in_pressure())
+        #: the kinds that carry a pressure (the gradient's and the body faces' use_kind)
+        self.pressure_kinds = kinds.in_pressure()
+        self.bodies = BodyParticles(s.spacing, self.weight_n.re, s.dimension, self.pressure_kinds)
         self.inflow = None if inflow is None else InflowBoundary(
             inflow, self.lattice, s.density, abs(float(self._gravity[2])))
         parts: list[Boundary] = [WallParticles(), self.bodies]
@@ -514,9 +516,8 @@ class Solver:
         grad_p = np.zeros_like(state.position)
         p_min = np.empty(state.size)
         particles = state.particles()
-        in_pressure = self.kinds.in_pressure()
-        local_minimum(particles, near, in_pressure, state.pressure, self.weight_n, p_min)
-        gradient(particles, near, in_pressure, state.pressure, p_min, self.weight_n, fluid,
+        local_minimum(particles, near, self.pressure_kinds, state.pressure, self.weight_n, p_min)
+        gradient(particles, near, self.pressure_kinds, state.pressure, p_min, self.weight_n, fluid,
                  grad_p, float(s.gradient_correction))
         kernels.correct(particles, grad_p, dt, s.density, fluid)
         if s.dimension == 2:

@@ -113,6 +113,11 @@ class Boundary:
     name = ""
     roles: tuple[KindRole, ...] = ()
 
+    def own(self, state, initial: dict) -> dict:
+        """This part's state in ``state`` (``state.boundary[name]``), ``initial``
+        until the part first writes it."""
+        return state.boundary.setdefault(self.name, initial)
+
     def begin_step(self, state) -> int:
         """Before the neighbour list is updated; returns the particles it changed."""
         return 0

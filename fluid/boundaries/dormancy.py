@@ -116,15 +116,10 @@ class Dormancy(Boundary):
         self.after = settings.dormancy_after
         self.table = table
 
-    def started(self, state: ParticleState) -> dict:
-        """This part's state in ``state``: ``{"started": bool}``, whether the
-        dormant regions have been chosen (from then on particles only wake)."""
-        return state.boundary.setdefault(self.name, {"started": False})
-
     def begin_step(self, state: ParticleState) -> int:
         """Choose the dormant regions once (at ``dormancy_after``), then wake
         what a disturbance comes near; returns the particles that changed."""
-        mine = self.started(state)
+        mine = self.own(state, {"started": False})  # whether the regions are chosen
         # not before one whole step: the sleepers keep the pressure it gave them
         start = (not mine["started"] and state.step >= 1
                  and state.time >= self.after - 1e-12)

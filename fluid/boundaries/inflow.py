@@ -122,15 +122,14 @@ class InflowBoundary(Boundary):
         self.density = density
         self.gravity = gravity
 
-    def newest_x(self, state: ParticleState) -> dict:
-        """This part's state in ``state``: ``{"last_x": x}``, the x (m) of the
-        newest slab (the initial buffer's, :func:`initial_buffer`, at first)."""
-        return state.boundary.setdefault(self.name,
-                                         {"last_x": self.inflow.first_slab_x(self.lattice)})
+    def newest(self, state: ParticleState) -> dict:
+        """``{"last_x": x}``: the x (m) of the newest slab, the initial buffer's
+        (:func:`initial_buffer`) at first."""
+        return self.own(state, {"last_x": self.inflow.first_slab_x(self.lattice)})
 
     def after_move(self, state: ParticleState, dt: float) -> None:
         """The newest slab moved on with the buffer."""
-        self.newest_x(state)["last_x"] += dt * self.inflow.velocity
+        self.newest(state)["last_x"] += dt * self.inflow.velocity
 
     def known_pressure(self, state: ParticleState, known: np.ndarray) -> None:
         """The buffer's hydrostatic pressure."""
@@ -147,7 +146,7 @@ class InflowBoundary(Boundary):
             state.neighbors = None  # a list's rows depend on the kinds
         spacing = self.lattice.spacing
         first = inflow.first_slab_x(self.lattice)
-        newest = self.newest_x(state)
+        newest = self.newest(state)
         added = 0
         while newest["last_x"] - spacing >= first - 1e-9 * spacing:
             newest["last_x"] -= spacing
