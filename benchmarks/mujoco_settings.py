@@ -1,4 +1,4 @@
-"""The MuJoCo backend's contact settings, measured (docs/rigid.md).
+"""The MuJoCo backend's contact settings, measured (docs/results/engines.md).
 
 MuJoCo's contacts are soft: a resting box sinks until the constraint's spring
 carries it, static friction creeps, and a stiffer or harder contact costs

@@ -1,4 +1,4 @@
-"""Turn a scene into particles and a rigid world (docs/cases.md, docs/method.md).
+"""Turn a scene into particles and a rigid world (docs/explanation/cases.md, docs/explanation/method.md).
 The bodies' geometry is :mod:`cosim.world`'s."""
 
 from __future__ import annotations

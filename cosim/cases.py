@@ -1,4 +1,4 @@
-"""The paper's Cases 1–4 and their presets (docs/cases.md).
+"""The paper's Cases 1–4 and their presets (docs/explanation/cases.md).
 
 The scene files ship with the package (``cosim/scenes/caseN.toml``; the
 ``examples/`` folder links to them), so :func:`case` works from any directory.

@@ -1,5 +1,5 @@
 """Checkpoints as data only: a documented format that carries no code, verified
-before anything of it is used (docs/output.md, Checkpoints).
+before anything of it is used (docs/reference/run-file.md, Checkpoints).
 
 A checkpoint (``RUN.h5.ckpt``) is a NumPy ``.npz`` archive, read with
 ``allow_pickle=False``: one ``skeleton`` (UTF-8 JSON in a uint8 array) and
@@ -10,7 +10,7 @@ rigid engine's own state), ``{"$tuple": [...]}``, ``{"$dict": [[key,
 value], ...]}`` (keys of any of these kinds). Nothing else can be written,
 so nothing else can be read back.
 
-Its top level is the simulation's snapshot (:meth:`cosim.Simulation.checkpoint`)
+Its top level is the simulation's snapshot (:meth:`cosim.simulation.Simulation.checkpoint`)
 with the scene as its resolved TOML, the particle state as its fields, the
 rigid engine's state as its backend gives it (plain data), and ``format``,
 ``engine`` and ``engine_version`` beside the run's identity. The run file

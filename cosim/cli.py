@@ -2,7 +2,7 @@
 
 Every user mistake ends in one line on stderr (``cosim: error: …``) and a
 non-zero exit status, before any work starts where it can be known then;
-``--debug`` shows the traceback instead (docs/reliability.md). Exit statuses:
+``--debug`` shows the traceback instead (docs/results/reliability.md). Exit statuses:
 0 done, 1 the simulation failed, 2 bad input or files, 130 interrupted.
 """
 

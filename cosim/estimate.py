@@ -2,7 +2,7 @@
 
 Particle counts are exact at the start (the builders' own lattice counts, no
 particle made) and add the inflow's supply to the end time. Memory is a
-measured bytes-per-particle model (docs/reliability.md); a scene that needs
+measured bytes-per-particle model (docs/results/reliability.md); a scene that needs
 more than the machine has available is refused before anything is allocated.
 Wall time is the work (particles × Courant substeps, summed over the steps)
 times a rate: the rate of earlier runs on this machine where any were
@@ -25,13 +25,13 @@ from .build import make_inflow, particle_counts
 from .schema import Scene
 
 #: resident memory (bytes) of a run before its particles: Python, NumPy, Numba,
-#: PyBullet and the loaded kernels (measured ≈ 225 MB; docs/reliability.md)
+#: PyBullet and the loaded kernels (measured ≈ 225 MB; docs/results/reliability.md)
 BASE_MEMORY = 300 * 2 ** 20
 #: peak resident bytes per particle, by dimension: about twice the measured
 #: growth (3D ≈ 590, 2D ≈ 730 B), which deeper water and a denser PPE raise later
 BYTES_PER_PARTICLE = {2: 1500, 3: 1200}
 #: seconds per particle-substep on 2 cores when no run was recorded here, by
-#: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/reliability.md)
+#: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/results/reliability.md)
 REFERENCE_RATE = {2: 2.4e-6, 3: 2.9e-6}
 #: runs with less work than this (particle-substeps) are dominated by start-up
 #: and are not recorded

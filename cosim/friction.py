@@ -1,4 +1,4 @@
-"""Which friction each pair of surfaces has (docs/scenes.md, [[friction]]).
+"""Which friction each pair of surfaces has (docs/reference/scene.md, [[friction]]).
 
 A pair of surfaces takes the geometric mean √(μ_A μ_B) of their own
 coefficients (a block's ``static_friction``/``dynamic_friction``, the
@@ -67,7 +67,7 @@ def friction_table(scene: Scene) -> dict[frozenset, PairFriction]:
     """Every pair of bodies that can touch (not both fixed), by the frozenset of
     their names; SceneError when two [[friction]] entries tie on a pair.
 
-    Made once per scene and kept on it, as its :attr:`Scene.settings` are
+    Made once per scene and kept on it, as its :attr:`cosim.schema.Scene.settings` are
     (a frozen dataclass keeps derived values in its ``__dict__``, the way
     ``functools.cached_property`` does): validation, the plan, the rigid world
     and the coupling all read this one table. Treat it as read-only.

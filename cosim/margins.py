@@ -1,4 +1,4 @@
-"""How close a block's contacts are to failing (docs/output.md, docs/f4.md).
+"""How close a block's contacts are to failing (docs/reference/run-file.md, docs/results/f4.md).
 
 Three constraints hold a block that rests on a support (the floor or another
 block), each measured as a ratio that is > 1 while it holds and falls through
@@ -32,7 +32,7 @@ import numpy as np
 
 #: the bottom edges, by the world direction their side face looks to
 EDGES = ("x+", "x-", "y+", "y-")
-#: |normal · up| above this makes a contact a support (as rigid.stack)
+#: ``|normal · up|`` above this makes a contact a support (as rigid.stack)
 VERTICAL = 0.5
 
 
@@ -72,8 +72,10 @@ def bottom_edges(center, rotation, size, up,
     bottom normal).
 
     Args:
-        center: (3,) m; rotation: (3, 3) body to world; size: (3,) m edge
-        lengths; up: (3,) unit vector against gravity.
+        center: the block's centre, (3,) m.
+        rotation: body to world, (3, 3).
+        size: its edge lengths, (3,) m.
+        up: the unit vector against gravity, (3,).
     """
     rotation = np.asarray(rotation, dtype=np.float64)
     size = np.asarray(size, dtype=np.float64)

@@ -1,6 +1,7 @@
 """HDF5 output of a run, and the reader users open it with.
 
-Layout (one file per run):
+Layout (one file per run)::
+
     /                 attrs: version, scene (resolved TOML), scene_source (as given),
                       fluid_settings (JSON, every fluid.Settings value), complete,
                       run_id (random, the run's identity), scene_hash (of the scene)
@@ -15,6 +16,7 @@ Layout (one file per run):
                       datasets body_a, body_b (names), point, normal,
                       friction_force (M, 3), normal_force, slip_speed,
                       utilisation (M,), slipping (M,) i1
+
 Every frame and step is flushed as it is written, so a killed run keeps them.
 An XDMF file beside it (the whole name with ``.xdmf``), rewritten at every
 frame, lets ParaView open the frames as a time series: the particles as a
@@ -61,7 +63,7 @@ class Field:
         name: the dataset (and the attribute of what it is written from).
         shape: the shape of one row.
         dtype: its NumPy dtype.
-        unit: its unit, for docs/output.md ("" when it has none).
+        unit: its unit, for docs/reference/run-file.md ("" when it has none).
         xdmf: the XDMF attribute type ParaView shows a frame field as
             ("Vector" or "Scalar"), None when it is not shown (or is the geometry).
         since: None for a field every run file has; otherwise the field came
@@ -105,7 +107,7 @@ CONTACT_FIELDS = (Field("body_a", (), f"S{NAME_BYTES}"), Field("body_b", (), f"S
                   Field("friction_force", (3,), "f8", "N, on body A"),
                   Field("normal_force", (), "f8", "N"),
                   Field("slip_speed", (), "f8", "m/s"))
-#: per-contact margins: |F_t| / (μs N), and whether the pair slips
+#: per-contact margins: ``|F_t| / (μs N)``, and whether the pair slips
 CONTACT_MARGINS = (Field("utilisation", (), "f8", "|F_t| / (μs N)", since="margins"),
                    Field("slipping", (), "i1", since="margins"))
 
@@ -470,7 +472,7 @@ class Frame:
 
 @dataclass
 class BodyHistory(BlockRecord):
-    """Per-step history of one block (world axes): every :class:`BlockRecord` field
+    """Per-step history of one block (world axes): every :class:`cosim.simulation.BlockRecord` field
     with a leading step axis, and the step times ``time`` (S,)."""
 
     time: np.ndarray
@@ -516,10 +518,10 @@ def read_identity(path: str) -> dict:
 
 
 class Run:
-    """A run read back from its HDF5 file (see :func:`open_run`).
+    """A run read back from its HDF5 file (see :func:`cosim.open_run`).
 
     Each read opens the file for itself and closes it, in the run's shared
-    turn (:func:`_reading`): a run still being written can be read while it
+    turn (``_reading``): a run still being written can be read while it
     runs. The frames are those written when the run was opened; the per-step
     histories and contacts are those written when they are asked for.
     """
@@ -598,7 +600,7 @@ class Run:
         return out
 
     def utilisation(self, t: float) -> list[float]:
-        """|F_t| / (μs N) of each contact of :meth:`contacts` at the step nearest ``t``."""
+        """``|F_t| / (μs N)`` of each contact of :meth:`contacts` at the step nearest ``t``."""
         with _reading(self.path) as f:
             c = f["contacts"]
             k = self._nearest(t, c["time"][()], "steps")
@@ -644,7 +646,7 @@ class Run:
 @dataclass
 class PairHistory:
     """One contact pair over the steps it touched: time (K,), normal_force (K,),
-    friction_force (K, 3) on body A, utilisation |F_t| / (μs N) (K,), slipping (K,)."""
+    friction_force (K, 3) on body A, utilisation ``|F_t| / (μs N)`` (K,), slipping (K,)."""
 
     time: np.ndarray
     normal_force: np.ndarray

@@ -14,7 +14,7 @@ from .schema import Block, Scene
 
 #: The largest coupling step ``numerics.dt`` (s) measured stable for a body
 #: lighter than the water, by its density over the water's and by its rigid
-#: substep count (docs/stability.md, Light bodies: a 0.6 × 0.3 m box dropped
+#: substep count (docs/results/stability.md, Light bodies: a 0.6 × 0.3 m box dropped
 #: into still water at l0 = 0.05 m). None: no step measured was stable. A body
 #: between two rows takes the lighter row's limits (a heavier body is more
 #: stable); one lighter than the last row has no stable step measured.
@@ -64,7 +64,7 @@ CouplingStage = FluidAdvance | DryFaceUplift | RigidAdvance
 class Plan:
     """The stages of a scene, in the order they run: ``stages`` says what is
     simulated and why (``cosim plan``), ``coupling`` is what a coupling step
-    runs (:class:`cosim.Simulation`), a stage that is off absent from it."""
+    runs (:class:`cosim.simulation.Simulation`), a stage that is off absent from it."""
 
     stages: tuple[Stage, ...]
     coupling: tuple[CouplingStage, ...] = ()
@@ -151,7 +151,7 @@ def _light_body_line(scene: Scene, block: Block, ratio: float, limit: float | No
                 else "no step measured was stable for it")
     return (f"block '{block.name}' ({block.density:g} kg/m³, {ratio:.2f} of the water's) "
             f"at numerics.dt = {scene.numerics.dt:g} s with {scene.rigid.substeps} rigid "
-            f"substep(s): {measured} (docs/stability.md, Light bodies); the coupling may "
+            f"substep(s): {measured} (docs/results/stability.md, Light bodies); the coupling may "
             "throw it out of the water")
 
 
@@ -209,7 +209,7 @@ def make_plan(scene: Scene) -> Plan:
 
 def _kinetic_friction_stage(scene: Scene, table: list) -> Stage:
     """Whether the backend adds kinetic friction of its own, in its own words
-    (:class:`rigid.Engine`'s ``kinetic_friction``; docs/rigid.md)."""
+    (:class:`rigid.Engine`'s ``kinetic_friction``; docs/explanation/rigid.md)."""
     if not scene.dynamic_blocks:
         return Stage("kinetic-friction", False, "no dynamic block")
     on, reason = rigid.engine(scene.rigid.backend).kinetic_friction(_dynamic_pairs(scene, table))

@@ -130,7 +130,7 @@ def _shown(values: np.ndarray) -> np.ndarray:
 
 
 def margins_history(run: Run, path: str) -> str:
-    """Friction utilisation |F_t| / (μs N) of every support of a block (block on
+    """Friction utilisation ``|F_t| / (μs N)`` of every support of a block (block on
     block, block on floor), and each block's smallest tipping margin and its
     lift-off margin, against time; 1 is where each fails."""
     plt = _pyplot()

@@ -1,6 +1,7 @@
 """The run loop: time, output schedule, checkpoints, progress, Ctrl-C and SIGTERM.
 
-A run file never loses what it holds (docs/reliability.md):
+A run file never loses what it holds (docs/results/reliability.md):
+
 - an existing run file, its XDMF index or its checkpoint is replaced only with
   ``overwrite=True`` (``--overwrite``);
 - every run has an identity (a random run id and the hash of its resolved

@@ -1,8 +1,8 @@
 """Scenes as users load them: read, overridden and validated as a whole
-before any particle is made; every problem raises :class:`SceneError`
+before any particle is made; every problem raises :class:`cosim.SceneError`
 naming the key (``block[1].center``, ``numerics.spacing`` …). ``load_scene``
 reads TOML; a ``Scene`` (:mod:`cosim.schema`) can be built and changed from
-Python alone (``dataclasses.replace``, then :func:`validate`, or :func:`override`).
+Python alone (``dataclasses.replace``, then :func:`cosim.scene.validate`, or :func:`cosim.override`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The scene schema: the TOML contract of docs/scenes.md as Python dataclasses.
+"""The scene schema: the TOML contract of docs/reference/scene.md as Python dataclasses.
 
 The bottom of :mod:`cosim`: it imports no other module of the package. It
 parses tables, keys and types (each problem a :class:`SceneError` naming the
@@ -141,7 +141,7 @@ class OutputSpec:
 
 @dataclass(frozen=True)
 class Scene:
-    """A whole scene; see docs/scenes.md for the TOML form."""
+    """A whole scene; see docs/reference/scene.md for the TOML form."""
 
     info: SceneInfo = SceneInfo()
     numerics: Numerics = Numerics()
@@ -372,7 +372,7 @@ def _toml_value(v) -> str:
 
 
 def to_toml(scene: Scene) -> str:
-    """The scene, every setting resolved, as TOML text that :func:`load_scene` reads."""
+    """The scene, every setting resolved, as TOML text that :func:`cosim.load_scene` reads."""
     lines = []
     for name, table in to_dict(scene).items():
         for item in (table if isinstance(table, list) else [table]):

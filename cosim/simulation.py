@@ -1,4 +1,4 @@
-"""The coupling loop (docs/method.md): fluid step → block wrenches → rigid step → poses.
+"""The coupling loop (docs/explanation/method.md): fluid step → block wrenches → rigid step → poses.
 
 Each step of ``numerics.dt``: every dynamic block's particles are placed at its
 pose with its rigid velocity; the fluid advances (Courant substeps inside); the
@@ -66,7 +66,7 @@ class StepReport:
     particles: int
     blocks: dict = field(default_factory=dict)
     #: the rigid world's contacts after the step (rigid.Contact), and each one's
-    #: friction utilisation |F_t| / (μs N)
+    #: friction utilisation ``|F_t| / (μs N)``
     contacts: list = field(default_factory=list)
     utilisation: list = field(default_factory=list)
     #: wall seconds of this step: the fluid's stages (fluid.solver.STAGES,
@@ -124,11 +124,11 @@ class Simulation:
     # ------------------------------------------------------------- one step
     def step(self, dt: float | None = None, stop=None) -> StepReport:
         """One coupled step of ``dt`` (s; default ``numerics.dt``): the plan's
-        coupling stages in order (:attr:`Plan.coupling`), then the observers.
+        coupling stages in order (:attr:`cosim.plan.Plan.coupling`), then the observers.
 
         ``stop`` (a callable) is asked between the fluid's Courant substeps; when
         it returns true the step ends after the current substep and the rigid
-        world advances the same, shorter time (:attr:`StepReport.dt`).
+        world advances the same, shorter time (:attr:`cosim.simulation.StepReport.dt`).
         """
         step = _Step(self.scene.numerics.dt if dt is None else dt, stop)
         for stage in self.plan.coupling:
@@ -176,7 +176,7 @@ class Simulation:
         step.seconds["rigid"] += time.perf_counter() - started
 
     def utilisation(self, contacts) -> list[float]:
-        """|F_t| / (μs N) of each contact, μs the pair's (cosim.friction)."""
+        """``|F_t| / (μs N)`` of each contact, μs the pair's (cosim.friction)."""
         return [utilisation(c.normal_force, c.friction_force,
                             self.friction[frozenset((c.body_a, c.body_b))].static)
                 for c in contacts]

@@ -1,4 +1,4 @@
-"""The uplift model: the water pressure on a block's faces in contact (docs/method.md).
+"""The uplift model: the water pressure on a block's faces in contact (docs/explanation/method.md).
 
 A face in contact with the floor, a wall or another block has no fluid in
 front of it, yet on a wet bed the water reaches under its edges. Coastal
@@ -20,7 +20,7 @@ extrapolates: water at one edge only (the bore's front reaching the top of a
 base) gives a pressure falling from that edge to the dry one, not the
 band's pressure over the whole face nor a slope extrapolated from the band
 (which once turned one impact's pressure noise into moments of 12 kN m on a
-0.5 m block, docs/f4.md).
+0.5 m block, docs/results/f4.md).
 """
 
 from __future__ import annotations

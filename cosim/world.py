@@ -1,6 +1,6 @@
 """The bodies a scene defines, as the rigid world and the fluid see them: each
 block's box (size, centre, rigid spec) and the channel's fixed slabs. Pure
-functions of the scene (docs/cases.md)."""
+functions of the scene (docs/explanation/cases.md)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Case 1's load, Case 2's motion and Case 4's margins over spacings, in the quick preset's 16 m channel (docs/f4.md).
+"""Case 1's load, Case 2's motion and Case 4's margins over spacings, in the quick preset's 16 m channel (docs/results/convergence.md).
 
 For each spacing l0 runs (or reads the finished ``CASE_lL0.h5`` in --out) the
 Case at the quick preset with that spacing; from l0 = 0.1 m down the still
@@ -11,7 +11,7 @@ times after the bore's arrival at the blocks (cosim.studies.findings.arrival_tim
   end time among the runs), the onset (the first time the block is 1 cm
   from its start) and the displacement 0.3, 0.5 and 0.7 s after the onset (the
   onset itself scatters by tenths of a second between runs that differ by
-  round-off, docs/f4.md; the motion after it much less);
+  round-off, docs/results/convergence.md; the motion after it much less);
 - Case 4 (three stacks, Case friction 0.4 / 0.3, uplift on): up to --at, each
   stack's displacement and, for its upper block while on its base, the
   largest friction utilisation of the interface and the smallest tipping

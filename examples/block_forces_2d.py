@@ -1,4 +1,4 @@
-"""What moves the 2D block: its forces, step by step, at each spacing (docs/f4.md).
+"""What moves the 2D block: its forces, step by step, at each spacing (docs/results/convergence.md).
 
 Runs the 2D analogue of Case 2 (cosim.studies.validation.bore_on_block, the block
 free, 2.5 s) at each spacing and splits the block's streamwise motion into

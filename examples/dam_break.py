@@ -4,7 +4,7 @@ A water column a wide and 2a high collapses in a tank 5a long. The surge front
 Z = x/a against T = t·√(2g/a) and the residual column height H = h/(2a)
 against τ = t·√(g/a) are compared with Martin & Moyce's experiment (the
 simulation read ΔT = 0.25 earlier: the experiment's gate takes time to clear),
-its late front speed, and Koshizuka & Oka's MPS computation (docs/cases.md);
+its late front speed, and Koshizuka & Oka's MPS computation (docs/explanation/cases.md);
 the problem itself is :mod:`cosim.studies.fluid_problems`.
 
     python examples/dam_break.py [--quick] [--resolution N] [--source mixed|standard]

@@ -1,4 +1,4 @@
-"""What the rigid engine changes: a Case under PyBullet and MuJoCo side by side (docs/rigid.md).
+"""What the rigid engine changes: a Case under PyBullet and MuJoCo side by side (docs/results/engines.md).
 
 Runs each Case with each engine (or reads the finished run file
 ``CASE_PRESET_ENGINE.h5`` in --out) and prints, per block and engine, its

@@ -1,4 +1,4 @@
-"""Case 4's upper blocks under other block–block friction: a sensitivity map (docs/f4.md).
+"""Case 4's upper blocks under other block–block friction: a sensitivity map (docs/results/f4.md).
 
 Runs Case 4 with block–block μs in MU (μd = 0.75 μs, block–floor and
 block–wall kept at 0.4 / 0.3) with uplift on and off, and prints for each run

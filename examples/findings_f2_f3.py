@@ -1,4 +1,4 @@
-"""F2 and F3 measured from the Cases' runs (docs/f4.md).
+"""F2 and F3 measured from the Cases' runs (docs/results/f4.md).
 
 F2: the paper finds the flow around the moving block (Case 2) faster than
 around the fixed one (Case 1). Prints the mean water speed in the side gaps

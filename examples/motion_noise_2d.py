@@ -1,4 +1,4 @@
-"""How much of a block's displacement is round-off: the 2D block under the bore (docs/f4.md).
+"""How much of a block's displacement is round-off: the 2D block under the bore (docs/results/convergence.md).
 
 Runs the 2D analogue of Case 2 (cosim.studies.validation.bore_on_block, the block free,
 2.5 s) at each spacing with 1 and 2 Numba threads (the order of the parallel
@@ -15,14 +15,14 @@ half an hour or more at l0 = 0.0125 m on 2 cores): with --record FILE every
 run is added to FILE (JSON) when it ends, a run already in FILE is read, not
 run again, and the statistics are over FILE's runs of each spacing. A run the
 solver stops is recorded as failed, with its error, and counted. The runs
-measured for docs/f4.md are in docs/motion_noise_2d.json (the scene's 16 m
+measured for docs/results/convergence.md are in docs/results/motion_noise_2d.json (the scene's 16 m
 channel, the block moved through the fluid's substeps);
-docs/motion_noise_2d_heldbody.json keeps those made while the fluid held the
-block for each coupling step, docs/motion_noise_2d_7m.json those of the
+docs/results/motion_noise_2d_heldbody.json keeps those made while the fluid held the
+block for each coupling step, docs/results/motion_noise_2d_7m.json those of the
 earlier 7 m channel, whose end wall's reflection stopped the block.
 
     python examples/motion_noise_2d.py [--spacings 0.1 0.05] [--shifts 0 1e-6 2e-6]
-        [--threads 1 2] [--record docs/motion_noise_2d.json]
+        [--threads 1 2] [--record docs/results/motion_noise_2d.json]
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""A bore over a thin film hits a square column: the force against Yeh & Petroff's experiment (docs/f4.md).
+"""A bore over a thin film hits a square column: the force against Yeh & Petroff's experiment (docs/results/loads.md).
 
 Runs the flume of cosim.studies.loads at each spacing (run files in --out,
 checkpointed every 0.1 s; a finished one, or one that reaches --until s, is

@@ -51,7 +51,7 @@ class Weight(NamedTuple):
     Attributes:
         re: the radius r_e (m).
         n0: the lattice's number density Σ w.
-        lam: λ = Σ |r|² w / Σ w (m²).
+        lam: λ = ``Σ |r|² w / Σ w`` (m²).
         dim: the dimension, 2 or 3.
     """
 

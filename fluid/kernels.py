@@ -1,6 +1,6 @@
 """Numba kernels of the MPS step that are not general operators: the explicit
 update, the collision model, free-surface detection and the pressure
-correction. Formulas: Koshizuka & Oka (1996), docs/method.md. The kinds each
+correction. Formulas: Koshizuka & Oka (1996), docs/explanation/method.md. The kinds each
 kernel treats come from the boundary parts' :class:`fluid.boundaries.KindTable`.
 """
 
@@ -123,7 +123,7 @@ def collide(particles, rows, collision, dt, targets):
 
 @njit(cache=True)
 def _asymmetry(position, start, index, i, re_n):
-    """|Σ_j w_ij r_ij/|r_ij|| over every neighbour of i within re_n (unnormalised)."""
+    """``|Σ_j w_ij r_ij/|r_ij||`` over every neighbour of i within re_n (unnormalised)."""
     sx = 0.0
     sy = 0.0
     sz = 0.0

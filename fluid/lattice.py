@@ -33,7 +33,7 @@ class Lattice:
 
     @property
     def axes(self) -> tuple[int, ...]:
-        """The axes the lattice spans: (0, 2) in 2D, (0, 1, 2) in 3D."""
+        """The axes the lattice spans, (0, 2) in 2D, (0, 1, 2) in 3D."""
         return (0, 2) if self.dimension == 2 else (0, 1, 2)
 
     @property
@@ -44,7 +44,7 @@ class Lattice:
 
     @property
     def wall_thickness(self) -> float:
-        """Thickness (m) of a wall: its PPE and DUMMY layers."""
+        """The thickness of a wall, its PPE and DUMMY layers (m)."""
         return (self.wall_layers + self.dummy_layers) * self.spacing
 
     def indices(self, lo, hi) -> list[tuple[int, int]]:

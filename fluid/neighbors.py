@@ -76,7 +76,7 @@ class NeighborList:
         capacity: the row slots of the one-scan search (0: none, two scans).
         overflow: rows that held more neighbours than ``capacity`` (the
             search then counted and filled in two scans); 0 without capacity.
-        near: the same rows cut to a shorter radius (:func:`cut`), for the
+        near: the same rows cut to a shorter radius (:func:`fluid.neighbors.cut`), for the
             operators of the smaller r_e; None when there is none.
     """
 

@@ -11,7 +11,7 @@ hydrostatic) move to the right-hand side. DUMMY particles, and WALL/BODY
 particles too far from any fluid to be unknowns, do not take part: as p = 0
 they would drain the pressure out through the wall (in 3D at r_e = 2.1 l0 the
 first step of still water kept a quarter of the hydrostatic pressure,
-docs/fluid.md). Multiplying by −1 gives A p = b with A symmetric, diagonally
+docs/explanation/solver.md). Multiplying by −1 gives A p = b with A symmetric, diagonally
 dominant and, thanks to the Dirichlet rows and κ > 0, positive definite, so
 CG applies.
 """
@@ -451,7 +451,7 @@ class Deflation:
     factorised once per system (SuperLU); the solve then removes the k
     smoothest error components exactly every iteration, so that CG only sees
     what varies inside a subdomain. With subdomains of a fixed size in l0 the
-    iterations no longer grow with refinement (docs/fluid.md).
+    iterations no longer grow with refinement (docs/results/performance.md).
 
     Args:
         matrix: A as a :class:`Csr` (M rows).

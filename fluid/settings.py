@@ -30,10 +30,10 @@ class Settings:
             ``None`` means 3.1 in 2D and 2.1 in 3D.
         surface_beta: free surface where n* < β n0.
         surface_asymmetry: a particle below β n0 is still inside the fluid
-            when its neighbours surround it: |Σ_j w_ij r_ij/|r_ij|| / n0 below
+            when its neighbours surround it: ``|Σ_j w_ij r_ij/|r_ij|| / n0`` below
             this value (0 on a full lattice, 0.25–0.32 on a flat free surface;
             the rarefied interior particles that plain β marks stay ≤ 0.05 in
-            still water, docs/fluid.md). A false surface particle drops the
+            still water, docs/results/validation.md). A false surface particle drops the
             pressure around it to 0 for a step. ``None`` turns the test off.
         pressure_source: ``"standard"`` (number-density deviation) or
             ``"mixed"`` (velocity divergence plus a weak density term).
@@ -42,7 +42,7 @@ class Settings:
             2011) at particles whose matrix determinant exceeds this value
             (1 on a full lattice; the free surface stays plain); 0 turns the
             correction off. It stops the wall-driven circulation of plain MPS in
-            still water (docs/fluid.md).
+            still water (docs/results/validation.md).
         relaxation_standard: γ of the standard source (MPS-Basic: 0.2).
         relaxation_mixed: γ of the mixed source (Tanaka & Masunaga: 0.01–0.05).
         compressibility: κ on the PPE diagonal (1/Pa); water: 0.45e-9.

@@ -1,4 +1,4 @@
-"""One MPS step (Koshizuka & Oka 1996; docs/method.md) and Courant-limited advance.
+"""One MPS step (Koshizuka & Oka 1996; docs/explanation/method.md) and Courant-limited advance.
 
 :meth:`Solver.step` is a chain of public stages over the particle state, in
 this order:
@@ -57,7 +57,7 @@ from .ppe import Csr, Deflation, Known, Poisson, Stop, aggregate_rows, assemble,
 from .settings import Settings
 from .state import ParticleState
 
-#: the stages of a step, as :attr:`StepInfo.seconds` names them
+#: the stages of a step, as ``StepInfo.seconds`` names them
 STAGES = ("dormancy", "neighbors", "explicit", "free_surface", "assembly", "solve", "correction",
           "bodies", "inflow", "domain")
 
@@ -75,12 +75,13 @@ class StepInfo:
         unknowns: PPE size.
         surface: FLUID particles on the free surface.
         rebuilt: neighbour-list rebuilds this step (0, 1 or 2).
-        added, removed: particles added by the inflow, removed at open faces.
+        added: particles the inflow added.
+        removed: particles removed at open faces.
         woken: particles that woke or fell asleep (:mod:`fluid.boundaries.dormancy`).
         list_capacity: row slots of the one-scan neighbour search.
         list_overflow: rows of the lists built this step that held more
             neighbours than ``list_capacity`` (each such build scanned twice).
-        seconds: wall time per stage (keys :data:`STAGES`).
+        seconds: wall time per stage (keys :data:`fluid.solver.STAGES`).
         force, torque: (B, 3) pressure wrench on each body (zero without bodies).
     """
 
@@ -140,7 +141,7 @@ class PressureRoles:
 
 @dataclass
 class PressureSystem:
-    """The PPE A p = b over the unknown particles (docs/method.md).
+    """The PPE A p = b over the unknown particles (docs/explanation/method.md).
 
     Attributes:
         csr: A (:class:`fluid.ppe.Csr`), M rows, the diagonal first in each row.
@@ -171,7 +172,7 @@ def blas_on_one_thread() -> None:
     every Solver calls it, the limit outlives them).
 
     Idle OpenBLAS workers spin after every call and take the cores from Numba's
-    threads (docs/fluid.md). The solver's own parallelism is Numba's. SciPy's
+    threads (docs/results/performance.md). The solver's own parallelism is Numba's. SciPy's
     OpenBLAS, which Numba calls for ``np.dot`` in compiled code, is loaded
     first so that the limit reaches it too.
     """
@@ -205,7 +206,7 @@ class Solver:
     Attributes:
         kinds: the :class:`fluid.boundaries.KindTable` of its parts.
         boundaries: its boundary parts, in the order their hooks run.
-        bodies: the body part (its wrench, :meth:`BodyParticles.wrenches`).
+        bodies: the body part (its wrench, :meth:`fluid.boundaries.bodies.BodyParticles.wrenches`).
         inflow: the inflow part, or None.
     """
 
@@ -272,13 +273,13 @@ class Solver:
 
         Body particles start where the caller placed them (``bodies``' poses)
         and move on with the bodies' velocities: substep k sees each body
-        where it is k·dt/n later (:meth:`BodyFrames.advanced`), so that the
+        where it is k·dt/n later (:meth:`fluid.BodyFrames.advanced`), so that the
         fluid meets a moving body as it moves, not held for dt and then
         displaced by v·dt at once (which alternated the pressure on a sliding
-        block between substeps, docs/method.md). The returned wrench is the
+        block between substeps, docs/explanation/method.md). The returned wrench is the
         time average over the substeps. ``stop``, a callable asked after
         every substep but the last, ends the advance early when it returns true
-        (a stop request): :attr:`AdvanceInfo.dt` then says how far it went.
+        (a stop request): ``AdvanceInfo.dt`` then says how far it went.
         """
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"time step dt must be a finite number > 0 (got {dt!r})")

@@ -115,7 +115,7 @@ class ParticleState:
         self.neighbors = None
 
     def copy(self) -> "ParticleState":
-        """A deep copy, without the neighbour list (see :attr:`neighbors`)."""
+        """A deep copy, without the neighbour list (see ``neighbors``)."""
         values = {f.name: getattr(self, f.name) for f in fields(self)}
         for name in PARTICLE_ARRAYS:
             values[name] = values[name].copy()

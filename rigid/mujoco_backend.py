@@ -1,6 +1,7 @@
 """The MuJoCo backend (the only module that imports mujoco).
 
-Facts it rests on (mujoco 4.1; the measurements are in docs/rigid.md):
+Facts it rests on (mujoco 4.1; the measurements are in docs/results/engines.md):
+
 - the world is an MJCF model built in memory from the boxes added so far and
   compiled again when a box is added (the moving bodies keep their pose and
   velocity); each backend owns its model and data;

@@ -1,6 +1,7 @@
 """The PyBullet backend (the only module that imports pybullet).
 
-Facts it rests on (pybullet 3.2.7; the measurements are in docs/rigid.md):
+Facts it rests on (pybullet 3.2.7; the measurements are in docs/results/engines.md):
+
 - a pair's friction is the product of both bodies' ``lateralFriction``: every
   body gets √μs, so a pair gets √(μs_A μs_B), the geometric mean; a pair given
   its own μs (``set_pair_friction``) is met by solving for the per-body values
@@ -20,6 +21,7 @@ Facts it rests on (pybullet 3.2.7; the measurements are in docs/rigid.md):
 - external forces are cleared after every ``stepSimulation``; ``normalForce``
   is the last substep's value, so it is multiplied by the substep count;
 - contact queries are unfiltered; ``contactNormalOnB`` points from B to A.
+
 Each backend owns a private DIRECT client, so two backends never share a world.
 """
 
@@ -279,7 +281,7 @@ class PyBulletBackend:
         """A snapshot as plain data: Bullet's world as ``saveBullet`` bytes (contact
         caches included), the last contacts (for the kinetic correction) and held
         wrenches. Restoring it, in this or a fresh backend built the same way,
-        replays bit-identically (docs/rigid.md)."""
+        replays bit-identically (docs/results/engines.md)."""
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "world.bullet")
             pybullet.saveBullet(path, physicsClientId=self._c)

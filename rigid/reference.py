@@ -1,6 +1,7 @@
 """A pure-NumPy reference backend: rigid boxes with exactly known dynamics.
 
 What it simulates, exactly and nothing more:
+
 - free bodies: gravity, the applied wrench, Euler's equations with the
   gyroscopic term, semi-implicit Euler steps (velocity first, then pose), the
   orientation advanced by the exact rotation of ω·Δt;
@@ -8,6 +9,7 @@ What it simulates, exactly and nothing more:
 - a box resting flat on the top face of a fixed box (``floor`` feature): no
   penetration, Coulomb friction with static μs and dynamic μd of the pair, and
   no rotation while supported (it cannot tip).
+
 No other contact is detected: boxes pass through each other and through walls.
 It lets tests swap the engine and check the coupling without PyBullet.
 """

@@ -15,7 +15,7 @@ SLIP_SPEED = 1e-4
 @dataclass(frozen=True)
 class Support:
     """``upper`` rests on ``lower``, pressing with ``load`` (N); ``utilisation``
-    |F_t| / (μs N) where known."""
+    ``|F_t| / (μs N)`` where known."""
 
     upper: str
     lower: str
@@ -75,7 +75,7 @@ def contact_stack(contacts: list[Contact], slip_threshold: float = SLIP_SPEED,
                   utilisation=None) -> ContactStack:
     """Sort contacts into supports (A on B where normal_z > 0.5, B on A where
     < −0.5; the normal points from B to A) and side contacts. ``utilisation``
-    (one value per contact, |F_t| / (μs N)) is carried into the supports."""
+    (one value per contact, ``|F_t| / (μs N)``) is carried into the supports."""
     supports, side = [], []
     uses = [None] * len(contacts) if utilisation is None else list(utilisation)
     for c, use in zip(contacts, uses):

@@ -54,8 +54,9 @@ class BoxSpec:
         density: kg/m³ (> 0); ignored when ``mass`` is given or ``fixed``.
         mass: kg (> 0), overrides density.
         fixed: immovable (floor, walls, a fixed block).
-        static_friction, dynamic_friction: Coulomb coefficients, 0 ≤ μd ≤ μs.
-            A pair of surfaces uses the geometric mean √(μ_A μ_B) of each.
+        static_friction: Coulomb's static coefficient μs (≥ 0); a pair of
+            surfaces uses the geometric mean √(μ_A μ_B) of each side's.
+        dynamic_friction: the dynamic coefficient μd, 0 ≤ μd ≤ μs (the same rule).
         name: unique name; made up by the backend when empty.
     """
 
@@ -108,7 +109,8 @@ class Contact:
     """The contact between two bodies, summed over its contact points.
 
     Attributes:
-        body_a, body_b: the bodies' names.
+        body_a: the first body's name.
+        body_b: the second body's name.
         point: force-weighted centroid of the contact points (m), (3,).
         normal: unit normal from B to A, (3,).
         normal_force: total normal force (N) ≥ 0.
@@ -154,7 +156,7 @@ def point_velocity(center, velocity, angular_velocity, point) -> np.ndarray:
     vx, vy, vz = velocity
     wx, wy, wz = angular_velocity
     rx, ry, rz = point[0] - center[0], point[1] - center[1], point[2] - center[2]
-    # written out: np.cross dominated a step's overhead (docs/rigid.md)
+    # written out: np.cross dominated a step's overhead (docs/results/performance.md)
     return np.array([vx + wy * rz - wz * ry, vy + wz * rx - wx * rz,
                      vz + wx * ry - wy * rx])
 

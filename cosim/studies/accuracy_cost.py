@@ -6,13 +6,13 @@ particle spacing, pressure-solver tolerance, pressure source, rigid substeps,
 time step — and every job runs as a task on dask.distributed (a LocalCluster
 by default, or a scheduler the user already runs). A job that fails is
 reported with its error; the others still complete. :func:`write_report`
-turns the gathered rows into ``docs/accuracy_cost.md`` (tables and the
+turns the gathered rows into ``docs/results/accuracy_cost.md`` (tables and the
 cheapest settings for 5 % and 1 %), a log–log PNG of error against cost and
 the raw rows as JSON.
 
 Cost is wall seconds per simulated second on the worker, with ``threads``
 Numba threads per task (1 by default: more threads beside a dask worker's own
-slow a small run many-fold, docs/accuracy_cost.md); error is relative, against
+slow a small run many-fold, docs/results/accuracy_cost.md); error is relative, against
 the problem's reference:
 
 - ``dam_break``: the 2D surge front against Martin & Moyce (max over T ≥ 1);

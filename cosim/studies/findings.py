@@ -1,4 +1,4 @@
-"""The paper's findings F2–F4 measured from a run file (docs/f4.md).
+"""The paper's findings F2–F4 measured from a run file (docs/results/f4.md).
 
 - :func:`stack_outcome` (F4): for every block that started on another block,
   whether it fell, when (after the bore reached the blocks), where it landed,
@@ -27,7 +27,7 @@ from ..output import Run
 
 #: Block–block friction 0.16 / 0.12 (``--set`` assignments on a Case), every
 #: other pair kept at 0.4 / 0.3: a sensitivity run, not the Cases' friction
-#: (docs/f4.md). Under it Case 4's upper blocks fall (F4).
+#: (docs/results/f4.md). Under it Case 4's upper blocks fall (F4).
 LOW_INTERFACE_FRICTION = ["friction.0.static=0.16", "friction.0.dynamic=0.12"]
 #: a block has fallen once its centre is this share of its height below its start
 DROP = 0.25

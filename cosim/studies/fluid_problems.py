@@ -7,7 +7,7 @@ accuracy–cost study (``cosim study``) share one definition of each problem:
 
 - :func:`run_dam_break`: the 2D dam break against Martin & Moyce's (1952)
   experiment and Koshizuka & Oka's (1996) experiment and MPS computation
-  (:mod:`cosim.studies.references`, docs/cases.md);
+  (:mod:`cosim.studies.references`, docs/explanation/cases.md);
 - :func:`run_still_water`: hydrostatic bottom pressure ρgh and its noise;
 - :func:`run_submerged_box`: the pressure force on a fixed submerged box, ρgV;
 - :func:`shallow_water_bore`: the exact shallow-water solution of a deep

@@ -1,4 +1,4 @@
-"""Loads on a fixed column against an experiment: Yeh & Petroff's bore (docs/f4.md).
+"""Loads on a fixed column against an experiment: Yeh & Petroff's bore (docs/results/loads.md).
 
 A dam-break bore over a thin film hits a square column (the experiment of Yeh
 & Petroff as digitised by Raad & Bidoae 2005, Fig. 18; the data ship in

@@ -8,7 +8,7 @@
   high; their experiment and their MPS computation are two different series.
 
 How the dam break is compared with them (the release offset, the windows) is
-explained in docs/cases.md.
+explained in docs/explanation/cases.md.
 """
 
 import numpy as np

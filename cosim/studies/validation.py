@@ -53,7 +53,7 @@ def bore_on_block(spacing=0.05, dt=0.002, end_time=2.0, motion="fixed", density=
     layer, hitting a 0.5 m block standing on the floor at x = 4.25–4.75 m of a
     channel ``length`` m long closed by an end wall. The bore is reflected
     there: at 16 m the reflection has not slowed a free block by 3.5 s
-    (l0 = 0.1 m); at 7 m it stops the block by 2 s (docs/f4.md)."""
+    (l0 = 0.1 m); at 7 m it stops the block by 2 s (docs/results/convergence.md)."""
     return scene_from_dict({
         "scene": {"name": "bore", "dimension": 2, "end_time": end_time},
         "numerics": {"spacing": spacing, "dt": dt, "fixed_block_forces": True},

@@ -1,10 +1,10 @@
 """Boundary parts of the MPS solver, each with one interface (:class:`Boundary`).
 
-- :mod:`.walls`: walls made of particle layers (WALL, DUMMY);
-- :mod:`.domain`: the domain's closed and open faces (leaks, removal);
-- :mod:`.inflow`: an inflow plane and its buffer (INFLOW);
-- :mod:`.bodies`: rigid bodies made of particles (BODY, DUMMY) and their wrench;
-- :mod:`.dormancy`: still water far from any disturbance sleeps.
+- :mod:`fluid.boundaries.walls`: walls made of particle layers (WALL, DUMMY);
+- :mod:`fluid.boundaries.domain`: the domain's closed and open faces (leaks, removal);
+- :mod:`fluid.boundaries.inflow`: an inflow plane and its buffer (INFLOW);
+- :mod:`fluid.boundaries.bodies`: rigid bodies made of particles (BODY, DUMMY) and their wrench;
+- :mod:`fluid.boundaries.dormancy`: still water far from any disturbance sleeps.
 
 A part owns its kinds' roles (:class:`KindRole`), compiled with the fluid's
 own into the :class:`KindTable` every kernel reads; a new boundary model is a

@@ -2,7 +2,7 @@
 
 Body particles keep their body-frame position (``state.body_local``); the caller
 gives each body's pose and rigid velocity and :func:`place_bodies` moves its
-particles there. The pressure force on a body (Nakaza et al. 2010; docs/method.md) is
+particles there. The pressure force on a body (Nakaza et al. 2010; docs/explanation/method.md) is
 Σ f_i over its surface particles with f_i = −p_face A_i n̂_i. Surface particles
 sit half a spacing inside the faces, so p_face is extrapolated from the
 particle's pressure with a linearly exact (matrix-corrected) gradient of its
@@ -121,7 +121,7 @@ class Surface(NamedTuple):
         body_id: (N,) int32 body of each particle.
         body_area: (N, 3) body-frame outward area vectors (m², or m in 2D).
         rotation: (B, 3, 3) body-to-world rotations.
-        dry: (B, 6) bool, faces left out (:attr:`BodyFrames.dry_faces`).
+        dry: (B, 6) bool, faces left out (``BodyFrames.dry_faces``).
         re: r_e of the face-pressure gradient (m).
         half_pitch: l0/2 (m): surface particles sit that far inside a face.
         dim: 2 or 3.

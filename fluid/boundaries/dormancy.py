@@ -7,7 +7,7 @@ With ``Settings.dormancy`` on, particles farther than a margin from every
 particle — sleep: they keep their position and pressure, get no neighbour row
 and no PPE row, and impose their (frozen) pressure on awake neighbours, so the
 water next to them still feels them. They wake, for good, once a disturbance
-comes within the margin (docs/fluid.md gives the criterion and what it costs
+comes within the margin (docs/results/validation.md gives the criterion and what it costs
 in accuracy).
 
 The test runs on cubic cells of edge ``margin``: a cell holding a disturbance

@@ -6,7 +6,7 @@ prescribed hydrostatic pressure; the fluid downstream sees them as more water.
 A buffer particle that crosses x0 becomes FLUID, and each time the newest slab
 has moved one spacing a new lattice slab is added behind it, so the plane
 delivers depth × velocity × width per unit time (a tsunami bore's sustained
-supply; docs/cases.md). The part keeps the newest slab's x in
+supply; docs/explanation/cases.md). The part keeps the newest slab's x in
 ``state.boundary["inflow"]``.
 """
 
@@ -87,13 +87,13 @@ class Inflow:
         return self.x - self.buffer_length(lattice) + 0.5 * lattice.spacing
 
     def pressure(self, z: np.ndarray, density: float, gravity: float) -> np.ndarray:
-        """Hydrostatic pressure (Pa) at heights z (m); gravity is |g_z| (m/s²)."""
+        """Hydrostatic pressure (Pa) at heights z (m); gravity is ``|g_z|`` (m/s²)."""
         return np.maximum(density * gravity * (self.floor + self.depth - z), 0.0)
 
 
 def initial_buffer(inflow: Inflow, lattice: Lattice) -> ParticleState:
     """The full buffer at t = 0 (its newest, upstream-most slab at
-    :meth:`Inflow.first_slab_x`)."""
+    :meth:`fluid.Inflow.first_slab_x`)."""
     x_first = inflow.first_slab_x(lattice)
     slabs = [inflow.slab(x_first + k * lattice.spacing, lattice)
              for k in range(inflow.buffer_slabs(lattice))]
@@ -110,7 +110,7 @@ class InflowBoundary(Boundary):
         inflow: the plane.
         lattice: the particles' lattice (slabs are one spacing apart).
         density: the water's density (kg/m³), for the buffer's pressure.
-        gravity: |g_z| (m/s²).
+        gravity: ``|g_z|`` (m/s²).
     """
 
     name = "inflow"

@@ -1,5 +1,5 @@
 """Walls made of particles: the channel's floor and walls as WALL layers in the
-pressure solve with DUMMY layers behind them (docs/method.md).
+pressure solve with DUMMY layers behind them (docs/explanation/method.md).
 
 WALL particles are pressure unknowns where the water reaches them and dry
 (p = 0) where it does not; DUMMY particles fill the wall to one interaction

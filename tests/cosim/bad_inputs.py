@@ -7,7 +7,7 @@ with one line on stderr that contains the expected text, the expected exit
 status, no traceback, and every file of the folder byte-identical.
 
 ``tests/cosim/test_bad_inputs.py`` checks them; ``python -m tests.cosim.bad_inputs``
-prints the table of docs/reliability.md (what the user sees, measured).
+prints the table of docs/results/reliability.md (what the user sees, measured).
 """
 
 from __future__ import annotations
@@ -224,7 +224,7 @@ def _shown(stderr: str) -> str:
 
 
 def table() -> str:
-    """The Markdown table of docs/reliability.md, measured now."""
+    """The Markdown table of docs/results/reliability.md, measured now."""
     import tempfile
     rows = ["| # | mistake | command | exit | what the user sees | files kept |",
             "|---|---|---|---|---|---|"]

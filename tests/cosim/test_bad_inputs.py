@@ -1,5 +1,5 @@
 """Every mistake of the catalogue: one line, the right exit status, no traceback,
-and nothing the folder held before changed (docs/reliability.md)."""
+and nothing the folder held before changed (docs/results/reliability.md)."""
 
 import pytest
 

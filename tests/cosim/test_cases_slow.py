@@ -1,5 +1,5 @@
-"""Slow validations: each Case's quick preset end to end (docs/cases.md, F1–F4), and the
-column load against Yeh & Petroff (docs/f4.md).
+"""Slow validations: each Case's quick preset end to end (docs/explanation/cases.md, F1–F4), and the
+column load against Yeh & Petroff (docs/results/f4.md, docs/results/loads.md).
 
 Run with ``pytest -m slow``; each Case takes a few minutes on 2 cores.
 """
@@ -105,7 +105,7 @@ def largest_yaw(body) -> float:
 def test_case3_under_both_engines(tmp_path, record_property):
     """The engines agree on how far Case 3's blocks go and differ on how much
     they turn while sliding: MuJoCo's Coulomb friction lets them, PyBullet's
-    holds them (the figures: docs/f4.md, F3; docs/rigid.md)."""
+    holds them (the figures: docs/results/f4.md, F3; docs/results/engines.md)."""
     runs = {}
     for engine in ("pybullet", "mujoco"):
         (tmp_path / engine).mkdir()
@@ -138,7 +138,7 @@ def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property)
     record_property("end floor load / dry weight", round(floor / weight, 3))
     assert 0.3 * weight < floor < 1.05 * weight
     # F4 at the Cases' friction: the upper blocks stay, and their margins say
-    # how close they came (docs/f4.md)
+    # how close they came (docs/results/f4.md)
     for upper in stack_outcome(run)["uppers"]:
         for key in ("min_tipping", "min_lift_off", "max_utilisation"):
             record_property(f"{upper['name']} {key}", round(upper[key], 3))
@@ -157,7 +157,7 @@ def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, re
     before and after BLAS went single-threaded: round-off moves the falls;
     with the deflated solver and the dormant film: 3.36–3.40 s, 1.10–1.16 m; with the
     block moved through the fluid's substeps: 3.05–3.12 s, 1.11–1.20 m). With the
-    Cases' 0.4 / 0.3 on every pair they stay on their bases (docs/scenes.md)."""
+    Cases' 0.4 / 0.3 on every pair they stay on their bases (docs/reference/scene.md)."""
     summary, run = run_quick("case4", tmp_path,
                              LOW_INTERFACE_FRICTION + ["scene.end_time=4.4", "channel.length=22.0",
                                                        "water.0.max=[22.0, 5.0, 0.125]"])
@@ -201,7 +201,7 @@ def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
     """F2: the water behind Case 2's moving block runs faster than behind
     Case 1's fixed one at the same times (measured 1.8–2.6 s: 2.32–2.61 against
     1.52–1.90 m/s); beside the blocks the gap speeds agree within 10 %
-    (docs/f4.md)."""
+    (docs/results/f4.md)."""
     from cosim.studies.findings import flow_speeds
     _, fixed = run_quick("case1", tmp_path)
     _, moving = run_quick("case2", tmp_path)
@@ -219,7 +219,7 @@ def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
 def test_column_load_against_yeh_and_petroff(tmp_path, record_property):
     """The bore on a square column at l0 = 0.014 m (≈ 6 min): peak within 20 %
     and quasi-steady force within 15 % of the experiment once the clocks are
-    aligned at the onset (measured: −1.9 % and −11.4 %, docs/f4.md)."""
+    aligned at the onset (measured: −1.9 % and −11.4 %, docs/results/loads.md)."""
     from cosim.studies.loads import compare, yeh_petroff
     summary = cosim.run(yeh_petroff(0.014), out=str(tmp_path / "yp.h5"), progress=False)
     body = cosim.open_run(summary.path).body("column")

@@ -1,4 +1,4 @@
-"""Coupling invariants (docs/method.md): Archimedes, floating, resting loads with and
+"""Coupling invariants (docs/explanation/method.md): Archimedes, floating, resting loads with and
 without uplift, and the backend swap."""
 
 import numpy as np

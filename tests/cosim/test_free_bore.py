@@ -1,4 +1,4 @@
-"""The Cases' bore without a block against the exact shallow-water current (docs/fluid.md)."""
+"""The Cases' bore without a block against the exact shallow-water current (docs/results/validation.md)."""
 
 import pytest
 

@@ -1,4 +1,4 @@
-"""The interface margins (cosim.margins, docs/output.md) against statics done by hand."""
+"""The interface margins (cosim.margins, docs/reference/run-file.md) against statics done by hand."""
 
 import math
 

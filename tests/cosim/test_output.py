@@ -14,7 +14,7 @@ from cosim.output import (BODY_FIELDS, CONTACT_FIELDS, CONTACT_MARGINS, FRAME_BY
                           FRAME_FIELDS, xdmf_path)
 from cosim.studies.validation import tank_with_block
 
-DOCS = pathlib.Path(__file__).resolve().parents[2] / "docs" / "output.md"
+DOCS = pathlib.Path(__file__).resolve().parents[2] / "docs" / "reference" / "run-file.md"
 
 
 @pytest.fixture(scope="module")

@@ -109,7 +109,7 @@ def test_a_stage_name_the_plan_does_not_have_is_an_error():
 
 
 def light_box(density, dt):
-    """The box of docs/stability.md, Light bodies, at a coupling step ``dt`` (s)."""
+    """The box of docs/results/stability.md, Light bodies, at a coupling step ``dt`` (s)."""
     box = tank_with_block(1.0, 1.35, density=density, height=0.3, size=0.6)
     return replace(box, numerics=replace(box.numerics, dt=dt))
 
@@ -125,7 +125,7 @@ def test_the_light_body_limits_follow_the_measured_table():
 
 def test_a_light_block_past_its_measured_step_is_warned_about():
     """The Cases' blocks (2300 kg/m³) and a box of 300 at 2 ms are not; the box
-    at 16 ms (docs/stability.md: it flies, with no error) and a box of 50 at any
+    at 16 ms (docs/results/stability.md: it flies, with no error) and a box of 50 at any
     step are, naming the block and the longest stable step measured."""
     assert all(light_body_warnings(resolve(c, "paper")) == [] for c in ("case2", "case4"))
     assert light_body_warnings(light_box(300.0, 0.002)) == []

@@ -1,4 +1,4 @@
-"""Runs that never lose data, and errors a user can act on (docs/reliability.md).
+"""Runs that never lose data, and errors a user can act on (docs/results/reliability.md).
 
 Tiny 2D scenes (a 3 m tank with one block, 1,250 particles), seconds each.
 """

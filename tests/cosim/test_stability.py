@@ -113,7 +113,7 @@ def test_gaps_of_one_particle_between_blocks_and_walls():
 
 def test_light_box_is_stable_at_the_documented_step():
     """Density 300 dropped 0.2 m into water at numerics.dt = 0.002 s, one rigid
-    substep (docs/stability.md: stable up to dt = 0.004 s with one substep, 0.008 s
+    substep (docs/results/stability.md: stable up to dt = 0.004 s with one substep, 0.008 s
     with four)."""
     out = drop_light_box(300.0, dt=0.002, substeps=1)
     assert out["status"] == "stable"

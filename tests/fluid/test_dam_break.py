@@ -1,5 +1,5 @@
 """The 2D dam break against Martin & Moyce (1952) and Koshizuka & Oka (1996),
-with the criteria of docs/cases.md:
+with the criteria of docs/explanation/cases.md:
 
 1. Martin & Moyce's front with the release offset ΔT = 0.25 (T ≥ 1) within 5 %;
 2. the late front speed dZ/dT (T 1.5–3.3) within 5 % of theirs;

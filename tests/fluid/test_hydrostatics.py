@@ -33,7 +33,7 @@ def test_still_water(dimension, spacing, depth, dt, peak_bound):
     peak, p_bottom, state, count = run_still(dimension, spacing, depth, 1.0, dt, 1.5)
     assert state.count(Kind.FLUID) == count and state.removed == 0
     assert p_bottom == pytest.approx(RHO_G * (depth - spacing / 2), rel=0.05)
-    # spurious velocities in still water, larger in 3D (docs/fluid.md)
+    # spurious velocities in still water, larger in 3D (docs/results/validation.md)
     assert peak < peak_bound * np.sqrt(9.81 * depth)
 
 
@@ -137,7 +137,7 @@ def test_frames_advanced_at_constant_velocity():
 def test_a_moving_body_moves_through_the_substeps():
     # a box carried at 1 m/s through still water: each substep sees it v·dt/n
     # further on (held for the whole advance, its pressure alternated between
-    # substeps: docs/method.md)
+    # substeps: docs/explanation/method.md)
     state, solver, frames = submerged_box(2, 0.05, 0.6, 1.2, (0.6, 0.0, 0.3), (0.2, 1.0, 0.2))
     frames.velocity[0] = [1.0, 0.0, 0.0]
     fluid.place_bodies(state, frames)

@@ -27,7 +27,7 @@ def test_stokers_dam_break_on_a_wet_bed():
 
 
 def test_the_cases_bore():
-    s = shallow_water_bore(1.0, 2.5, 0.1)  # docs/cases.md
+    s = shallow_water_bore(1.0, 2.5, 0.1)  # docs/explanation/cases.md
     assert (s["depth"], s["velocity"], s["bore_speed"]) == pytest.approx((0.612, 3.865, 4.621),
                                                                           abs=1e-3)
 

@@ -1,5 +1,5 @@
 """The solver keeps BLAS on one thread: OpenBLAS's spinning workers would take
-the cores from Numba's (docs/fluid.md, Cost)."""
+the cores from Numba's (docs/results/performance.md, Cost)."""
 
 from threadpoolctl import threadpool_info
 

@@ -1,4 +1,4 @@
-"""One conformance suite for every rigid backend that has the feature (docs/rigid.md)."""
+"""One conformance suite for every rigid backend that has the feature (docs/explanation/rigid.md)."""
 
 import math
 
@@ -212,7 +212,7 @@ TURN_CASES = [backend_param(name, marks=(pytest.mark.xfail(
     strict=True, reason="Bullet resists the slip across a sliding block's path too "
                         "strongly (μs at each corner, the μs − μd correction at the centroid, "
                         "a pyramid clamping each tangent apart): it turns 7.1° of 26.0° "
-                        "(docs/rigid.md)") if name == "pybullet"
+                        "(docs/explanation/rigid.md)") if name == "pybullet"
     else ())) for name in names_with("contact")]
 
 
@@ -258,7 +258,7 @@ def test_sliding_starts_from_rest_as_coulomb_says(name, make, press, axis):
 
 # ------------------------------------------- Case 4's interface: a same-size base
 #: block–block (μs, μd): the Cases' 0.4 / 0.3, and the sensitivity runs' lowest
-#: (docs/f4.md) given to the interface alone, the floor kept at 0.4 / 0.3
+#: (docs/results/f4.md) given to the interface alone, the floor kept at 0.4 / 0.3
 INTERFACES = [(0.4, 0.3), (0.16, 0.12)]
 
 
