@@ -309,7 +309,7 @@ def _study(args) -> int:
     print(f"{len(jobs)} runs on {where}; the report goes to {out}", flush=True)
     rows = study.run_study(jobs, scheduler=args.scheduler, workers=args.workers,
                            threads=args.threads, log=lambda line: print(line, flush=True))
-    header = f"Measured on {where}, {len(rows)} runs."
+    header = f"Measured on {where}, {time.strftime('%Y-%m-%d')}, {len(rows)} runs."
     print("\n".join(study.write_report(rows, out, header, notes)))
     return 1 if any(r.status != "ok" for r in rows) else 0
 
