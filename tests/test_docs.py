@@ -105,3 +105,84 @@ def test_every_cited_docs_path_exists():
                       for m in CITED.findall(p.read_text(encoding="utf-8"))
                       if not (ROOT / m).exists()})
     assert not missing, missing
+
+
+ROW = re.compile(r"^\| `(?P<key>[a-z_]+\.[a-z_]+)` \| (?P<type>[^|]+) \| (?P<default>[^|]+) \|"
+                 r"(?:[^|]*\|){3} `(?P<refused>[^`]+)` \|$", re.M)
+TYPES = {"float": "float", "int": "int", "bool": "bool", "str": "string", "Vector": "3 floats",
+         "Pair": "2 names"}
+#: a small scene with one of every table, which every refused value breaks in one key
+BASE = {"scene": {"dimension": 2, "end_time": 0.1}, "numerics": {"spacing": 0.05},
+        "channel": {"length": 3.0, "height": 1.0},
+        "water": [{"min": [0.0, 0.0, 0.0], "max": [0.6, 1.0, 0.5]}],
+        "inflow": {"x": 0.0, "depth": 0.4, "velocity": 1.0},
+        "block": [{"name": "cube", "size": [0.2, 1.0, 0.2], "center": [1.5, 0.5, 0.1]}],
+        "friction": [{"pair": ["block", "floor"], "static": 0.4, "dynamic": 0.3}]}
+
+
+def _documented_keys() -> dict:
+    text = (DOCS / "reference" / "scene.md").read_text(encoding="utf-8")
+    return {m["key"]: m for m in ROW.finditer(text)}
+
+
+def _schema_keys() -> dict:
+    """``table.key`` → (type, default) of every key a scene file may set."""
+    import fluid
+    from cosim import schema
+    out = {}
+    tables = {"scene": schema.SceneInfo, "fluid": schema.FluidProps, "channel": schema.Channel,
+              "water": schema.Water, "inflow": schema.InflowSpec, "block": schema.Block,
+              "friction": schema.Friction, "rigid": schema.RigidSpec, "output": schema.OutputSpec}
+    for table, cls in tables.items():
+        for f in dataclasses.fields(cls):
+            out[f"{table}.{f.name}"] = (TYPES[f.type], f.default)
+    for f in dataclasses.fields(schema.Numerics):
+        if f.name != "fluid":
+            out[f"numerics.{f.name}"] = (TYPES[f.type], f.default)
+    settings = {f.name: f for f in dataclasses.fields(fluid.Settings)}
+    for name in schema.NUMERIC_KEYS:
+        default = settings[name].default
+        kind = {bool: "bool", int: "int", str: "string"}.get(type(default), "float")
+        out[f"numerics.{name}"] = (kind, default)
+    return out
+
+
+def _toml_value(text: str):
+    import tomllib
+    return tomllib.loads(f"v = {text}")["v"]
+
+
+def test_the_scene_reference_lists_every_key_with_its_type_and_default():
+    documented, schema = _documented_keys(), _schema_keys()
+    assert sorted(documented) == sorted(schema)
+    for key, (kind, default) in schema.items():
+        row = documented[key]
+        assert row["type"].strip() == kind, key
+        shown = row["default"].strip()
+        if default is dataclasses.MISSING:
+            assert shown == "—", key
+        elif default is None:
+            assert shown == "none", key
+        else:
+            value = _toml_value(shown.strip("`"))
+            expected = list(default) if isinstance(default, tuple) else default
+            assert value == expected, (key, shown, default)
+
+
+def test_the_scene_reference_refuses_what_it_says_it_refuses():
+    from cosim.scene import SceneError, scene_from_dict
+    from cosim.schema import assign
+    scene_from_dict(BASE)  # the base itself is sound
+    for key, row in _documented_keys().items():
+        table, name = key.split(".")
+        target = f"{table}.0.{name}" if isinstance(BASE.get(table), list) else key
+        data = assign(copy_of(BASE), [f"{target}={row['refused']}"])
+        with pytest.raises(SceneError) as err:
+            scene_from_dict(data)
+        named = f"{table}[0]" if isinstance(BASE.get(table), list) else key
+        assert str(err.value).startswith(named), (key, str(err.value))
+
+
+def copy_of(data: dict) -> dict:
+    import copy
+    return copy.deepcopy(data)
