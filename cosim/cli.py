@@ -89,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="rewrite the report from studies' rows instead of running; "
                        "of several, a problem's rows come from the last that has it")
     study.add_argument("--quick", action="store_true",
-                       help="a smoke-test sweep (coarse, two levels per axis, ≈ 1 min)")
+                       help="a smoke-test sweep (coarse, two levels per axis)")
     study.add_argument("--only", nargs="+", metavar="PROBLEM",
                        help="dam_break, still_water, submerged_box and/or block2d")
     study.add_argument("--scheduler", metavar="ADDRESS",

@@ -25,10 +25,10 @@ from .build import make_inflow, particle_counts
 from .schema import Scene
 
 #: resident memory (bytes) of a run before its particles: Python, NumPy, Numba,
-#: PyBullet and the loaded kernels (measured ≈ 225 MB; docs/results/reliability.md)
+#: PyBullet and the loaded kernels (measured: docs/results/reliability.md)
 BASE_MEMORY = 300 * 2 ** 20
 #: peak resident bytes per particle, by dimension: about twice the measured
-#: growth (3D ≈ 590, 2D ≈ 730 B), which deeper water and a denser PPE raise later
+#: growth (docs/results/reliability.md), which deeper water and a denser PPE raise later
 BYTES_PER_PARTICLE = {2: 1500, 3: 1200}
 #: seconds per particle-substep on 2 cores when no run was recorded here, by
 #: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/results/reliability.md)

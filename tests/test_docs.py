@@ -186,3 +186,33 @@ def test_the_scene_reference_refuses_what_it_says_it_refuses():
 def copy_of(data: dict) -> dict:
     import copy
     return copy.deepcopy(data)
+
+
+#: "measured" and, within a few words on its line, a number with a unit
+MEASURED = re.compile(r"\bmeasured\b[^.;\n]{0,40}?[−+-]?\d[\d.,]*\s?"
+                      r"(?:%|m/s|kPa|kN|ms|s\b|m\b|min\b|×|MB|B\b|ρ|l0)", re.I)
+
+
+def _comments_and_docstrings(path: pathlib.Path):
+    """(line, text) of every comment and docstring of a Python file."""
+    import ast
+    import io
+    import tokenize
+    source = path.read_text(encoding="utf-8")
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if tok.type == tokenize.COMMENT:
+            yield tok.start[0], tok.string
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            doc = ast.get_docstring(node, clean=False)
+            if doc:
+                yield node.body[0].lineno, doc
+
+
+def test_code_comments_and_docstrings_state_no_measured_figures():
+    """Measured numbers live on the results pages, once; code points there."""
+    found = [f"{_label(p)}:{line}: {MEASURED.search(text)[0]!r}"
+             for d in ("cosim", "fluid", "rigid", "tests")
+             for p in sorted((ROOT / d).rglob("*.py"))
+             for line, text in _comments_and_docstrings(p) if MEASURED.search(text)]
+    assert not found, "\n".join(found)

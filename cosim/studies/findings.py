@@ -32,7 +32,7 @@ LOW_INTERFACE_FRICTION = ["friction.0.static=0.16", "friction.0.dynamic=0.12"]
 #: a block has fallen once its centre is this share of its height below its start
 DROP = 0.25
 #: the bore has arrived once a block's horizontal fluid force exceeds this share
-#: of its weight (the still film's uplift alone is ≈ 11 % of it in Case 4)
+#: of its weight (the still film's uplift alone is a tenth of it in Case 4, docs/results/f4.md)
 ARRIVAL = 0.05
 
 

@@ -25,7 +25,7 @@ import numpy as np
 from ..scene import Scene, scene_from_dict
 
 DATA = pathlib.Path(__file__).resolve().parent / "data"
-#: N: the force that marks the onset, about 6 % of the experiment's peak
+#: N: the force that marks the onset, a small share of the experiment's peak (docs/results/loads.md)
 ONSET_FORCE = 2.0
 #: s after the onset over which the force is quasi-steady
 STEADY = (0.6, 1.0)

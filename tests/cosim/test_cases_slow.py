@@ -149,14 +149,9 @@ def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property)
 def test_case4_upper_blocks_fall_in_front_with_a_slippery_interface(tmp_path, record_property):
     """F4 under LOW_INTERFACE_FRICTION (block–block 0.16 / 0.12 by [[friction]];
     every other pair stays 0.4 / 0.3), in a 22 m channel run to 4.4 s: in the quick preset's
-    16 m channel the bore reflected by the end wall is back at the stacks
-    from ≈ 3 s, and two upper blocks stalled 0.22–0.24 m ahead of their bases.
-    Measured: the upper blocks pass their bases' front edges at 2.66–3.66 s,
-    fall at 3.05–4.12 s (2.0–3.0 s after the bore reaches the stacks at
-    ≈ 1.1 s) and land 0.77–1.17 m in front of their upright bases (two runs,
-    before and after BLAS went single-threaded: round-off moves the falls;
-    with the deflated solver and the dormant film: 3.36–3.40 s, 1.10–1.16 m; with the
-    block moved through the fluid's substeps: 3.05–3.12 s, 1.11–1.20 m). With the
+    16 m channel the bore reflected by the end wall comes back to the stacks
+    before they fall. The upper blocks must pass their bases' front edges,
+    fall and land in front of them (when and where: docs/results/f4.md). With the
     Cases' 0.4 / 0.3 on every pair they stay on their bases (docs/reference/scene.md)."""
     summary, run = run_quick("case4", tmp_path,
                              LOW_INTERFACE_FRICTION + ["scene.end_time=4.4", "channel.length=22.0",
@@ -199,8 +194,7 @@ def test_the_readme_python_example_runs_from_any_directory(tmp_path, record_prop
 @pytest.mark.slow
 def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
     """F2: the water behind Case 2's moving block runs faster than behind
-    Case 1's fixed one at the same times (measured 1.8–2.6 s: 2.32–2.61 against
-    1.52–1.90 m/s); beside the blocks the gap speeds agree within 10 %
+    Case 1's fixed one at the same times; beside the blocks the gap speeds agree within 10 %
     (docs/results/f4.md)."""
     from cosim.studies.findings import flow_speeds
     _, fixed = run_quick("case1", tmp_path)
@@ -217,9 +211,9 @@ def test_f2_the_wake_of_the_moving_block_is_faster(tmp_path, record_property):
 
 @pytest.mark.slow
 def test_column_load_against_yeh_and_petroff(tmp_path, record_property):
-    """The bore on a square column at l0 = 0.014 m (≈ 6 min): peak within 20 %
+    """The bore on a square column at l0 = 0.014 m: peak within 20 %
     and quasi-steady force within 15 % of the experiment once the clocks are
-    aligned at the onset (measured: −1.9 % and −11.4 %, docs/results/loads.md)."""
+    aligned at the onset (the figures: docs/results/loads.md)."""
     from cosim.studies.loads import compare, yeh_petroff
     summary = cosim.run(yeh_petroff(0.014), out=str(tmp_path / "yp.h5"), progress=False)
     body = cosim.open_run(summary.path).body("column")

@@ -57,13 +57,12 @@ def test_bore_into_a_fixed_block(spacing, dt, record_property):
         record_property(name, round(float(value), 3))
     assert worst["inside"] == 0
     assert worst["min_pressure"] >= 0.0
-    # measured 7.3 / 9.4 m/s at l0 = 0.1 / 0.05 m: no particle far beyond the front speed
+    # no particle far beyond the front speed (the figures: docs/results/stability.md)
     assert worst["speed"] < 1.25 * FRONT_SPEED
-    # measured peak 102 / 118 kPa: below twice the front's stagnation pressure ρu²
+    # the peak pressure below twice the front's stagnation pressure ρu²
     # plus hydrostatic over the whole wall height (178 kPa)
     assert worst["pressure"] < 2 * RHO * FRONT_SPEED ** 2 + RHO * G * 2.5
-    # the block is pushed downstream (measured mean 2.9 kN/m after the impact);
-    # the peak (15 / 16 kN/m) stays under the surge force of FEMA P-646,
+    # the block is pushed downstream; the peak stays under the surge force of FEMA P-646,
     # 4.5 ρgh² = 44 kN/m for a 1 m bore
     flux = RHO * BORE_SPEED ** 2 * BORE_DEPTH + 0.5 * RHO * G * BORE_DEPTH ** 2
     assert late.mean() > 0.1 * flux
@@ -84,9 +83,8 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
 
     long_steps, worst, front = run(0.02)
     short_steps, reference, reference_front = run(0.004)
-    assert long_steps.min() >= 2 and long_steps.max() >= 6  # measured 3 and 8
+    assert long_steps.min() >= 2 and long_steps.max() >= 6
     assert worst["inside"] == 0 and worst["speed"] < 1.25 * FRONT_SPEED
-    # measured: fronts 5.58 and 5.34 m, mean load on the block 4.74 and 4.57 kN/m
     assert abs(front - reference_front) < 0.3
     half = worst["force_x"].size // 2
     assert worst["force_x"][half:].mean() == pytest.approx(
@@ -123,8 +121,8 @@ def test_light_box_is_stable_at_the_documented_step():
 
 
 def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
-    """A box of density 100 at dt = 0.016 s is unstable (measured: stopped at
-    t = 0.40 s): it is warned about when built, and the run ends with a
+    """A box of density 100 at dt = 0.016 s is unstable (docs/results/stability.md):
+    it is warned about when built, and the run ends with a
     SimulationError that says where."""
     with pytest.warns(LightBodyWarning, match="measured stable for it is 0.002 s"):
         out = drop_light_box(100.0, dt=0.016, substeps=1)
@@ -147,8 +145,8 @@ def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, rec
         energy.append(mechanical_energy(sim)["total"])
         furthest = max(furthest, sim.frames.center[0][0])
     energy = np.array(energy)
-    # never more than 1 % above the start, nor above any earlier minimum (measured:
-    # max E/E0 = 1.0021 / 1.0060, largest rise 0.31 % / 0.63 % at l0 = 0.05 / 0.025 m)
+    # never more than 1 % above the start, nor above any earlier minimum
+    # (the figures: docs/results/stability.md)
     rise = energy - np.minimum.accumulate(energy)
     for name, value in (("max E/E0", energy.max() / energy[0]),
                         ("largest rise / E0", rise.max() / energy[0]),
@@ -157,7 +155,7 @@ def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, rec
     assert energy.max() <= 1.01 * energy[0]
     assert rise.max() <= 0.01 * energy[0]
     assert furthest > 1.3 + 0.3  # the block was really hit (measured: to the end wall)
-    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated (measured 0.40 / 0.40)
+    assert energy[-1] < 0.8 * energy[0]  # and the flow dissipated
 
 
 def test_a_block_thrown_out_of_the_channel_stops_the_run():

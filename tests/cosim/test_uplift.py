@@ -121,6 +121,6 @@ def test_water_at_one_edge_gives_a_pressure_falling_to_the_dry_edges(dimension):
         assert moment == pytest.approx(-pressure / size[0] * size[0] ** 3 / 12.0, rel=1e-9)
     else:
         mean, first = _seepage(pressure, size[0], size[1])
-        assert force[2] == pytest.approx(-mean * area, rel=0.02)  # measured +0.7 %
-        assert moment == pytest.approx(first, rel=0.10)  # measured +5.8 %
+        assert force[2] == pytest.approx(-mean * area, rel=0.02)
+        assert moment == pytest.approx(first, rel=0.10)
     assert abs(torque[0]) < 1e-6 and abs(torque[2]) < 1e-6

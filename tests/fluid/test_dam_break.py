@@ -7,9 +7,7 @@ with the criteria of docs/explanation/cases.md:
    a/l0 = 40;
 4. the column height within 10 % (τ ≤ 2).
 
-Measured (2 cores): a/l0 = 20: 4.38 % / +0.4 % / 5.96 % / 3.3 %; the
-unshifted errors (reported, not bounded) 14.1 % against Martin & Moyce and
-17.2 % against Koshizuka & Oka's experiment."""
+The figures each level measures: docs/results/validation.md."""
 
 import numpy as np
 import pytest
@@ -28,7 +26,6 @@ def test_dam_break_quick_resolution():
     assert early_height_error(out).max() < 0.10
     before_wall = (out["T"] > 0) & (out["T"] < 3.0)
     # the surge never falls back by more than the front particle's own spacing
-    # (measured: at most 1.06 l0, when the leading particle lifts off)
     assert np.all(np.diff(out["Z"][before_wall]) > -1.5 / 20)
 
 

@@ -72,11 +72,11 @@ def test_far_still_water_sleeps_and_wakes_ahead_of_the_surge(runs):
 
 def test_the_surge_is_the_same_without_dormancy(runs):
     """Within one spacing: the still water of the run without dormancy is not
-    still (its noise grows to 0.067 m/s rms in 1 s, docs/results/validation.md), the
-    sleeping water is; measured 3.425 against 3.475 m at 1.2 s."""
+    still (docs/results/validation.md), the
+    sleeping water is."""
     off, on = runs[False]["state"], runs[True]["state"]
     assert abs(front(on) - front(off)) <= 1.01 * L0
-    # at 0.2 s half the water sleeps: measured 349 against 687 unknowns
+    # at 0.2 s about half the water sleeps
     assert runs[True]["early"][-1].unknowns < 0.6 * runs[False]["early"][-1].unknowns
 
 

@@ -26,8 +26,8 @@ def run_still(dimension, spacing, depth, width, dt, duration):
 
 
 @pytest.mark.parametrize("dimension,spacing,depth,dt,peak_bound", [
-    (2, 0.05, 0.5, 0.002, 0.15),  # measured 0.11
-    (3, 0.1, 0.6, 0.004, 0.3),    # measured 0.22 at six particles deep
+    (2, 0.05, 0.5, 0.002, 0.15),
+    (3, 0.1, 0.6, 0.004, 0.3),
 ])
 def test_still_water(dimension, spacing, depth, dt, peak_bound):
     peak, p_bottom, state, count = run_still(dimension, spacing, depth, 1.0, dt, 1.5)
@@ -40,8 +40,7 @@ def test_still_water(dimension, spacing, depth, dt, peak_bound):
 def test_first_step_of_3d_still_water_holds_the_column_up():
     """Boundary particles out of the fluid's reach are left out of the PPE, not set
     to p = 0: as zeros they drained the floor's pressure out through the wall
-    (measured: bottom pressure after one step 0.25 ρg(h − l0/2) with the drain,
-    0.58 without; the column's mean fall 0.77 and 0.44 gΔt)."""
+    (docs/results/validation.md)."""
     depth, spacing, dt = 0.6, 0.1, 0.004
     state, solver = still_tank(3, spacing, depth, 1.0)
     solver.step(state, dt)
@@ -81,7 +80,7 @@ def test_which_particles_are_unknowns_and_which_impose_pressure():
 @pytest.mark.parametrize("asymmetry,false_surface", [(0.08, False), (None, True)])
 def test_rarefied_interior_particles_are_not_free_surface(asymmetry, false_surface):
     """In 2D still water a few interior particles fall below β n0 every few steps
-    (measured 0.21 per step over 5 s without the asymmetry test, 0 with it); as
+    without the asymmetry test (docs/results/validation.md); as
     free surface they drop the pressure around them to 0 for a step."""
     depth, spacing = 0.5, 0.05
     state, solver = still_tank(2, spacing, depth, 1.0, surface_asymmetry=asymmetry)

@@ -32,8 +32,7 @@ def test_subdomains_are_cells_numbered_without_gaps():
     assert ppe.aggregate_rows(with_nan, np.array([0, 1, 2]), cell=0.1).tolist() == [0, 0, 0]
 
 
-# measured on this 8,000-unknown system: 22 and 36 iterations against Jacobi's 49
-# (on 82,000 unknowns, 14 and 22 against 108: the gain grows with the size)
+# the deflated solve against Jacobi's on this system and larger: docs/results/performance.md
 @pytest.mark.parametrize("cell,bound", [(3.0, 0.6), (6.0, 0.8)])
 def test_deflated_cg_matches_a_direct_solve(dam_break_system, cell, bound):
     state, system = dam_break_system

@@ -13,15 +13,14 @@ def test_hydrostatic_tank_for_ten_seconds_does_not_drift():
     assert out["lost"] == 0
     windows = np.array_split(out["bottom"] / out["expected"], 10)
     means = np.array([w.mean() for w in windows])
-    # measured: every 1 s window within 1.7 % of ρg(h − l0/2), no trend (0.04 %)
+    # every 1 s window near ρg(h − l0/2), no trend (the figures: docs/results/stability.md)
     assert np.all(np.abs(means - 1) < 0.03)
     assert abs(means[-3:].mean() - means[1:4].mean()) < 0.015
-    # bounded pressure noise: the bottom row's mean, once settled (measured 0.010 ρgh)
+    # bounded pressure noise: the bottom row's mean, once settled
     settled = np.concatenate(windows[5:]) * out["expected"] / (1000 * 9.81 * DEPTH)
     assert settled.std() < 0.05
-    # no growing circulation: measured peak 0.13 √(gH); the mean of the per-step
-    # maxima 0.12, 0.15, 0.18, 0.18, 0.17 m/s in successive 2 s (plain MPS,
-    # gradient_correction = 0: peak 0.23 √(gH), maxima growing 0.09 → 0.33 m/s)
+    # no growing circulation, which plain MPS (gradient_correction = 0) shows
+    # (the figures: docs/results/stability.md)
     speeds = np.array_split(out["speeds"], 5)
     assert out["peak_speed"] < 0.15 * np.sqrt(9.81 * DEPTH)
     assert speeds[4].mean() < 1.3 * speeds[2].mean()
