@@ -189,7 +189,7 @@ def copy_of(data: dict) -> dict:
 
 
 #: "measured" and, within a few words on its line, a number with a unit
-MEASURED = re.compile(r"\bmeasured\b[^.;\n]{0,40}?[−+-]?\d[\d.,]*\s?"
+MEASURED = re.compile(r"\bmeasured\b[^;\n]{0,40}?[−+-]?\d[\d.,]*\s?"
                       r"(?:%|m/s|kPa|kN|ms|s\b|m\b|min\b|×|MB|B\b|ρ|l0)", re.I)
 
 
