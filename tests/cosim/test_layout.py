@@ -76,7 +76,7 @@ def test_the_schema_is_the_bottom_and_the_core_never_loads_the_studies():
             assert not {m for m in _imports(path, True) if m.startswith("cosim.studies")}, path
 
 
-#: cosim's core modules, each importing only modules after it (docs/explanation/architecture.md)
+#: cosim's core modules, each importing only modules after it (docs/architecture.md)
 CORE_ORDER = ("cli", "cases", "run", "checkpoint", "plots", "output", "simulation", "estimate",
               "scene", "plan", "build", "friction", "world", "schema", "margins", "uplift")
 

@@ -211,8 +211,8 @@ def coulomb_turn(v0, w0, mu_d, size, dt=1e-4):
 TURN_CASES = [backend_param(name, marks=(pytest.mark.xfail(
     strict=True, reason="Bullet resists the slip across a sliding block's path too "
                         "strongly (μs at each corner, the μs − μd correction at the centroid, "
-                        "a pyramid clamping each tangent apart): it turns 7.1° of 26.0° "
-                        "(docs/explanation/rigid.md)") if name == "pybullet"
+                        "a pyramid clamping each tangent apart): it turns far less than "
+                        "Coulomb's angle (docs/results/engines.md)") if name == "pybullet"
     else ())) for name in names_with("contact")]
 
 
