@@ -20,6 +20,7 @@ import pathlib
 import re
 import subprocess
 import sys
+import textwrap
 
 import pytest
 
@@ -27,8 +28,8 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 PAGES = sorted([ROOT / "README.md"] + [p for p in DOCS.rglob("*.md") if "_build" not in p.parts])
 BLOCK = re.compile(r"(?:<!--\s*(?P<marker>file|not run):\s*(?P<arg>[^>]*?)\s*-->\s*\n)?"
-                   r"^(?P<fence>```+)(?P<lang>[\w-]*)[^\n]*\n(?P<body>.*?)^(?P=fence)\s*$",
-                   re.M | re.S)
+                   r"^(?P<indent>[ ]*)(?P<fence>```+)(?P<lang>[\w-]*)[^\n]*\n(?P<body>.*?)"
+                   r"^(?P=indent)(?P=fence)\s*$", re.M | re.S)
 RUN_LANGS = ("python", "bash")
 
 
@@ -46,7 +47,7 @@ class Block:
 def blocks(page: pathlib.Path) -> list[Block]:
     """The fenced blocks of a Markdown page, in order."""
     text = page.read_text(encoding="utf-8")
-    return [Block(m["lang"], m["body"], m["marker"], m["arg"] or "",
+    return [Block(m["lang"], textwrap.dedent(m["body"]), m["marker"], m["arg"] or "",
                   text.count("\n", 0, m.start("fence")) + 1) for m in BLOCK.finditer(text)]
 
 
