@@ -1,5 +1,8 @@
-"""Turn a scene into particles and a rigid world (docs/explanation/cases.md, docs/explanation/method.md).
-The bodies' geometry is :mod:`cosim.world`'s."""
+"""Turn a scene into particles and a rigid world.
+
+The scene and the method: docs/explanation/cases.md, docs/explanation/method.md.
+The bodies' geometry is :mod:`cosim.world`'s.
+"""
 
 from __future__ import annotations
 

@@ -2,7 +2,8 @@
 before any particle is made; every problem raises :class:`cosim.SceneError`
 naming the key (``block[1].center``, ``numerics.spacing`` …). ``load_scene``
 reads TOML; a ``Scene`` (:mod:`cosim.schema`) can be built and changed from
-Python alone (``dataclasses.replace``, then :func:`cosim.scene.validate`, or :func:`cosim.override`).
+Python alone (``dataclasses.replace``, then :func:`cosim.scene.validate`, or
+:func:`cosim.override`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,6 @@
-"""The coupling loop (docs/explanation/method.md): fluid step → block wrenches → rigid step → poses.
+"""The coupling loop: fluid step → block wrenches → rigid step → poses.
+
+The method: docs/explanation/method.md.
 
 Each step of ``numerics.dt``: every dynamic block's particles are placed at its
 pose with its rigid velocity; the fluid advances (Courant substeps inside); the

@@ -1,4 +1,4 @@
-"""The 2D analogue of Case 2 refined: a block on the floor under the paper's bore (docs/results/convergence.md §convergence).
+"""The 2D analogue of Case 2 refined: a block on the floor under the paper's bore (docs/results/convergence.md).
 
 The bore (1 m at 2.5 m/s over the 0.1 m film) meets a free 0.5 m concrete
 block (cosim.studies.validation.bore_on_block, μs/μd 0.4/0.3) at spacings 0.1, 0.05,
