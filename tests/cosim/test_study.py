@@ -170,3 +170,15 @@ def test_rows_that_are_not_json_are_named(tmp_path, capsys):
     bad.write_text('{"rows": [{"nothing": 1}]}')
     assert main(["study", "--from-rows", str(bad), "--out", str(tmp_path / "r")]) == 2
     assert "without the study's fields" in capsys.readouterr().err
+
+
+def test_the_dam_break_error_is_the_validation_criterion():
+    """The study's dam-break error is criterion 1 of the validation
+    (tests/fluid/test_dam_break.py): Martin & Moyce with the release offset, so
+    the accuracy–cost report and docs/results/validation.md read the same run
+    the same way."""
+    from cosim.studies.fluid_problems import run_dam_break
+    row = study.PROBLEMS["dam_break"](resolution=8)
+    assert row["error"] == pytest.approx(float(run_dam_break(resolution=8)["mm_offset_error"].max()),
+                                         rel=1e-6)
+    assert row["error"] != row["extra"]["vs M&M unshifted"]
