@@ -1,0 +1,170 @@
+"""Wall weights: what a wall without particles adds to a particle's MPS sums.
+
+A wall surface stands for the wall particles it replaces: the sites of the
+fluid's lattice (spacing l0) beyond its plane, the first layer half a
+spacing from the plane, where a wall of particles puts it. Its share of a
+particle's sums — the number density Σ w, the first moments Σ w r/|r|² of
+the gradient and the divergence, the second moments Σ w r ⊗ r/|r|² of the
+corrected gradient — depends only on the particle's signed distances to
+the planes that bound the wall region, with the lattice aligned on the
+particle along the planes. It is tabulated once per radius and dimension,
+in units of l0, over the signed distance s (positive: the particle is on
+the fluid side of the plane):
+
+- a half-space beyond one plane (a floor, a wall, a block's face), over s;
+- the region beyond two perpendicular planes (a quarter: a block's convex
+  edge; with inclusion–exclusion, a channel's concave edge), over (s1, s2);
+- in 3D the region beyond three (an octant: a block's corner; a channel's
+  corner), over (s1, s2, s3).
+
+Axes of a table are the planes' normals, pointing from the fluid into the
+wall; a moment's components are along them (and, for the half-space and
+the quarter in 3D, along the plane's remaining directions, where the
+lattice's symmetry leaves only the diagonal second moment).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+#: table steps in l0: fine for one plane, coarser where a table has more axes
+STEP = {1: 0.01, 2: 0.025, 3: 0.1}
+
+
+def region_sums(signed, radius: float, dimension: int) -> np.ndarray:
+    """The wall region's sums for one particle, summed over the lattice's sites.
+
+    Args:
+        signed: the particle's signed distance (in l0) to each plane bounding
+            the region (1, 2 or, in 3D, 3 planes), positive on the fluid side.
+        radius: r_e in l0.
+        dimension: 2 or 3.
+
+    Returns:
+        (1 + d + d·d,) array: Σ w, then Σ w r_k/|r|² (in 1/l0), then
+        Σ w r_k r_l/|r|² (row-major), with axis k < len(signed) the k-th
+        plane's normal (into the wall) and the rest along the planes.
+    """
+    out = np.zeros(1 + dimension + dimension * dimension)
+    _region_sums(np.asarray(signed, dtype=np.float64), float(radius), int(dimension), out)
+    return out
+
+
+@njit(cache=True)
+def _region_sums(signed, radius, dimension, out):
+    """Σ over the sites beyond every plane: along plane k's normal at
+    s_k + 1/2, s_k + 3/2, …; along the planes at the integers."""
+    planes = signed.shape[0]
+    reach = int(math.ceil(radius))
+    first = np.empty(dimension)
+    count = np.empty(dimension, dtype=np.int64)
+    for k in range(dimension):
+        if k < planes:
+            first[k] = signed[k] + 0.5
+            count[k] = max(0, int(math.ceil(radius - first[k])) + 1)
+        else:
+            first[k] = -reach
+            count[k] = 2 * reach + 1
+    total = 1
+    for k in range(dimension):
+        total *= count[k]
+    r = np.empty(dimension)
+    for flat in range(total):
+        rest = flat
+        r2 = 0.0
+        for k in range(dimension):
+            r[k] = first[k] + rest % count[k]
+            rest //= count[k]
+            r2 += r[k] * r[k]
+        if r2 <= 0.0 or r2 >= radius * radius:
+            continue
+        w = radius / math.sqrt(r2) - 1.0
+        out[0] += w
+        for k in range(dimension):
+            out[1 + k] += w * r[k] / r2
+            for m in range(dimension):
+                out[1 + dimension + k * dimension + m] += w * r[k] * r[m] / r2
+
+
+@njit(cache=True, parallel=True)
+def _tabulate(grid, planes, radius, dimension, values):
+    """values[flat index of the grid point] = the region's sums there."""
+    n = grid.shape[0]
+    for flat in prange(values.shape[0]):
+        signed = np.empty(planes)
+        stride = 1
+        for k in range(planes):
+            signed[k] = grid[(flat // stride) % n]
+            stride *= n
+        _region_sums(signed, radius, dimension, values[flat])
+
+
+@dataclass(frozen=True)
+class WallTable:
+    """The sums of one wall region on a regular grid of signed distances.
+
+    Attributes:
+        planes: how many planes bound the region (1, 2 or 3).
+        dimension: 2 or 3.
+        radius: r_e in l0.
+        low: the grid's first signed distance (l0), the same on every axis.
+        step: the grid step (l0).
+        values: (n, …, n, 1 + d + d·d) sums at the grid points (one axis per plane).
+    """
+
+    planes: int
+    dimension: int
+    radius: float
+    low: float
+    step: float
+    values: np.ndarray
+
+    def __call__(self, signed) -> np.ndarray:
+        """The sums at signed distances ``signed`` (…, planes) in l0, multilinear
+        between the grid points; zero beyond r_e from any plane."""
+        s = np.atleast_2d(np.asarray(signed, dtype=np.float64))
+        n = self.values.shape[0]
+        # a plane farther behind than the grid: whole spacings nearer leave the
+        # sites within reach where they are (those skipped lie beyond r_e)
+        s = np.where(s < self.low, s + np.ceil(self.low - s), s)
+        position = (s - self.low) / self.step
+        outside = np.any(s >= self.radius, axis=-1)
+        position = np.clip(position, 0.0, n - 1.0 - 1e-9)
+        cell = np.floor(position).astype(np.int64)
+        frac = position - cell
+        out = np.zeros(s.shape[:-1] + self.values.shape[-1:])
+        for corner in itertools.product((0, 1), repeat=self.planes):
+            index = tuple(cell[..., k] + corner[k] for k in range(self.planes))
+            share = np.prod([frac[..., k] if corner[k] else 1.0 - frac[..., k]
+                             for k in range(self.planes)], axis=0)
+            out += share[..., None] * self.values[index]
+        out[outside] = 0.0
+        return out.reshape(np.shape(signed)[:-1] + self.values.shape[-1:]) \
+            if np.ndim(signed) > 1 else out[0]
+
+
+def wall_table(planes: int, radius: float, dimension: int, step: float | None = None
+               ) -> WallTable:
+    """Tabulate the sums of the region beyond ``planes`` perpendicular planes.
+
+    The grid runs from one spacing past r_e behind each plane (where the
+    region covers the particle's whole reach along that axis) to r_e in front
+    of it (where it is out of reach).
+    """
+    if not 1 <= planes <= dimension:
+        raise ValueError(f"planes must be 1 to {dimension} (got {planes})")
+    step = STEP[planes] if step is None else step
+    low = -(radius + 1.0)
+    grid = np.arange(low, radius + step / 2, step)
+    width = 1 + dimension + dimension * dimension
+    flat = np.zeros((len(grid) ** planes, width))
+    _tabulate(grid, planes, float(radius), int(dimension), flat)
+    # the flat index runs fastest over the first plane: reverse into (s1, s2, …) order
+    values = flat.reshape((len(grid),) * planes + (width,))
+    values = np.transpose(values, tuple(reversed(range(planes))) + (planes,))
+    return WallTable(planes, dimension, radius, low, step, np.ascontiguousarray(values))

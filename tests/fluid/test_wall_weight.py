@@ -1,0 +1,148 @@
+"""Wall weights stand for the wall particles they replace (fluid/wall_weight.py).
+
+The tables must give what the particle walls of :func:`fluid.tank` give a
+fluid particle on the lattice's columns — beside a floor, in a channel's
+concave edge and corner by inclusion–exclusion, beside a block's convex
+edge — at any distance from the planes, and interpolate the exact lattice
+sums between their grid points. Off the columns they are an approximation
+(the table takes the lattice as aligned on the particle along the plane),
+bounded here.
+"""
+
+import itertools
+
+import numpy as np
+import pytest
+
+import fluid
+from fluid.kinds import Kind
+from fluid.operators import lattice_constants
+from fluid.wall_weight import region_sums, wall_table
+
+CASES = [(2, 2.1), (2, 3.1), (3, 2.1)]
+
+
+@pytest.fixture(scope="module")
+def tables():
+    return {(d, r, p): wall_table(p, r, d) for d, r in CASES for p in range(1, d + 1)}
+
+
+def _wall_sums(point, walls, radius, spacing, dimension):
+    """Σ w and Σ w r/|r|² (in l0 units) over the wall particles within r_e of ``point``."""
+    r = (walls - point) / spacing
+    if dimension == 2:
+        r = r[:, [0, 2]]
+    dist = np.linalg.norm(r, axis=1)
+    near = (dist > 0) & (dist < radius)
+    w = radius / dist[near] - 1.0
+    return w.sum(), (w[:, None] * r[near] / dist[near, None] ** 2).sum(axis=0)
+
+
+def _tank(dimension, radius, spacing=0.1):
+    lattice = fluid.Lattice(spacing, dimension, 2, radius)
+    state, _ = fluid.tank((0, 0, 0), (2.0, 2.0, 2.0), 2.0, lattice)
+    walls = state.position[np.isin(state.kind, (Kind.WALL, Kind.DUMMY))]
+    return walls
+
+
+@pytest.mark.parametrize("dimension,radius", CASES)
+def test_a_floor_gives_what_its_wall_particles_give(tables, dimension, radius):
+    spacing = 0.1
+    walls = _tank(dimension, radius, spacing)
+    table = tables[(dimension, radius, 1)]
+    for height in (0.05, 0.0712, 0.1, 0.15, 0.233):   # on the lattice and off it
+        point = np.array([1.0 + spacing / 2, 1.0 + spacing / 2, height])
+        n, g = _wall_sums(point, walls, radius, spacing, dimension)
+        expected = table((height / spacing,))
+        assert expected[0] == pytest.approx(n, abs=2e-3 * lattice_constants(radius, dimension)[0])
+        # the normal (into the floor: −z) first moment
+        assert expected[1] == pytest.approx(-g[-1], abs=5e-3)
+
+
+@pytest.mark.parametrize("dimension,radius", CASES)
+def test_a_concave_edge_is_two_planes_less_their_overlap(tables, dimension, radius):
+    spacing = 0.1
+    walls = _tank(dimension, radius, spacing)
+    one, two = tables[(dimension, radius, 1)], tables[(dimension, radius, 2)]
+    n0 = lattice_constants(radius, dimension)[0]
+    for x, z in ((0.05, 0.05), (0.05, 0.15), (0.15, 0.25)):
+        point = np.array([x, 1.0 + spacing / 2, z])
+        n, _ = _wall_sums(point, walls, radius, spacing, dimension)
+        s = (x / spacing, z / spacing)
+        union = one((s[0],))[0] + one((s[1],))[0] - two(s)[0]
+        assert union == pytest.approx(n, abs=3e-3 * n0)
+
+
+def test_a_channel_corner_by_inclusion_and_exclusion(tables):
+    dimension, radius, spacing = 3, 2.1, 0.1
+    walls = _tank(dimension, radius, spacing)
+    one, two, three = (tables[(3, 2.1, p)] for p in (1, 2, 3))
+    n0 = lattice_constants(radius, dimension)[0]
+    for point in ((0.05, 0.05, 0.05), (0.05, 0.15, 0.08)):
+        n, _ = _wall_sums(np.array(point), walls, radius, spacing, dimension)
+        s = [c / spacing for c in point]
+        union = (sum(one((a,))[0] for a in s)
+                 - sum(two((a, b))[0] for a, b in itertools.combinations(s, 2))
+                 + three(tuple(s))[0])
+        assert union == pytest.approx(n, abs=2e-2 * n0)   # the octant table's coarser grid
+
+
+@pytest.mark.parametrize("dimension,radius", CASES)
+def test_a_convex_block_edge_is_the_quarter(tables, dimension, radius):
+    """A fixed block's particles seen from beside its edge: the region beyond both faces."""
+    spacing = 0.1
+    lattice = fluid.Lattice(spacing, dimension, 2, radius)
+    block = fluid.solid_box((1.0, 1.0, 0.5), (0.6, 0.6, 0.6), lattice, body_id=0)
+    inside = block.position
+    quarter = tables[(dimension, radius, 2)]
+    n0 = lattice_constants(radius, dimension)[0]
+    # the block spans [0.7, 1.3] in x and [0.2, 0.8] in z
+    for dx, dz in ((0.05, 0.05), (0.15, -0.05), (-0.15, 0.05), (0.08, 0.13)):
+        point = np.array([1.3 + dx, 1.05, 0.8 + dz])   # on the block's y columns
+        n, _ = _wall_sums(point, inside, radius, spacing, dimension)
+        assert quarter((dx / spacing, dz / spacing))[0] == pytest.approx(n, abs=3e-3 * n0)
+
+
+@pytest.mark.parametrize("dimension,radius", CASES)
+def test_the_tables_interpolate_the_lattice_sums(tables, dimension, radius):
+    rng = np.random.default_rng(7)
+    for planes in range(1, dimension + 1):
+        table = tables[(dimension, radius, planes)]
+        scale = np.abs(table.values[..., 0]).max()
+        for _ in range(20):
+            s = tuple(rng.uniform(-radius, radius, planes))
+            exact = region_sums(s, radius, dimension)
+            assert np.abs(table(s) - exact).max() < 0.03 * scale * table.step / 0.1
+
+
+@pytest.mark.parametrize("dimension,radius", CASES)
+def test_limits_and_symmetry(tables, dimension, radius):
+    one, two = tables[(dimension, radius, 1)], tables[(dimension, radius, 2)]
+    assert np.all(one((radius,)) == 0) and np.all(one((radius + 0.3,)) == 0)
+    grid = one.low + one.step * np.arange(one.values.shape[0])
+    n = one.values[grid >= 0, 0]
+    assert np.all(np.diff(n) <= 1e-12)   # less wall within reach the farther it is
+    for a, b in ((0.3, -0.7), (1.25, 0.4)):
+        assert two((a, b))[0] == pytest.approx(two((b, a))[0], rel=1e-9)
+        # a plane far behind the particle (on the lattice) leaves the other's half-space,
+        # and whole spacings farther change nothing
+        assert two((-10.5, a))[0] == pytest.approx(one((a,))[0], rel=1e-9)
+        assert two((-10.3, a))[0] == pytest.approx(two((-20.3, a))[0], rel=1e-9)
+        assert two((-10.3, a))[0] == pytest.approx(region_sums((-10.3, a), radius, dimension)[0],
+                                                   rel=1e-9)
+
+
+@pytest.mark.parametrize("dimension,radius,bound", [(2, 2.1, 0.01), (2, 3.1, 0.01), (3, 2.1, 0.02)])
+def test_off_the_lattice_columns_the_error_is_bounded(tables, dimension, radius, bound):
+    """A particle moved along the floor by a fraction of a spacing sees its wall
+    particles shift; the table does not (at most 0.7 % / 0.4 % / 1.6 % of n0 in
+    the three cases, against the bound)."""
+    spacing = 0.1
+    walls = _tank(dimension, radius, spacing)
+    table = tables[(dimension, radius, 1)]
+    n0 = lattice_constants(radius, dimension)[0]
+    for height in (0.05, 0.08, 0.12):
+        for shift in np.linspace(0.0, 0.5, 6):
+            point = np.array([1.05 + shift * spacing, 1.05 + shift * spacing, height])
+            n, _ = _wall_sums(point, walls, radius, spacing, dimension)
+            assert abs(table((height / spacing,))[0] - n) < bound * n0
