@@ -3,9 +3,10 @@
 A wall surface stands for the wall particles it replaces: the sites of the
 fluid's lattice (spacing l0) beyond its plane, the first layer half a
 spacing from the plane, where a wall of particles puts it. Its share of a
-particle's sums — the number density Σ w, the first moments Σ w r/|r|² of
-the gradient and the divergence, the second moments Σ w r ⊗ r/|r|² of the
-corrected gradient — depends only on the particle's signed distances to
+particle's sums (:data:`PARTS`) — the number density Σ w, the free-surface
+test's Σ w r/‖r‖, the gradient's and the divergence's Σ w r/‖r‖², the
+corrected gradient's Σ w r ⊗ r/‖r‖², and Σ w r, which a hydrostatic wall
+pressure adds to the Laplacian — depends only on the particle's signed distances to
 the planes that bound the wall region, with the lattice aligned on the
 particle along the planes. It is tabulated once per radius and dimension,
 in units of l0, over the signed distance s (positive: the particle is on
@@ -32,6 +33,30 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+#: the sums of a wall region, in the order a table holds them, with their
+#: sizes in d dimensions (r in units of l0): Σ w; Σ w r/‖r‖; Σ w r/‖r‖²;
+#: Σ w r ⊗ r/‖r‖² (row-major); Σ w r
+PARTS = (("density", 0), ("asymmetry", 1), ("gradient", 1), ("moment", 2), ("lever", 1))
+
+
+def width(dimension: int) -> int:
+    """How many numbers a table holds per grid point: 1 + 3d + d²."""
+    return 1 + 3 * dimension + dimension * dimension
+
+
+def part(values: np.ndarray, name: str, dimension: int) -> np.ndarray:
+    """The slice of ``values`` (…, width) holding one of :data:`PARTS`, shaped
+    (…,), (…, d) or (…, d, d)."""
+    start = 0
+    for label, rank in PARTS:
+        size = dimension ** rank
+        if label == name:
+            piece = values[..., start:start + size]
+            return piece[..., 0] if rank == 0 else piece.reshape(values.shape[:-1] + (dimension,) * rank)
+        start += size
+    raise KeyError(name)
+
+
 #: table steps in l0: fine for one plane, coarser where a table has more axes
 STEP = {1: 0.01, 2: 0.025, 3: 0.1}
 
@@ -46,11 +71,11 @@ def region_sums(signed, radius: float, dimension: int) -> np.ndarray:
         dimension: 2 or 3.
 
     Returns:
-        (1 + d + d·d,) array: Σ w, then Σ w r_k/|r|² (in 1/l0), then
-        Σ w r_k r_l/|r|² (row-major), with axis k < len(signed) the k-th
-        plane's normal (into the wall) and the rest along the planes.
+        (:func:`width`,) array of the :data:`PARTS` (read them with :func:`part`),
+        with axis k < len(signed) the k-th plane's normal (into the wall) and
+        the rest along the planes.
     """
-    out = np.zeros(1 + dimension + dimension * dimension)
+    out = np.zeros(width(dimension))
     _region_sums(np.asarray(signed, dtype=np.float64), float(radius), int(dimension), out)
     return out
 
@@ -83,12 +108,17 @@ def _region_sums(signed, radius, dimension, out):
             r2 += r[k] * r[k]
         if r2 <= 0.0 or r2 >= radius * radius:
             continue
-        w = radius / math.sqrt(r2) - 1.0
+        length = math.sqrt(r2)
+        w = radius / length - 1.0
         out[0] += w
+        moment = 1 + 2 * dimension
+        lever = moment + dimension * dimension
         for k in range(dimension):
-            out[1 + k] += w * r[k] / r2
+            out[1 + k] += w * r[k] / length
+            out[1 + dimension + k] += w * r[k] / r2
+            out[lever + k] += w * r[k]
             for m in range(dimension):
-                out[1 + dimension + k * dimension + m] += w * r[k] * r[m] / r2
+                out[moment + k * dimension + m] += w * r[k] * r[m] / r2
 
 
 @njit(cache=True, parallel=True)
@@ -114,7 +144,7 @@ class WallTable:
         radius: r_e in l0.
         low: the grid's first signed distance (l0), the same on every axis.
         step: the grid step (l0).
-        values: (n, …, n, 1 + d + d·d) sums at the grid points (one axis per plane).
+        values: (n, …, n, :func:`width`) sums at the grid points (one axis per plane).
     """
 
     planes: int
@@ -161,10 +191,10 @@ def wall_table(planes: int, radius: float, dimension: int, step: float | None = 
     step = STEP[planes] if step is None else step
     low = -(radius + 1.0)
     grid = np.arange(low, radius + step / 2, step)
-    width = 1 + dimension + dimension * dimension
-    flat = np.zeros((len(grid) ** planes, width))
+    size = width(dimension)
+    flat = np.zeros((len(grid) ** planes, size))
     _tabulate(grid, planes, float(radius), int(dimension), flat)
     # the flat index runs fastest over the first plane: reverse into (s1, s2, …) order
-    values = flat.reshape((len(grid),) * planes + (width,))
+    values = flat.reshape((len(grid),) * planes + (size,))
     values = np.transpose(values, tuple(reversed(range(planes))) + (planes,))
     return WallTable(planes, dimension, radius, low, step, np.ascontiguousarray(values))

@@ -17,7 +17,7 @@ import pytest
 import fluid
 from fluid.kinds import Kind
 from fluid.operators import lattice_constants
-from fluid.wall_weight import region_sums, wall_table
+from fluid.wall_weight import part, region_sums, wall_table
 
 CASES = [(2, 2.1), (2, 3.1), (3, 2.1)]
 
@@ -56,7 +56,7 @@ def test_a_floor_gives_what_its_wall_particles_give(tables, dimension, radius):
         expected = table((height / spacing,))
         assert expected[0] == pytest.approx(n, abs=2e-3 * lattice_constants(radius, dimension)[0])
         # the normal (into the floor: −z) first moment
-        assert expected[1] == pytest.approx(-g[-1], abs=5e-3)
+        assert part(expected, "gradient", dimension)[0] == pytest.approx(-g[-1], abs=5e-3)
 
 
 @pytest.mark.parametrize("dimension,radius", CASES)
@@ -146,3 +146,53 @@ def test_off_the_lattice_columns_the_error_is_bounded(tables, dimension, radius,
             point = np.array([1.05 + shift * spacing, 1.05 + shift * spacing, height])
             n, _ = _wall_sums(point, walls, radius, spacing, dimension)
             assert abs(table((height / spacing,))[0] - n) < bound * n0
+
+
+def _all_sums(point, sites, radius, spacing, dimension):
+    """The world sums of fluid.boundaries.surfaces.WORLD over particle sites, by brute force."""
+    r = (sites - point) / spacing
+    if dimension == 2:
+        r[:, 1] = 0.0
+    dist = np.linalg.norm(r, axis=1)
+    near = (dist > 0) & (dist < radius)
+    r, dist = r[near], dist[near]
+    w = radius / dist - 1.0
+    return np.concatenate([[w.sum()], (w[:, None] * r / dist[:, None]).sum(0),
+                           (w[:, None] * r / dist[:, None] ** 2).sum(0),
+                           (w[:, None, None] * r[:, :, None] * r[:, None, :]
+                            / dist[:, None, None] ** 2).sum(0).ravel(),
+                           (w[:, None] * r).sum(0)])
+
+
+@pytest.mark.parametrize("dimension,radius", CASES)
+def test_surface_walls_give_what_the_particle_walls_give(dimension, radius):
+    """A tank and a fixed block, as particles and as surfaces: every sum, at
+    particles on the lattice beside faces, in edges and corners, and around
+    the block's faces, edges and corners (a block 4 spacings across: thinner
+    than the reach from beside it)."""
+    from fluid.boundaries.surfaces import Box, SurfaceWalls, channel_faces
+    spacing = 0.1
+    lattice = fluid.Lattice(spacing, dimension, 2, radius)
+    tank, domain = fluid.tank((0, 0, 0), (2.0, 1.0, 2.0), 2.0, lattice)
+    center, size = (1.0, 0.5, 0.2), (0.4, 0.4, 0.4)
+    block = fluid.solid_box(center, size, lattice, body_id=0)
+    sites = np.concatenate([tank.position[np.isin(tank.kind, (Kind.WALL, Kind.DUMMY))],
+                            block.position])
+    walls = SurfaceWalls(channel_faces(domain), [Box(center, size)], spacing, radius, dimension)
+    points = [(x, y, z) for x in (0.05, 0.15, 0.35, 0.75, 1.25, 1.35, 1.95)
+              for y in (0.05, 0.25, 0.55, 0.95) for z in (0.05, 0.15, 0.45, 0.65)]
+    points = np.array([p for p in points
+                       if not (0.8 < p[0] < 1.2 and 0.3 < p[1] < 0.7 and p[2] < 0.4)])
+    if dimension == 2:
+        points = points[np.isclose(points[:, 1], 0.55)]
+        points[:, 1] = 0.5
+    n0 = lattice_constants(radius, dimension)[0]
+    # on the lattice: the tables' grid points, exact
+    for point, row in zip(points, walls.sums(points)):
+        expected = _all_sums(point, sites, radius, spacing, dimension)
+        assert np.abs(row - expected).max() < 1e-9 * n0, (point, row - expected)
+    # off it across the floor and the block's top: interpolated between grid points
+    lifted = points + np.array([0.0, 0.0, 0.037])
+    for point, row in zip(lifted, walls.sums(lifted)):
+        expected = _all_sums(point, sites, radius, spacing, dimension)
+        assert np.abs(row - expected).max() < 0.03 * n0, (point, row - expected)

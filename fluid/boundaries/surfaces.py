@@ -1,0 +1,308 @@
+"""Walls without particles: the channel's faces and fixed boxes as analytic surfaces.
+
+The geometry of the surface-wall model: which planes bound the wall region
+within a particle's reach, and what that region adds to the particle's MPS
+sums, read from the tables of :mod:`fluid.wall_weight` (in units of l0,
+along the planes' normals) and turned into world axes.
+
+- The channel's wall region is the union of the half-spaces beyond its
+  closed faces (floor, end walls, side walls): one face within reach gives
+  its table, an edge two faces less their overlap, a corner three by
+  inclusion–exclusion. The faces are taken as infinite (a side wall's top
+  is not an edge: fluid above it leaves the domain).
+- A fixed box's region is the intersection of the half-spaces beyond its
+  faces: the faces whose planes cut the particle's reach (one, two or three
+  axes) give one table; a box thinner than the reach along an axis, seen
+  from beside it, is the table of its near face less that of the sites past
+  its far face.
+
+Along the planes the lattice is taken as aligned on the particle, as on the
+initial lattice: a particle moved along a wall by a fraction of a spacing
+sees the sums of one on the lattice (tests/fluid/test_wall_weight.py bounds
+the difference).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from ..geometry import Domain
+from ..wall_weight import width, wall_table
+
+#: world components of a particle's wall sums: Σ w; Σ w r/‖r‖ (3); Σ w r/‖r‖² (3);
+#: Σ w r ⊗ r/‖r‖² (3 × 3, row-major); Σ w r (3) — in units of l0
+WORLD = 1 + 3 + 3 + 9 + 3
+
+
+@dataclass(frozen=True)
+class Face:
+    """One plane bounding a wall region.
+
+    Attributes:
+        axis: the world axis (0, 1, 2) the plane is normal to.
+        position: where it crosses that axis (m).
+        side: +1 when the wall lies at coordinates above ``position``, −1 below.
+    """
+
+    axis: int
+    position: float
+    side: int
+
+
+@dataclass(frozen=True)
+class Box:
+    """A fixed axis-aligned box (a block that never moves).
+
+    Attributes:
+        center: its centre (m), (3,).
+        size: its edge lengths (m), (3,).
+    """
+
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+
+
+def channel_faces(domain: Domain) -> tuple[Face, ...]:
+    """The closed faces of a domain as wall planes: the floor, and the end and
+    side walls that are closed (2D: no side walls)."""
+    faces = []
+    names = ((0, 0, -1), (0, 1, +1), (1, 0, -1), (1, 1, +1))
+    for closed, (axis, end, side) in zip(domain.closed[:4], names):
+        if closed and (axis != 1 or domain.dimension == 3):
+            bound = domain.hi[axis] if end else domain.lo[axis]
+            faces.append(Face(axis, float(bound), side))
+    if domain.closed[4]:
+        faces.append(Face(2, float(domain.lo[2]), -1))
+    return tuple(faces)
+
+
+class SurfaceWalls:
+    """The channel's faces and the fixed boxes of a scene, with their tables.
+
+    Args:
+        faces: the channel's wall planes (:func:`channel_faces`).
+        boxes: the fixed boxes.
+        spacing: l0 (m).
+        radius: r_e in l0 of the sums wanted.
+        dimension: 2 (the x–z plane) or 3.
+
+    Raises:
+        ValueError: two parallel channel faces closer than the reach (a
+            particle would see both; the tables do not hold that).
+    """
+
+    def __init__(self, faces, boxes, spacing: float, radius: float, dimension: int):
+        self.faces = tuple(faces)
+        self.boxes = tuple(boxes)
+        self.spacing = float(spacing)
+        self.radius = float(radius)
+        self.dimension = int(dimension)
+        for a in self.faces:
+            for b in self.faces:
+                if a.axis == b.axis and a.side < b.side \
+                        and abs(a.position - b.position) < 2 * self.radius * self.spacing:
+                    raise ValueError(f"channel faces at {a.position} and {b.position} m on axis "
+                                     f"{'xyz'[a.axis]} are closer than two interaction radii")
+        tables = [wall_table(p, self.radius, self.dimension) for p in range(1, self.dimension + 1)]
+        if self.dimension == 2:
+            tables.append(None)
+        self._tables = tables
+        self._world = np.array([0, 2] if self.dimension == 2 else [0, 1, 2], dtype=np.int64)
+
+    def sums(self, position: np.ndarray) -> np.ndarray:
+        """The wall region's sums at each particle, in world axes.
+
+        Args:
+            position: (N, 3) m.
+
+        Returns:
+            (N, :data:`WORLD`) array: Σ w, Σ w r/‖r‖ (3), Σ w r/‖r‖² (3, 1/l0),
+            Σ w r ⊗ r/‖r‖² (9), Σ w r (3, l0), r from the particle to the wall's
+            sites in units of l0; y components zero in 2D.
+        """
+        out = np.zeros((position.shape[0], WORLD))
+        t1, t2, t3 = self._tables
+        v3 = t3.values if t3 is not None else np.zeros((1, 1, 1, width(self.dimension)))
+        grid = np.array([t1.low, t1.step, t2.step, t3.step if t3 is not None else 1.0])
+        faces = np.array([[f.axis, f.position, f.side] for f in self.faces], dtype=np.float64
+                         ).reshape(-1, 3)
+        boxes = np.array([[*b.center, *b.size] for b in self.boxes], dtype=np.float64
+                         ).reshape(-1, 6)
+        _sums(np.ascontiguousarray(position, dtype=np.float64), faces, boxes, self.spacing,
+              self.radius, self._world, t1.values, t2.values, v3, grid, out)
+        return out
+
+
+# ------------------------------------------------------------------ kernels
+@njit(cache=True, inline="always")
+def _cell(s, low, step, n):
+    """Grid cell and fraction of a signed distance (whole spacings nearer when
+    it lies behind the grid's start)."""
+    if s < low:
+        s += math.ceil(low - s)
+    x = (s - low) / step
+    if x > n - 1.0 - 1e-9:
+        x = n - 1.0 - 1e-9
+    if x < 0.0:
+        x = 0.0
+    k = int(math.floor(x))
+    return k, x - k
+
+
+@njit(cache=True)
+def _lookup(planes, s, v1, v2, v3, grid, radius, out):
+    """Multilinear table value at signed distances s[:planes] into out (K,);
+    zero when any plane is out of reach."""
+    out[:] = 0.0
+    for p in range(planes):
+        if s[p] >= radius:
+            return
+    low = grid[0]
+    if planes == 1:
+        i, f = _cell(s[0], low, grid[1], v1.shape[0])
+        out[:] = (1.0 - f) * v1[i] + f * v1[i + 1]
+    elif planes == 2:
+        n = v2.shape[0]
+        i, fi = _cell(s[0], low, grid[2], n)
+        j, fj = _cell(s[1], low, grid[2], n)
+        out[:] = ((1 - fi) * (1 - fj) * v2[i, j] + fi * (1 - fj) * v2[i + 1, j]
+                  + (1 - fi) * fj * v2[i, j + 1] + fi * fj * v2[i + 1, j + 1])
+    else:
+        n = v3.shape[0]
+        i, fi = _cell(s[0], low, grid[3], n)
+        j, fj = _cell(s[1], low, grid[3], n)
+        k, fk = _cell(s[2], low, grid[3], n)
+        for a in range(2):
+            wa = fi if a else 1.0 - fi
+            for b in range(2):
+                wb = fj if b else 1.0 - fj
+                for c in range(2):
+                    wc = fk if c else 1.0 - fk
+                    out[:] += wa * wb * wc * v3[i + a, j + b, k + c]
+
+
+@njit(cache=True)
+def _add_world(table, sign, axes, signs, world, d, out):
+    """Add ``sign`` × a table value (table axes: the planes' normals, then the
+    world axes along them) to a particle's world sums ``out`` (WORLD,)."""
+    out[0] += sign * table[0]
+    for k in range(d):
+        a = world[axes[k]]
+        out[1 + a] += sign * signs[k] * table[1 + k]
+        out[4 + a] += sign * signs[k] * table[1 + d + k]
+        out[16 + a] += sign * signs[k] * table[1 + 2 * d + d * d + k]
+        for m in range(d):
+            b = world[axes[m]]
+            out[7 + 3 * a + b] += sign * signs[k] * signs[m] * table[1 + 2 * d + k * d + m]
+
+
+@njit(cache=True, inline="always")
+def _axis_order(normal_axes, count, d, axes):
+    """Table axes → world axis slots: the normals first, then the rest in order."""
+    used = np.zeros(d, dtype=np.bool_)
+    for k in range(count):
+        axes[k] = normal_axes[k]
+        used[normal_axes[k]] = True
+    k = count
+    for a in range(d):
+        if not used[a]:
+            axes[k] = a
+            k += 1
+
+
+@njit(cache=True, parallel=True)
+def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out):
+    """Every particle's sums from the channel's faces (union) and the boxes
+    (each an intersection); world slot a of a d-dimensional table is world
+    axis ``world[a]``."""
+    d = world.shape[0]
+    slot = np.full(3, -1, dtype=np.int64)
+    for a in range(d):
+        slot[world[a]] = a
+    nf = faces.shape[0]
+    for i in prange(position.shape[0]):
+        table = np.empty(v1.shape[-1])
+        s = np.empty(3)
+        normal = np.empty(3, dtype=np.int64)
+        signs = np.ones(3)
+        axes = np.empty(3, dtype=np.int64)
+        # channel: inclusion–exclusion over the faces within reach, one per axis
+        near = np.empty(nf, dtype=np.int64)
+        count = 0
+        for f in range(nf):
+            axis = int(faces[f, 0])
+            if slot[axis] < 0:
+                continue
+            dist = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
+            if dist < radius:
+                near[count] = f
+                count += 1
+        for subset in range(1, 1 << count):
+            planes = 0
+            clash = False
+            for b in range(count):
+                if subset >> b & 1:
+                    f = near[b]
+                    axis = int(faces[f, 0])
+                    for q in range(planes):
+                        if normal[q] == slot[axis]:
+                            clash = True
+                    s[planes] = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
+                    normal[planes] = slot[axis]
+                    signs[planes] = faces[f, 2]
+                    planes += 1
+            if clash:
+                continue
+            for q in range(planes, d):
+                signs[q] = 1.0
+            _lookup(planes, s, v1, v2, v3, grid, radius, table)
+            _axis_order(normal, planes, d, axes)
+            _add_world(table, 1.0 if planes % 2 else -1.0, axes, signs, world, d, out[i])
+        # boxes: the faces that cut the reach, per axis
+        for b in range(boxes.shape[0]):
+            planes = 0
+            thin = np.zeros(3)
+            reach = True
+            for a in range(d):
+                axis = world[a]
+                lo = (boxes[b, axis] - 0.5 * boxes[b, 3 + axis] - position[i, axis]) / spacing
+                hi = (position[i, axis] - boxes[b, axis] - 0.5 * boxes[b, 3 + axis]) / spacing
+                if lo >= radius or hi >= radius:
+                    reach = False
+                    break
+                cut_lo = lo > -(radius + 0.5)
+                cut_hi = hi > -(radius + 0.5)
+                if cut_lo or cut_hi:
+                    normal[planes] = a
+                    if cut_lo:
+                        s[planes] = lo
+                        signs[planes] = 1.0
+                        thin[planes] = math.floor(boxes[b, 3 + axis] / spacing + 0.5) if cut_hi else 0.0
+                    else:
+                        s[planes] = hi
+                        signs[planes] = -1.0
+                    planes += 1
+            if not reach or planes == 0:
+                continue
+            for q in range(planes, d):
+                signs[q] = 1.0
+            _axis_order(normal, planes, d, axes)
+            shifted = np.empty(3)
+            for combo in range(1 << planes):
+                sign = 1.0
+                skip = False
+                for q in range(planes):
+                    shifted[q] = s[q]
+                    if combo >> q & 1:
+                        if thin[q] == 0.0:
+                            skip = True
+                        shifted[q] = s[q] + thin[q]
+                        sign = -sign
+                if skip:
+                    continue
+                _lookup(planes, shifted, v1, v2, v3, grid, radius, table)
+                _add_world(table, sign, axes, signs, world, d, out[i])
