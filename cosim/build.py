@@ -48,7 +48,8 @@ def particle_counts(scene: Scene) -> tuple[int, int]:
     lattice = scene.settings.lattice
     inflow = make_inflow(scene)
     lo, hi, open_ends = _tank_region(scene, inflow)
-    walls = fluid.tank_count(lo, hi, scene.channel.height, lattice, open_ends)
+    walls = (fluid.tank_count(lo, hi, scene.channel.height, lattice, open_ends)
+             if scene.settings.walls == "particles" else 0)
     buffer = 0 if inflow is None else inflow.buffer_count(lattice)
     water = water_count(scene)
     bodies = sum(fluid.solid_box_count(block_size(scene, b), lattice) for b in scene.block)
@@ -75,7 +76,9 @@ def fluid_system(scene: Scene):
     water = fluid.fill_boxes(water_boxes, lattice, holes, x_min)
     bodies = [fluid.solid_box(block_center(scene, b), block_size(scene, b), lattice, body_id=k)
               for k, b in enumerate(scene.block)]
-    state = fluid.concatenate([p for p in [water, *parts, walls, *bodies] if p.size])
+    # with surface walls the channel's faces are the solver's planes, not particles
+    channel = [walls] if settings.walls == "particles" else []
+    state = fluid.concatenate([p for p in [water, *parts, *channel, *bodies] if p.size])
     return state, fluid.Solver(settings, domain, inflow=inflow)
 
 

@@ -122,11 +122,14 @@ def collide(particles, rows, collision, dt, targets):
 
 
 @njit(cache=True)
-def _asymmetry(position, start, index, i, re_n):
-    """``|Σ_j w_ij r_ij/|r_ij||`` over every neighbour of i within re_n (unnormalised)."""
+def _asymmetry(position, start, index, i, re_n, wall):
+    """``|Σ_j w_ij r_ij/|r_ij||`` over every neighbour of i within re_n (unnormalised),
+    with the wall's share ``wall[i]`` (3,) where ``wall`` has rows."""
     sx = 0.0
     sy = 0.0
     sz = 0.0
+    if wall.shape[0] > 0:
+        sx, sy, sz = wall[i, 0], wall[i, 1], wall[i, 2]
     for m in range(start[i], start[i + 1]):
         j = index[m]
         dx, dy, dz, r2 = offset(position, i, j)
@@ -153,7 +156,7 @@ def _feels_water(position, start, index, kind, water, i, re_lap):
 
 
 @njit(cache=True, parallel=True)
-def classify(particles, rows, n_star, table, test, out):
+def classify(particles, rows, n_star, table, test, out, wall_asymmetry):
     """Which particles are pressure unknowns, which FLUID lies on the surface, and
     which particles impose their known pressure on their unknown neighbours,
     into ``out`` (:class:`RoleArrays`), by each kind's pressure role in
@@ -167,7 +170,8 @@ def classify(particles, rows, n_star, table, test, out):
     own, it is dry and imposes p = 0. Imposed (INFLOW): its known pressure.
     None (DUMMY), and dense boundary particles out of the water's reach, are
     left out of the PPE. A dormant particle with a role imposes its frozen
-    pressure and keeps its surface flag.
+    pressure and keeps its surface flag. ``wall_asymmetry`` (N, 3): the
+    surface walls' Σ w r/‖r‖ (dimensionless), or (0, 3) for none.
     """
     position, kind, awake = particles.position, particles.kind, particles.awake
     start, index = rows.start, rows.index
@@ -190,7 +194,8 @@ def classify(particles, rows, n_star, table, test, out):
         dense = n_star[i] >= test.beta_n0
         if role == P_FREE_SURFACE:
             if not dense and test.asymmetry_n0 > 0.0:
-                dense = _asymmetry(position, start, index, i, test.re_n) < test.asymmetry_n0
+                dense = _asymmetry(position, start, index, i, test.re_n,
+                                   wall_asymmetry) < test.asymmetry_n0
             surface[i] = not dense
             unknown[i] = dense
             imposed[i] = not dense

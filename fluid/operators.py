@@ -97,8 +97,13 @@ def local_minimum(particles, rows, use_kind, phi, weight, out):
         out[i] = phi_min
 
 
+#: (wall_sum, wall_moment) of :func:`gradient` without surface walls
+NO_WALL = (np.zeros((0, 3)), np.zeros((0, 3, 3)))
+
+
 @njit(cache=True, parallel=True)
-def gradient(particles, rows, use_kind, phi, phi_min, weight, targets, out, correction=0.0):
+def gradient(particles, rows, use_kind, phi, phi_min, weight, targets, out, correction,
+             wall_sum, wall_moment):
     """MPS gradient of a scalar φ (N,) at the particles ``targets`` (R,) into out (N, 3).
 
     φ̂ = ``phi_min`` (N,) is the local minimum (:func:`local_minimum`), which
@@ -109,6 +114,11 @@ def gradient(particles, rows, use_kind, phi, phi_min, weight, targets, out, corr
     it exact for linear fields on any neighbourhood — but only where det C_i
     exceeds ``correction`` (C = I on a full lattice), so that the sparse,
     one-sided neighbourhoods of the free surface keep the plain form.
+
+    ``wall_sum`` (N, 3) and ``wall_moment`` (N, 3, 3), where they have rows (pass
+    :data:`NO_WALL` for none), are
+    the surface walls' shares of Σ (φ_j − φ̂_i) r_ij w_ij/|r_ij|² (1/m times φ)
+    and of Σ w_ij r̂_ij ⊗ r̂_ij, added before the scaling.
     """
     position, kind = particles.position, particles.kind
     start, index = rows.start, rows.index
@@ -119,6 +129,10 @@ def gradient(particles, rows, use_kind, phi, phi_min, weight, targets, out, corr
         i = targets[q]
         gx = gy = gz = 0.0
         cxx = cxy = cxz = cyy = cyz = czz = 0.0
+        if wall_sum.shape[0] > 0:
+            gx, gy, gz = wall_sum[i, 0], wall_sum[i, 1], wall_sum[i, 2]
+            cxx, cxy, cxz = wall_moment[i, 0, 0], wall_moment[i, 0, 1], wall_moment[i, 0, 2]
+            cyy, cyz, czz = wall_moment[i, 1, 1], wall_moment[i, 1, 2], wall_moment[i, 2, 2]
         for k in range(start[i], start[i + 1]):
             j = index[k]
             if not use_kind[kind[j]]:

@@ -13,6 +13,7 @@ from .lattice import Lattice
 
 PRESSURE_SOURCES = ("standard", "mixed")
 PRECONDITIONERS = ("deflation", "jacobi", "none")
+WALLS = ("particles", "surfaces")
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,10 @@ class Settings:
         dormancy_speed: FLUID faster than this (m/s) is a disturbance.
         dormancy_after: the regions are chosen at the first step at or after
             this time (s); until then everything is awake.
+        walls: ``"particles"`` (the domain's walls are layers of WALL and
+            DUMMY particles) or ``"surfaces"`` (its closed faces are planes
+            without particles, whose share of each sum comes from wall-weight
+            tables, :mod:`fluid.boundaries.surfaces`; experimental).
     """
 
     spacing: float = 0.1
@@ -98,6 +103,7 @@ class Settings:
     dormancy_margin: float = 20.0
     dormancy_speed: float = 0.5
     dormancy_after: float = 0.05
+    walls: str = "particles"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity", tuple(float(g) for g in self.gravity))
@@ -187,6 +193,7 @@ def _validate(s: Settings) -> None:
              "max_iterations", "must be an integer from 1 to 10^9", s.max_iterations)
     _require(s.preconditioner in PRECONDITIONERS, "preconditioner",
              f"must be one of {PRECONDITIONERS}", s.preconditioner)
+    _require(s.walls in WALLS, "walls", f"must be one of {WALLS}", s.walls)
     _finite_positive(s, "deflation_cell")
     _require(isinstance(s.dormancy, bool), "dormancy", "must be true or false", s.dormancy)
     _finite_positive(s, "dormancy_margin")

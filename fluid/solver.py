@@ -47,12 +47,13 @@ from threadpoolctl import threadpool_limits
 
 from . import kernels
 from .args import make_weight
-from .boundaries import (FLUID_ROLE, BodyFrames, BodyParticles, Boundary, DomainFaces, Dormancy,
-                         Inflow, InflowBoundary, WallParticles, kind_table, place_bodies)
+from .boundaries import (BodyFrames, BodyParticles, Boundary, DomainFaces, Dormancy, FLUID_ROLE,
+                         Inflow, InflowBoundary, SurfaceWallPart, WallParticles, kind_table,
+                         place_bodies)
 from .geometry import Domain
 from .kinds import ALL_KINDS, Kind
 from .neighbors import bin_particles, max_displacement, neighbor_list
-from .operators import divergence, gradient, laplacian, local_minimum, number_density
+from .operators import NO_WALL, divergence, gradient, laplacian, local_minimum, number_density
 from .ppe import Csr, Deflation, Known, Poisson, Stop, aggregate_rows, assemble, deflated_pcg, pcg
 from .settings import Settings
 from .state import ParticleState
@@ -235,6 +236,8 @@ class Solver:
             s.surface_beta * self.weight_n.n0, self.weight_n.re, self.weight_lap.re,
             (s.surface_asymmetry or 0.0) * self.weight_n.n0)
         self._gravity = np.asarray(s.gravity, dtype=np.float64)
+        #: the surface walls' sums at the positions of the PPE (free_surface to correct)
+        self._walls = None
         self.boundaries, self.kinds = self._parts(domain, inflow)
 
     def _parts(self, domain: Domain, inflow: Inflow | None):
@@ -250,6 +253,13 @@ class Solver:
         self.inflow = None if inflow is None else InflowBoundary(
             inflow, self.lattice, s.density, abs(float(self._gravity[2])))
         parts: list[Boundary] = [WallParticles(), self.bodies]
+        #: the domain's faces as surfaces (``walls = "surfaces"``), or None
+        self.surfaces = None
+        if s.walls == "surfaces":
+            self.surfaces = SurfaceWallPart(domain, s.spacing, s.radius_density,
+                                            s.laplacian_radius, s.dimension,
+                                            s.collision_distance, s.restitution)
+            parts.append(self.surfaces)
         if self.inflow is not None:
             parts.append(self.inflow)
         parts.append(DomainFaces(domain, kinds.contained))
@@ -402,14 +412,22 @@ class Solver:
         fluid = self.moving_fluid(state)
         particles = state.particles()
         n_k = None
+        walls = self.surfaces.at(state.position) if self.surfaces is not None else None
         if s.pressure_source == "mixed":
             n_k = np.zeros(state.size)
             number_density(state.position, near, self.weight_n, n_k)
+            if walls is not None:
+                n_k += walls[0][:, 0]
         lap_u = np.empty((0, 3))
         if s.viscosity > 0:
             lap_u = np.zeros_like(state.velocity)
             laplacian(particles, nl.rows, ALL_KINDS, state.velocity, self.weight_lap, fluid,
                       lap_u)
+            if walls is not None:
+                # the wall at rest, as wall particles are: Σ_w (0 − u_i) w
+                lap = self.weight_lap
+                scale = 2.0 * s.dimension / (lap.lam * lap.n0)
+                lap_u[fluid] -= scale * walls[1][fluid, :1] * state.velocity[fluid]
         kernels.add_gravity_and_viscosity(state.velocity, lap_u, s.kinematic_viscosity,
                                           self._gravity, dt, fluid)
         kernels.move_fluid(particles, self.kinds.moves, dt)
@@ -434,11 +452,18 @@ class Solver:
         asleep = np.flatnonzero(~state.awake)
         frozen = n_star[asleep]
         number_density(state.position, nl.within().rows, self.weight_n, n_star)
+        asymmetry = np.zeros((0, 3))
+        self._walls = None
+        if self.surfaces is not None:
+            self._walls = self.surfaces.at(state.position)
+            n_star += self._walls[0][:, 0]
+            asymmetry = self._walls[0][:, 1:4]
         n_star[asleep] = frozen
         roles = PressureRoles(np.empty(state.size, dtype=np.bool_),
                               np.empty(state.size, dtype=np.bool_))
         kernels.classify(state.particles(), nl.rows, n_star, self.kinds, self.surface_test,
-                         kernels.RoleArrays(roles.unknown, state.free_surface, roles.imposed))
+                         kernels.RoleArrays(roles.unknown, state.free_surface, roles.imposed),
+                         np.ascontiguousarray(asymmetry))
         return roles
 
     def pose_pressure_system(self, state: ParticleState, dt: float) -> PressureSystem:
@@ -475,15 +500,25 @@ class Solver:
             rows = np.flatnonzero(roles.unknown)
             divergence(state.particles(), nl.within().rows, ALL_KINDS, state.velocity,
                        self.weight_n, rows, div)
+            if self._walls is not None:
+                # the wall at rest: Σ_w (0 − u_i)·r w/|r|², G in 1/l0
+                g_wall = self._walls[0][rows, 4:7]
+                div[rows] -= (s.dimension / n0 / s.spacing
+                              * np.einsum("ij,ij->i", state.velocity[rows], g_wall))
             source = (-(1.0 - gamma) * s.density / dt * div
                       + gamma * s.density / dt ** 2 * (n_k - n0) / n0)
         lap = self.weight_lap
         poisson = Poisson(lap.re, 2.0 * s.dimension / (lap.lam * lap.n0),
                           s.density * s.compressibility / dt ** 2)
         known = self.known_pressure(state)
+        rhs = source[roles.unknown]
+        if self._walls is not None:
+            # the wall sites' pressure, hydrostatic from the particle's
+            # (p_w = p_i + ρ g·r_iw), leaves a known Σ_w (p_w − p_i) w_iw
+            lever = self._walls[1][roles.unknown, 16:19] * s.spacing
+            rhs = rhs + poisson.coef * s.density * (lever @ self._gravity)
         matrix, b, diag, unknowns = assemble(state.position, nl.rows, roles.unknown,
-                                             Known(roles.imposed, known), poisson,
-                                             source[roles.unknown])
+                                             Known(roles.imposed, known), poisson, rhs)
         return PressureSystem(matrix, b, diag, unknowns, known, roles.imposed)
 
     def solve(self, state: ParticleState, system: PressureSystem, info: StepInfo) -> None:
@@ -518,8 +553,15 @@ class Solver:
         p_min = np.empty(state.size)
         particles = state.particles()
         local_minimum(particles, near, self.pressure_kinds, state.pressure, self.weight_n, p_min)
+        wall = NO_WALL
+        if self._walls is not None:
+            # p_w = p_i + ρ g·r_iw at the wall's sites: Σ_w (p_w − p̂_i) r w/|r|²
+            sums = self._walls[0]
+            moment = sums[:, 7:16].reshape(-1, 3, 3)
+            wall = ((state.pressure - p_min)[:, None] * sums[:, 4:7] / s.spacing
+                    + s.density * moment @ self._gravity, np.ascontiguousarray(moment))
         gradient(particles, near, self.pressure_kinds, state.pressure, p_min, self.weight_n, fluid,
-                 grad_p, float(s.gradient_correction))
+                 grad_p, float(s.gradient_correction), *wall)
         kernels.correct(particles, grad_p, dt, s.density, fluid)
         if s.dimension == 2:
             # nothing restores y in 2D: round-off from the bodies' poses would grow

@@ -16,6 +16,7 @@ from .bodies import BODY_ROLE, BodyFrames, BodyParticles, body_wrenches, place_b
 from .domain import DomainFaces
 from .dormancy import Dormancy
 from .inflow import INFLOW_ROLE, Inflow, InflowBoundary, initial_buffer
+from .surfaces import SurfaceWallPart
 from .walls import DUMMY_ROLE, WALL_ROLE, WallParticles
 
 

@@ -31,7 +31,9 @@ import numpy as np
 from numba import njit, prange
 
 from ..geometry import Domain
+from ..kinds import Kind
 from ..wall_weight import width, wall_table
+from .base import Boundary
 
 #: world components of a particle's wall sums: Σ w; Σ w r/‖r‖ (3); Σ w r/‖r‖² (3);
 #: Σ w r ⊗ r/‖r‖² (3 × 3, row-major); Σ w r (3) — in units of l0
@@ -306,3 +308,67 @@ def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out)
                     continue
                 _lookup(planes, shifted, v1, v2, v3, grid, radius, table)
                 _add_world(table, sign, axes, signs, world, d, out[i])
+
+
+class SurfaceWallPart(Boundary):
+    """The domain's closed faces as surfaces: a boundary part with no particles.
+
+    It gives the solver each particle's wall sums at the positions of the
+    stage that asks (:meth:`at`) — at the density radius and, where it
+    differs, the Laplacian's — and after the explicit move turns back the
+    fluid that comes closer to a face than a wall particle's collision would
+    let it (:meth:`after_move`).
+
+    Args:
+        domain: the faces (:func:`channel_faces`).
+        spacing: l0 (m).
+        radius_density: r_e of the number density, gradient and divergence (l0).
+        radius_laplacian: r_e of the Laplacians (l0).
+        dimension: 2 or 3.
+        collision_distance: pairs closer than this (l0) collide.
+        restitution: the collision's restitution coefficient.
+    """
+
+    name = "surfaces"
+
+    def __init__(self, domain: Domain, spacing: float, radius_density: float,
+                 radius_laplacian: float, dimension: int, collision_distance: float,
+                 restitution: float):
+        faces = channel_faces(domain)
+        self.spacing = spacing
+        self.near = SurfaceWalls(faces, (), spacing, radius_density, dimension)
+        self.lap = self.near if radius_laplacian == radius_density else \
+            SurfaceWalls(faces, (), spacing, radius_laplacian, dimension)
+        #: a particle this close to a face (m) meets its first row of wall
+        #: sites, half a spacing beyond it, at the collision distance
+        self.guard = max(0.0, collision_distance - 0.5) * spacing
+        self.restitution = restitution
+        self._faces = np.array([[f.axis, f.position, f.side] for f in faces],
+                               dtype=np.float64).reshape(-1, 3)
+
+    def at(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(density-radius sums, Laplacian-radius sums), each (N, :data:`WORLD`)."""
+        near = self.near.sums(position)
+        return near, (near if self.lap is self.near else self.lap.sums(position))
+
+    def after_move(self, state, dt: float) -> None:
+        """Fluid closer to a face than :attr:`guard` and moving into it
+        rebounds off it with the collision's restitution."""
+        fluid = np.flatnonzero((state.kind == Kind.FLUID) & state.awake)
+        _guard(state.position, state.velocity, fluid, self._faces, self.guard,
+               self.restitution)
+
+
+@njit(cache=True)
+def _guard(position, velocity, fluid, faces, guard, restitution):
+    """Reverse (times the restitution) the velocity into a face of the fluid
+    within ``guard`` (m) of it."""
+    for q in range(fluid.shape[0]):
+        i = fluid[q]
+        for f in range(faces.shape[0]):
+            axis = int(faces[f, 0])
+            side = faces[f, 2]
+            gap = side * (faces[f, 1] - position[i, axis])
+            into = side * velocity[i, axis]
+            if gap < guard and into > 0.0:
+                velocity[i, axis] -= (1.0 + restitution) * into * side

@@ -9,7 +9,7 @@ from fluid.args import make_weight
 from fluid.boundaries import default_table
 from fluid.kinds import kind_mask
 from fluid.neighbors import neighbor_list
-from fluid.operators import (divergence, gradient, laplacian, lattice_constants,
+from fluid.operators import (NO_WALL, divergence, gradient, laplacian, lattice_constants,
                              local_minimum, number_density)
 
 KINDS = default_table()
@@ -53,7 +53,7 @@ def test_operators_exact_on_lattice(dimension, radius):
     phi_min = np.empty(state.size)
     local_minimum(particles, nl.rows, ONLY_FLUID, phi, weight, phi_min)
     grad = np.zeros_like(state.position)
-    gradient(particles, nl.rows, ONLY_FLUID, phi, phi_min, weight, inner, grad)
+    gradient(particles, nl.rows, ONLY_FLUID, phi, phi_min, weight, inner, grad, 0.0, *NO_WALL)
     assert np.allclose(grad[inner], slope, rtol=0.02, atol=0.02)
 
     u = state.position * slope

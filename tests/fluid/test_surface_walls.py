@@ -1,0 +1,67 @@
+"""Walls without particles (``walls = "surfaces"``) side by side with the
+particle walls they replace: still water (docs/results/validation.md)."""
+
+import numpy as np
+import pytest
+
+from fluid import Kind, Settings, Solver, concatenate, fill_box, tank
+
+RHO_G = 1000.0 * 9.81
+
+
+def still_water(dimension, walls, spacing, depth, dt, duration, width=1.0):
+    """(time-mean bottom-row pressure / ρg(h − l0/2), peak speed / √(gh),
+    particles, fluid removed, lowest fluid height) of still water in a tank."""
+    s = Settings(spacing=spacing, dimension=dimension, walls=walls)
+    hi = (width, width if dimension == 3 else 0.0, 0.0)
+    wall_particles, domain = tank((0, 0, 0), hi, 1.5 * depth, s.lattice)
+    water = fill_box((0, 0, 0), (width, width, depth), s.lattice)
+    state = concatenate([water, wall_particles]) if walls == "particles" else water
+    solver = Solver(s, domain)
+    bottom, peak = [], 0.0
+    while state.time < duration - 1e-9:
+        solver.step(state, dt)
+        fluid = state.kind == Kind.FLUID
+        peak = max(peak, float(np.linalg.norm(state.velocity[fluid], axis=1).max()))
+        if state.time > duration / 3:
+            bottom.append(state.pressure[fluid & (state.position[:, 2] < spacing)].mean())
+    return (float(np.mean(bottom)) / (RHO_G * (depth - spacing / 2)),
+            peak / np.sqrt(9.81 * depth), state.size, state.removed,
+            float(state.position[state.kind == Kind.FLUID, 2].min()))
+
+
+def test_2d_still_water_as_with_particle_walls():
+    particles = still_water(2, "particles", 0.05, 0.5, 0.002, 1.0)
+    surfaces = still_water(2, "surfaces", 0.05, 0.5, 0.002, 1.0)
+    assert surfaces[0] == pytest.approx(1.0, abs=0.02)
+    assert surfaces[1] <= particles[1] * 1.05
+    assert surfaces[2] < 0.5 * particles[2]
+    assert surfaces[3] == 0 and surfaces[4] > 0.0
+
+
+def test_3d_still_water_at_six_layers():
+    """Six layers deep the column is coarse for either model: the surfaces read
+    the bottom pressure within 3 % (the particle walls within 2 %); at twelve
+    layers both are within 1 % (the slow test below)."""
+    bottom, peak, count, removed, lowest = still_water(3, "surfaces", 0.1, 0.6, 0.004, 1.5)
+    assert bottom == pytest.approx(1.0, abs=0.03)
+    assert peak < 0.3
+    assert removed == 0 and lowest > 0.0
+
+
+@pytest.mark.slow
+def test_3d_still_water_as_with_particle_walls(record_property):
+    particles = still_water(3, "particles", 0.05, 0.6, 0.002, 1.5)
+    surfaces = still_water(3, "surfaces", 0.05, 0.6, 0.002, 1.5)
+    for name, row in (("particles", particles), ("surfaces", surfaces)):
+        record_property(f"{name}_bottom", row[0])
+        record_property(f"{name}_peak", row[1])
+    assert surfaces[0] == pytest.approx(1.0, abs=0.02)
+    assert surfaces[1] <= particles[1] * 1.05
+    assert surfaces[3] == 0 and surfaces[4] > 0.0
+
+
+def test_particle_walls_stay_the_default():
+    assert Settings().walls == "particles"
+    with pytest.raises(ValueError, match="walls"):
+        Settings(walls="mirrors")
