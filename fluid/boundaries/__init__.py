@@ -29,5 +29,5 @@ def default_table() -> KindTable:
 
 __all__ = ["BODY_ROLE", "Boundary", "BodyFrames", "BodyParticles", "DUMMY_ROLE", "Dormancy",
            "DomainFaces", "FLUID_ROLE", "INFLOW_ROLE", "Inflow", "InflowBoundary", "KindRole",
-           "KindTable", "WALL_ROLE", "WallParticles", "body_wrenches", "default_table",
-           "initial_buffer", "kind_table", "place_bodies"]
+           "KindTable", "SurfaceWallPart", "WALL_ROLE", "WallParticles", "body_wrenches",
+           "default_table", "initial_buffer", "kind_table", "place_bodies"]
