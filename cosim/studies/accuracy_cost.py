@@ -3,7 +3,7 @@
 Each :class:`Job` is one validation problem (:data:`PROBLEMS`) at one set of
 numerical settings. The sweep varies one axis at a time away from a base —
 particle spacing, pressure-solver tolerance, pressure source, rigid substeps,
-time step — and every job runs as a task on dask.distributed (a LocalCluster
+time step, wall model (particles or surfaces) — and every job runs as a task on dask.distributed (a LocalCluster
 by default, or a scheduler the user already runs). A job that fails is
 reported with its error; the others still complete. :func:`write_report`
 turns the gathered rows into ``docs/results/accuracy_cost.md`` (tables and the
@@ -140,25 +140,30 @@ PROBLEMS = {"dam_break": _dam_break, "still_water": _still_water,
 
 #: base settings and the axes swept away from them, per problem
 TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-6, 1e-8)
+#: the wall models (fluid.Settings.walls); the 2D block's scene keeps its particle walls
+WALLS = ("particles", "surfaces")
 SWEEPS = {
     "dam_break": ({"resolution": 20, "solver_tolerance": 1e-6, "pressure_source": "mixed",
-                   "courant": 0.2}, {
+                   "courant": 0.2, "walls": "particles"}, {
         "spacing": ("resolution", (10, 20, 40)),
         "tolerance": ("solver_tolerance", TOLERANCES),
         "source": ("pressure_source", ("mixed", "standard")),
-        "time step": ("courant", (0.1, 0.2, 0.4))}),
+        "time step": ("courant", (0.1, 0.2, 0.4)),
+        "walls": ("walls", WALLS)}),
     "still_water": ({"spacing": 0.05, "solver_tolerance": 1e-6, "pressure_source": "mixed",
-                     "dt": 0.002}, {
+                     "dt": 0.002, "walls": "particles"}, {
         "spacing": ("spacing", (0.1, 0.05, 0.025)),
         "tolerance": ("solver_tolerance", TOLERANCES),
         "source": ("pressure_source", ("mixed", "standard")),
-        "time step": ("dt", (0.001, 0.002, 0.004))}),
+        "time step": ("dt", (0.001, 0.002, 0.004)),
+        "walls": ("walls", WALLS)}),
     "submerged_box": ({"spacing": 0.05, "solver_tolerance": 1e-6, "pressure_source": "mixed",
-                       "dt": 0.002}, {
+                       "dt": 0.002, "walls": "particles"}, {
         "spacing": ("spacing", (0.1, 0.05, 0.025)),
         "tolerance": ("solver_tolerance", TOLERANCES),
         "source": ("pressure_source", ("mixed", "standard")),
-        "time step": ("dt", (0.001, 0.002, 0.004))}),
+        "time step": ("dt", (0.001, 0.002, 0.004)),
+        "walls": ("walls", WALLS)}),
     "block2d": ({"spacing": 0.05, "substeps": 1, "dt": 0.002, "solver_tolerance": 1e-6,
                  "courant": 0.2}, {
         "spacing": ("spacing", (0.1, 0.05, 0.025)),

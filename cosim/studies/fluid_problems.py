@@ -28,6 +28,12 @@ from .references import (G, KO_EXPERIMENT, KO_MPS, KO_MPS_WINDOW, MM_FRONT, MM_H
 
 
 # ------------------------------------------------------------------ scenes
+def _with_walls(s: Settings, walls, *pieces):
+    """The pieces of a scene joined, the tank's wall particles among them
+    unless its walls are surfaces."""
+    return concatenate([p for p in pieces if p is not walls or s.walls == "particles"])
+
+
 def still_tank(dimension, spacing, depth, width, **settings):
     """A tank of still water, ``width`` square (3D) or long (2D), ``depth`` deep (m).
 
@@ -36,7 +42,7 @@ def still_tank(dimension, spacing, depth, width, **settings):
     hi = (width, width if dimension == 3 else 0.0, 0.0)
     walls, domain = tank((0, 0, 0), hi, 1.5 * depth, s.lattice)
     water = fill_box((0, 0, 0), (width, width, depth), s.lattice)
-    return concatenate([water, walls]), Solver(s, domain)
+    return _with_walls(s, walls, water, walls), Solver(s, domain)
 
 
 def submerged_box(dimension, spacing, depth, width, center, size, **settings):
@@ -54,7 +60,7 @@ def submerged_box(dimension, spacing, depth, width, center, size, **settings):
     water.take(np.flatnonzero(~inside))
     box = solid_box(center, size, s.lattice, body_id=0)
     frames = BodyFrames.at_rest([center])
-    return concatenate([water, walls, box]), Solver(s, domain), frames
+    return _with_walls(s, walls, water, walls, box), Solver(s, domain), frames
 
 
 def dam_break_setup(resolution: int = 40, width: float = 0.25, **settings):
@@ -64,7 +70,7 @@ def dam_break_setup(resolution: int = 40, width: float = 0.25, **settings):
     s = Settings(spacing=spacing, dimension=2, **settings)
     walls, domain = tank((0, 0, 0), (5 * width, 0, 0), 2.5 * width, s.lattice)
     water = fill_box((0, 0, 0), (width, 0, 2 * width), s.lattice)
-    return concatenate([water, walls]), Solver(s, domain)
+    return _with_walls(s, walls, water, walls), Solver(s, domain)
 
 
 def fluid_speeds(state) -> np.ndarray:

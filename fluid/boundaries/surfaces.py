@@ -159,20 +159,23 @@ def _cell(s, low, step, n):
 def _lookup(planes, s, v1, v2, v3, grid, radius, out):
     """Multilinear table value at signed distances s[:planes] into out (K,);
     zero when any plane is out of reach."""
-    out[:] = 0.0
+    for c in range(out.shape[0]):
+        out[c] = 0.0
     for p in range(planes):
         if s[p] >= radius:
             return
     low = grid[0]
     if planes == 1:
         i, f = _cell(s[0], low, grid[1], v1.shape[0])
-        out[:] = (1.0 - f) * v1[i] + f * v1[i + 1]
+        for c in range(out.shape[0]):
+            out[c] = (1.0 - f) * v1[i, c] + f * v1[i + 1, c]
     elif planes == 2:
         n = v2.shape[0]
         i, fi = _cell(s[0], low, grid[2], n)
         j, fj = _cell(s[1], low, grid[2], n)
-        out[:] = ((1 - fi) * (1 - fj) * v2[i, j] + fi * (1 - fj) * v2[i + 1, j]
-                  + (1 - fi) * fj * v2[i, j + 1] + fi * fj * v2[i + 1, j + 1])
+        for c in range(out.shape[0]):
+            out[c] = ((1 - fi) * (1 - fj) * v2[i, j, c] + fi * (1 - fj) * v2[i + 1, j, c]
+                      + (1 - fi) * fj * v2[i, j + 1, c] + fi * fj * v2[i + 1, j + 1, c])
     else:
         n = v3.shape[0]
         i, fi = _cell(s[0], low, grid[3], n)
@@ -182,9 +185,10 @@ def _lookup(planes, s, v1, v2, v3, grid, radius, out):
             wa = fi if a else 1.0 - fi
             for b in range(2):
                 wb = fj if b else 1.0 - fj
-                for c in range(2):
-                    wc = fk if c else 1.0 - fk
-                    out[:] += wa * wb * wc * v3[i + a, j + b, k + c]
+                for e in range(2):
+                    share = wa * wb * (fk if e else 1.0 - fk)
+                    for c in range(out.shape[0]):
+                        out[c] += share * v3[i + a, j + b, k + e, c]
 
 
 @njit(cache=True)
@@ -226,88 +230,102 @@ def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out)
     for a in range(d):
         slot[world[a]] = a
     nf = faces.shape[0]
-    for i in prange(position.shape[0]):
+    chunk = 256
+    for first in prange((position.shape[0] + chunk - 1) // chunk):
         table = np.empty(v1.shape[-1])
         s = np.empty(3)
         normal = np.empty(3, dtype=np.int64)
         signs = np.ones(3)
         axes = np.empty(3, dtype=np.int64)
-        # channel: inclusion–exclusion over the faces within reach, one per axis
         near = np.empty(nf, dtype=np.int64)
-        count = 0
-        for f in range(nf):
-            axis = int(faces[f, 0])
-            if slot[axis] < 0:
-                continue
-            dist = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
-            if dist < radius:
-                near[count] = f
-                count += 1
-        for subset in range(1, 1 << count):
-            planes = 0
-            clash = False
-            for b in range(count):
-                if subset >> b & 1:
-                    f = near[b]
-                    axis = int(faces[f, 0])
-                    for q in range(planes):
-                        if normal[q] == slot[axis]:
-                            clash = True
-                    s[planes] = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
-                    normal[planes] = slot[axis]
-                    signs[planes] = faces[f, 2]
-                    planes += 1
-            if clash:
-                continue
-            for q in range(planes, d):
-                signs[q] = 1.0
-            _lookup(planes, s, v1, v2, v3, grid, radius, table)
-            _axis_order(normal, planes, d, axes)
-            _add_world(table, 1.0 if planes % 2 else -1.0, axes, signs, world, d, out[i])
-        # boxes: the faces that cut the reach, per axis
-        for b in range(boxes.shape[0]):
-            planes = 0
-            thin = np.zeros(3)
-            reach = True
-            for a in range(d):
-                axis = world[a]
-                lo = (boxes[b, axis] - 0.5 * boxes[b, 3 + axis] - position[i, axis]) / spacing
-                hi = (position[i, axis] - boxes[b, axis] - 0.5 * boxes[b, 3 + axis]) / spacing
-                if lo >= radius or hi >= radius:
-                    reach = False
-                    break
-                cut_lo = lo > -(radius + 0.5)
-                cut_hi = hi > -(radius + 0.5)
-                if cut_lo or cut_hi:
-                    normal[planes] = a
-                    if cut_lo:
-                        s[planes] = lo
-                        signs[planes] = 1.0
-                        thin[planes] = math.floor(boxes[b, 3 + axis] / spacing + 0.5) if cut_hi else 0.0
-                    else:
-                        s[planes] = hi
-                        signs[planes] = -1.0
-                    planes += 1
-            if not reach or planes == 0:
-                continue
-            for q in range(planes, d):
-                signs[q] = 1.0
-            _axis_order(normal, planes, d, axes)
-            shifted = np.empty(3)
-            for combo in range(1 << planes):
-                sign = 1.0
-                skip = False
+        thin = np.zeros(3)
+        shifted = np.empty(3)
+        for i in range(first * chunk, min((first + 1) * chunk, position.shape[0])):
+            _particle_sums(i, position, faces, boxes, spacing, radius, world, slot, v1, v2, v3,
+                           grid, out[i], table, s, normal, signs, axes, near, thin, shifted)
+
+
+@njit(cache=True)
+def _particle_sums(i, position, faces, boxes, spacing, radius, world, slot, v1, v2, v3, grid,
+                   row, table, s, normal, signs, axes, near, thin, shifted):
+    """One particle's sums into ``row`` (WORLD,); the rest are scratch arrays."""
+    d = world.shape[0]
+    nf = faces.shape[0]
+    # channel: inclusion–exclusion over the faces within reach, one per axis
+    count = 0
+    for f in range(nf):
+        axis = int(faces[f, 0])
+        if slot[axis] < 0:
+            continue
+        dist = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
+        if dist < radius:
+            near[count] = f
+            count += 1
+    for subset in range(1, 1 << count):
+        planes = 0
+        clash = False
+        for b in range(count):
+            if subset >> b & 1:
+                f = near[b]
+                axis = int(faces[f, 0])
                 for q in range(planes):
-                    shifted[q] = s[q]
-                    if combo >> q & 1:
-                        if thin[q] == 0.0:
-                            skip = True
-                        shifted[q] = s[q] + thin[q]
-                        sign = -sign
-                if skip:
-                    continue
-                _lookup(planes, shifted, v1, v2, v3, grid, radius, table)
-                _add_world(table, sign, axes, signs, world, d, out[i])
+                    if normal[q] == slot[axis]:
+                        clash = True
+                s[planes] = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
+                normal[planes] = slot[axis]
+                signs[planes] = faces[f, 2]
+                planes += 1
+        if clash:
+            continue
+        for q in range(planes, d):
+            signs[q] = 1.0
+        _lookup(planes, s, v1, v2, v3, grid, radius, table)
+        _axis_order(normal, planes, d, axes)
+        _add_world(table, 1.0 if planes % 2 else -1.0, axes, signs, world, d, row)
+    # boxes: the faces that cut the reach, per axis
+    for b in range(boxes.shape[0]):
+        planes = 0
+        thin[:] = 0.0
+        reach = True
+        for a in range(d):
+            axis = world[a]
+            lo = (boxes[b, axis] - 0.5 * boxes[b, 3 + axis] - position[i, axis]) / spacing
+            hi = (position[i, axis] - boxes[b, axis] - 0.5 * boxes[b, 3 + axis]) / spacing
+            if lo >= radius or hi >= radius:
+                reach = False
+                break
+            cut_lo = lo > -(radius + 0.5)
+            cut_hi = hi > -(radius + 0.5)
+            if cut_lo or cut_hi:
+                normal[planes] = a
+                if cut_lo:
+                    s[planes] = lo
+                    signs[planes] = 1.0
+                    thin[planes] = math.floor(boxes[b, 3 + axis] / spacing + 0.5) if cut_hi \
+                else 0.0
+                else:
+                    s[planes] = hi
+                    signs[planes] = -1.0
+                planes += 1
+        if not reach or planes == 0:
+            continue
+        for q in range(planes, d):
+            signs[q] = 1.0
+        _axis_order(normal, planes, d, axes)
+        for combo in range(1 << planes):
+            sign = 1.0
+            skip = False
+            for q in range(planes):
+                shifted[q] = s[q]
+                if combo >> q & 1:
+                    if thin[q] == 0.0:
+                        skip = True
+                    shifted[q] = s[q] + thin[q]
+                    sign = -sign
+            if skip:
+                continue
+            _lookup(planes, shifted, v1, v2, v3, grid, radius, table)
+            _add_world(table, sign, axes, signs, world, d, row)
 
 
 class SurfaceWallPart(Boundary):
@@ -345,6 +363,13 @@ class SurfaceWallPart(Boundary):
         self.restitution = restitution
         self._faces = np.array([[f.axis, f.position, f.side] for f in faces],
                                dtype=np.float64).reshape(-1, 3)
+
+    def begin_step(self, state) -> int:
+        """Refuse wall particles: with them the walls would count twice."""
+        if np.any(state.kind == Kind.WALL):
+            raise ValueError("walls = 'surfaces' takes no WALL particles: the domain's faces "
+                             "are the walls (build the state without the tank's particles)")
+        return 0
 
     def at(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(density-radius sums, Laplacian-radius sums), each (N, :data:`WORLD`)."""

@@ -65,3 +65,33 @@ def test_particle_walls_stay_the_default():
     assert Settings().walls == "particles"
     with pytest.raises(ValueError, match="walls"):
         Settings(walls="mirrors")
+
+
+def test_surface_walls_refuse_wall_particles():
+    s = Settings(spacing=0.1, dimension=2, walls="surfaces")
+    wall_particles, domain = tank((0, 0, 0), (1.0, 0.0, 0.0), 1.0, s.lattice)
+    water = fill_box((0, 0, 0), (1.0, 0.0, 0.5), s.lattice)
+    with pytest.raises(ValueError, match="no WALL particles"):
+        Solver(s, domain).step(concatenate([water, wall_particles]), 0.002)
+
+
+def _dam_break_criteria_met(out):
+    early = out["height_error"][out["height_points"][:, 0] <= 2.0]
+    return (out["mm_offset_error"].max() < 0.05 and abs(out["speed_error"]) < 0.05
+            and early.max() < 0.10)
+
+
+def test_the_dam_break_meets_its_criteria_with_surface_walls():
+    """docs/explanation/cases.md's criteria 1, 2 and 4 at a/l0 = 20."""
+    from cosim.studies.fluid_problems import run_dam_break
+    assert _dam_break_criteria_met(run_dam_break(resolution=20, walls="surfaces"))
+
+
+@pytest.mark.slow
+def test_the_dam_break_meets_its_criteria_with_surface_walls_at_40(record_property):
+    from cosim.studies.fluid_problems import run_dam_break
+    out = run_dam_break(resolution=40, walls="surfaces")
+    for name in ("mm_offset_error", "ko_mps_error"):
+        record_property(f"max {name}", round(float(out[name].max()), 4))
+    record_property("speed_error", round(out["speed_error"], 4))
+    assert _dam_break_criteria_met(out) and out["ko_mps_error"].max() < 0.05
