@@ -172,6 +172,10 @@ def make_plan(scene: Scene) -> Plan:
                f" m from fluid faster than {scene.settings.dormancy_speed:g} m/s or the inflow "
                f"sleeps from t = {scene.settings.dormancy_after:g} s until that comes near")
               if scene.settings.dormancy else "numerics.dormancy = false: all water is simulated"),
+        Stage("wall-surfaces", wet and scene.settings.walls == "surfaces",
+              "numerics.walls = \"surfaces\": the channel's faces are planes without "
+              "particles (experimental)" if scene.settings.walls == "surfaces"
+              else "the channel's walls are layers of wall particles"),
         Stage("inflow", scene.inflow is not None,
               (f"x = {scene.inflow.x} m keeps receiving {scene.inflow.depth} m at "
                f"{scene.inflow.velocity} m/s") if scene.inflow else "no [inflow] table"),

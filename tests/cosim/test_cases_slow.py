@@ -83,6 +83,21 @@ def test_case2_block_moves_downstream(tmp_path, record_property):
 
 
 @pytest.mark.slow
+def test_case2_with_surface_walls_slides_as_with_particle_walls(tmp_path, record_property):
+    """The block's slide at 2.6 s within 2 % of the particle walls' (the figures:
+    docs/results/validation.md, walls without particles)."""
+    slides = {}
+    for walls in ("particles", "surfaces"):
+        folder = tmp_path / walls
+        folder.mkdir()
+        summary, run = run_quick("case2", folder, [f'numerics.walls="{walls}"'])
+        b = run.body("b0")
+        slides[walls] = float(b.position[-1, 0] - b.position[0, 0])
+        record_property(f"{walls} displacement m", round(slides[walls], 3))
+    assert slides["surfaces"] == pytest.approx(slides["particles"], rel=0.02)
+
+
+@pytest.mark.slow
 def test_case3_blocks_move(tmp_path, record_property):
     summary, run = run_quick("case3", tmp_path)
     for name in ("b0", "b1", "b2"):
