@@ -47,9 +47,10 @@ from threadpoolctl import threadpool_limits
 
 from . import kernels
 from .args import make_weight
-from .boundaries import (BodyFrames, BodyParticles, Boundary, DomainFaces, Dormancy, FLUID_ROLE,
+from .boundaries import (FLUID_ROLE, BodyFrames, BodyParticles, Boundary, DomainFaces, Dormancy,
                          Inflow, InflowBoundary, SurfaceWallPart, WallParticles, kind_table,
                          place_bodies)
+from .boundaries.surfaces import ASYMMETRY, DENSITY, GRADIENT, LEVER, MOMENT
 from .geometry import Domain
 from .kinds import ALL_KINDS, Kind
 from .neighbors import bin_particles, max_displacement, neighbor_list
@@ -417,7 +418,7 @@ class Solver:
             n_k = np.zeros(state.size)
             number_density(state.position, near, self.weight_n, n_k)
             if walls is not None:
-                n_k += walls[0][:, 0]
+                n_k += walls[0][:, DENSITY]
         lap_u = np.empty((0, 3))
         if s.viscosity > 0:
             lap_u = np.zeros_like(state.velocity)
@@ -427,7 +428,7 @@ class Solver:
                 # the wall at rest, as wall particles are: Σ_w (0 − u_i) w
                 lap = self.weight_lap
                 scale = 2.0 * s.dimension / (lap.lam * lap.n0)
-                lap_u[fluid] -= scale * walls[1][fluid, :1] * state.velocity[fluid]
+                lap_u[fluid] -= scale * walls[1][fluid, DENSITY, None] * state.velocity[fluid]
         kernels.add_gravity_and_viscosity(state.velocity, lap_u, s.kinematic_viscosity,
                                           self._gravity, dt, fluid)
         kernels.move_fluid(particles, self.kinds.moves, dt)
@@ -456,8 +457,8 @@ class Solver:
         self._walls = None
         if self.surfaces is not None:
             self._walls = self.surfaces.at(state.position)
-            n_star += self._walls[0][:, 0]
-            asymmetry = self._walls[0][:, 1:4]
+            n_star += self._walls[0][:, DENSITY]
+            asymmetry = self._walls[0][:, ASYMMETRY]
         n_star[asleep] = frozen
         roles = PressureRoles(np.empty(state.size, dtype=np.bool_),
                               np.empty(state.size, dtype=np.bool_))
@@ -501,8 +502,8 @@ class Solver:
             divergence(state.particles(), nl.within().rows, ALL_KINDS, state.velocity,
                        self.weight_n, rows, div)
             if self._walls is not None:
-                # the wall at rest: Σ_w (0 − u_i)·r w/|r|², G in 1/l0
-                g_wall = self._walls[0][rows, 4:7]
+                # the wall at rest: Σ_w (0 − u_i)·r w/‖r‖², in 1/l0
+                g_wall = self._walls[0][rows, GRADIENT]
                 div[rows] -= (s.dimension / n0 / s.spacing
                               * np.einsum("ij,ij->i", state.velocity[rows], g_wall))
             source = (-(1.0 - gamma) * s.density / dt * div
@@ -515,7 +516,7 @@ class Solver:
         if self._walls is not None:
             # the wall sites' pressure, hydrostatic from the particle's
             # (p_w = p_i + ρ g·r_iw), leaves a known Σ_w (p_w − p_i) w_iw
-            lever = self._walls[1][roles.unknown, 16:19] * s.spacing
+            lever = self._walls[1][roles.unknown, LEVER] * s.spacing
             rhs = rhs + poisson.coef * s.density * (lever @ self._gravity)
         matrix, b, diag, unknowns = assemble(state.position, nl.rows, roles.unknown,
                                              Known(roles.imposed, known), poisson, rhs)
@@ -555,10 +556,10 @@ class Solver:
         local_minimum(particles, near, self.pressure_kinds, state.pressure, self.weight_n, p_min)
         wall = NO_WALL
         if self._walls is not None:
-            # p_w = p_i + ρ g·r_iw at the wall's sites: Σ_w (p_w − p̂_i) r w/|r|²
+            # p_w = p_i + ρ g·r_iw at the wall's sites: Σ_w (p_w − p̂_i) r w/‖r‖²
             sums = self._walls[0]
-            moment = sums[:, 7:16].reshape(-1, 3, 3)
-            wall = ((state.pressure - p_min)[:, None] * sums[:, 4:7] / s.spacing
+            moment = sums[:, MOMENT].reshape(-1, 3, 3)
+            wall = ((state.pressure - p_min)[:, None] * sums[:, GRADIENT] / s.spacing
                     + s.density * moment @ self._gravity, np.ascontiguousarray(moment))
         gradient(particles, near, self.pressure_kinds, state.pressure, p_min, self.weight_n, fluid,
                  grad_p, float(s.gradient_correction), *wall)

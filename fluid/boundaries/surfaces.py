@@ -38,6 +38,9 @@ from .base import Boundary
 #: world components of a particle's wall sums: Σ w; Σ w r/‖r‖ (3); Σ w r/‖r‖² (3);
 #: Σ w r ⊗ r/‖r‖² (3 × 3, row-major); Σ w r (3) — in units of l0
 WORLD = 1 + 3 + 3 + 9 + 3
+#: where each of them lies in a row of :meth:`SurfaceWalls.sums`
+DENSITY, ASYMMETRY, GRADIENT, MOMENT, LEVER = 0, slice(1, 4), slice(4, 7), slice(7, 16), \
+    slice(16, 19)
 
 
 @dataclass(frozen=True)
@@ -194,7 +197,8 @@ def _lookup(planes, s, v1, v2, v3, grid, radius, out):
 @njit(cache=True)
 def _add_world(table, sign, axes, signs, world, d, out):
     """Add ``sign`` × a table value (table axes: the planes' normals, then the
-    world axes along them) to a particle's world sums ``out`` (WORLD,)."""
+    world axes along them) to a particle's world sums ``out`` (WORLD,), laid
+    out as DENSITY, ASYMMETRY, GRADIENT, MOMENT, LEVER say."""
     out[0] += sign * table[0]
     for k in range(d):
         a = world[axes[k]]
