@@ -26,6 +26,7 @@ lattice's symmetry leaves only the diagonal second moment).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from dataclasses import dataclass
@@ -178,9 +179,11 @@ class WallTable:
             if np.ndim(signed) > 1 else out[0]
 
 
+@functools.lru_cache(maxsize=32)
 def wall_table(planes: int, radius: float, dimension: int, step: float | None = None
                ) -> WallTable:
-    """Tabulate the sums of the region beyond ``planes`` perpendicular planes.
+    """Tabulate the sums of the region beyond ``planes`` perpendicular planes
+    (once per arguments: the table is shared, and read-only).
 
     The grid runs from one spacing past r_e behind each plane (where the
     region covers the particle's whole reach along that axis) to r_e in front
@@ -197,4 +200,6 @@ def wall_table(planes: int, radius: float, dimension: int, step: float | None = 
     # the flat index runs fastest over the first plane: reverse into (s1, s2, …) order
     values = flat.reshape((len(grid),) * planes + (size,))
     values = np.transpose(values, tuple(reversed(range(planes))) + (planes,))
-    return WallTable(planes, dimension, radius, low, step, np.ascontiguousarray(values))
+    values = np.ascontiguousarray(values)
+    values.flags.writeable = False
+    return WallTable(planes, dimension, radius, low, step, values)
