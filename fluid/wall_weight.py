@@ -6,8 +6,8 @@ spacing from the plane, where a wall of particles puts it. Its share of a
 particle's sums (:data:`PARTS`) — the number density Σ w, the free-surface
 test's Σ w r/‖r‖, the gradient's and the divergence's Σ w r/‖r‖², the
 corrected gradient's Σ w r ⊗ r/‖r‖², and Σ w r, which a hydrostatic wall
-pressure adds to the Laplacian — depends only on the particle's signed distances to
-the planes that bound the wall region, with the lattice aligned on the
+pressure adds to the Laplacian — depends only on the particle's signed
+distances to the planes that bound the wall region, with the lattice aligned on the
 particle along the planes. It is tabulated once per radius and dimension,
 in units of l0, over the signed distance s (positive: the particle is on
 the fluid side of the plane):
@@ -53,7 +53,9 @@ def part(values: np.ndarray, name: str, dimension: int) -> np.ndarray:
         size = dimension ** rank
         if label == name:
             piece = values[..., start:start + size]
-            return piece[..., 0] if rank == 0 else piece.reshape(values.shape[:-1] + (dimension,) * rank)
+            if rank == 0:
+                return piece[..., 0]
+            return piece.reshape(values.shape[:-1] + (dimension,) * rank)
         start += size
     raise KeyError(name)
 
