@@ -21,7 +21,7 @@ import numpy as np
 from fluid import Kind, SimulationError
 from .fluid_problems import shallow_water_bore
 
-from ..scene import scene_from_dict
+from ..scene import override, scene_from_dict
 from ..simulation import Simulation
 
 #: m: :func:`bore_on_block`'s block has started to move once it is this far
@@ -76,7 +76,7 @@ FREE_BORE_WINDOW = (1.4, 2.0)
 
 
 def run_free_bore(spacing: float = 0.1, dt: float = 0.002, station: float = FREE_BORE_STATION,
-                  window=FREE_BORE_WINDOW) -> dict:
+                  window=FREE_BORE_WINDOW, walls: str = "particles") -> dict:
     """:func:`bore_on_block`'s bore with no block: the current at ``station``
     (m) over the ``window`` (s), against the shallow-water solution.
 
@@ -87,9 +87,11 @@ def run_free_bore(spacing: float = 0.1, dt: float = 0.002, station: float = FREE
     m/s), ``arrival`` (s: the column first holds the mean of the film and
     h*), the exact ``expected`` (the dict of
     cosim.studies.fluid_problems.shallow_water_bore, ``arrival`` added), the relative
-    errors ``depth_error``, ``velocity_error`` and the ``wall_s``.
+    errors ``depth_error``, ``velocity_error`` and the ``wall_s``. ``walls``
+    is the scene's ``numerics.walls``.
     """
-    scene = replace(bore_on_block(spacing, dt, window[1], motion="fixed"), block=[])
+    scene = replace(override(bore_on_block(spacing, dt, window[1], motion="fixed"),
+                             [f'numerics.walls="{walls}"']), block=[])
     water = scene.water
     depth0, film = water[1].max[2], water[0].max[2]
     exact = shallow_water_bore(depth0, scene.inflow.velocity, film)
