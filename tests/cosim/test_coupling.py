@@ -87,3 +87,25 @@ def test_one_sided_water_load_gives_force_and_torque():
     side = -(0.3 - 0.4 / 3) * fx  # the face load's moment about the centre
     # the bottom strip's uplift acts between the block's centre and its wet edge
     assert side - 0.01 * abs(side) < ty < side + 0.25 * fz
+
+
+def test_surface_walls_carry_the_blocks_as_particle_walls_do():
+    """With numerics.walls = "surfaces": Archimedes on a fixed submerged block,
+    the resting block's floor load with the uplift, and the float's draught,
+    within the same 5 % (the figures side by side: docs/results/validation.md)."""
+    from cosim.scene import override
+    surfaces = ['numerics.walls="surfaces"']
+    sim = Simulation(override(tank_with_block(1.2, 0.5, motion="fixed", fixed_forces=True),
+                              surfaces))
+    assert averaged(sim, 400, 0.3, lambda s: s.last_force[0])[2] == pytest.approx(
+        RHO_G * VOLUME, rel=0.05)
+    sim = Simulation(override(tank_with_block(SIDE, SIDE / 2), surfaces))
+    load = averaged(sim, 400, 0.3,
+                    lambda s: rigid.contact_stack(s.rigid.contacts()).load_on("floor"))
+    assert load == pytest.approx((2300.0 - 1000.0) * 9.81 * VOLUME, rel=0.05)
+    sim = Simulation(override(tank_with_block(1.0, 1.05, density=500.0, size=0.6, height=0.3,
+                                              end_time=3.0), surfaces))
+    draught = averaged(sim, 1500, 1.0,
+                       lambda s: water_level(s.state, 0.05, [(0.4, 0.9), (2.1, 2.6)])
+                       - (s.frames.center[0][2] - 0.15))
+    assert draught == pytest.approx(0.15, rel=0.05)
