@@ -6,7 +6,7 @@ import pytest
 
 import fluid
 from cosim.plan import LightBodyWarning
-from cosim.scene import scene_from_dict
+from cosim.scene import override, scene_from_dict
 from cosim.simulation import Simulation
 from fluid import Kind
 from cosim.studies.validation import (bore_on_block, column_on_block, drop_light_box, gaps_3d,
@@ -91,11 +91,13 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
         reference["force_x"][reference["force_x"].size // 2:].mean(), rel=0.15)
 
 
-def test_gaps_of_one_particle_between_blocks_and_walls():
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_gaps_of_one_particle_between_blocks_and_walls(walls):
     """Two 0.5 m blocks 0.1 m (= l0) from each other and from the side walls,
     sliding in a 0.6 m bore: no fluid gets into a block, nothing leaks through
-    a wall, the blocks do not wander sideways, and water passes the gaps."""
-    sim = Simulation(gaps_3d(end_time=1.0))
+    a wall, the blocks do not wander sideways, and water passes the gaps —
+    with either wall model."""
+    sim = Simulation(override(gaps_3d(end_time=1.0), [f'numerics.walls="{walls}"']))
     worst = run_checked(sim, 1.0)
     assert worst["inside"] == 0
     assert worst["speed"] < 1.25 * (2.5 + 2 * np.sqrt(G * 0.6))
@@ -132,12 +134,15 @@ def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
     assert out["time"] < 3.0  # before the run's end
 
 
-@pytest.mark.parametrize("spacing,dt", [
-    (0.05, 0.002),
-    pytest.param(0.025, 0.001, marks=pytest.mark.slow),
+@pytest.mark.parametrize("spacing,dt,walls", [
+    (0.05, 0.002, "particles"),
+    (0.05, 0.002, "surfaces"),
+    pytest.param(0.025, 0.001, "particles", marks=pytest.mark.slow),
 ])
-def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, record_property):
-    sim = Simulation(column_on_block(spacing, dt, end_time=5.0))
+def test_column_collapsing_onto_a_free_block_never_gains_energy(spacing, dt, walls,
+                                                                  record_property):
+    sim = Simulation(override(column_on_block(spacing, dt, end_time=5.0),
+                              [f'numerics.walls="{walls}"']))
     energy = [mechanical_energy(sim)["total"]]
     furthest = 0.0
     while sim.time < 5.0 - 1e-9:
