@@ -71,13 +71,15 @@ def fluid_system(scene: Scene):
     inflow = make_inflow(scene)
     parts = [] if inflow is None else [fluid.initial_buffer(inflow, lattice)]
     lo, hi, open_ends = _tank_region(scene, inflow)
-    walls, domain = fluid.tank(lo, hi, scene.channel.height, lattice, open_ends)
+    if settings.walls == "particles":
+        walls, domain = fluid.tank(lo, hi, scene.channel.height, lattice, open_ends)
+        channel = [walls]
+    else:  # the channel's faces are the solver's planes, not particles
+        channel, domain = [], fluid.tank_domain(lo, hi, scene.channel.height, lattice, open_ends)
     water_boxes, holes, x_min = _water(scene)
     water = fluid.fill_boxes(water_boxes, lattice, holes, x_min)
     bodies = [fluid.solid_box(block_center(scene, b), block_size(scene, b), lattice, body_id=k)
               for k, b in enumerate(scene.block)]
-    # with surface walls the channel's faces are the solver's planes, not particles
-    channel = [walls] if settings.walls == "particles" else []
     state = fluid.concatenate([p for p in [water, *parts, *channel, *bodies] if p.size])
     return state, fluid.Solver(settings, domain, inflow=inflow)
 

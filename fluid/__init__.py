@@ -8,7 +8,7 @@ Each boundary (walls, domain faces, inflow, bodies, dormancy) is a part of
 
 from .boundaries import BodyFrames, Inflow, body_wrenches, initial_buffer, place_bodies
 from .geometry import (Domain, WaterBox, fill_box, fill_boxes, fill_boxes_count, solid_box,
-                       solid_box_count, tank, tank_count)
+                       solid_box_count, tank, tank_count, tank_domain)
 from .kinds import Kind
 from .lattice import Lattice
 from .settings import SettingError, Settings
@@ -20,5 +20,5 @@ __all__ = [
     "PressureRoles", "PressureSystem", "SettingError", "Settings", "SimulationError", "Solver",
     "StepInfo", "WaterBox", "body_wrenches", "concatenate", "fill_box", "fill_boxes",
     "fill_boxes_count", "initial_buffer", "make_state", "place_bodies", "solid_box",
-    "solid_box_count", "tank", "tank_count",
+    "solid_box_count", "tank", "tank_count", "tank_domain",
 ]

@@ -153,7 +153,7 @@ def tank(lo, hi, wall_height: float, lattice: Lattice,
     """
     lo = np.asarray(lo, dtype=np.float64)
     hi = np.asarray(hi, dtype=np.float64)
-    spacing, dimension = lattice.spacing, lattice.dimension
+    spacing = lattice.spacing
     outer_lo, outer_hi = _tank_box(lo, hi, wall_height, lattice, open_ends)
     pos = lattice.points(outer_lo, outer_hi)
     layer = np.zeros(pos.shape[0], dtype=np.int64)
@@ -166,10 +166,17 @@ def tank(lo, hi, wall_height: float, lattice: Lattice,
     keep = layer > 0
     pos = pos[keep]
     kinds = np.where(layer[keep] <= lattice.wall_layers, Kind.WALL, Kind.DUMMY)
-    closed = (not open_ends[0], not open_ends[1], dimension == 3, dimension == 3, True)
-    domain = Domain(tuple(lo), tuple(hi), float(lo[2] + wall_height), closed,
-                    0.5 * spacing, dimension)
-    return make_state(pos, kinds), domain
+    return make_state(pos, kinds), tank_domain(lo, hi, wall_height, lattice, open_ends)
+
+
+def tank_domain(lo, hi, wall_height: float, lattice: Lattice,
+                open_ends: tuple[bool, bool] = (False, False)) -> Domain:
+    """The :class:`Domain` of :func:`tank`'s fluid region, without its particles
+    (the walls of ``walls = "surfaces"``)."""
+    closed = (not open_ends[0], not open_ends[1], lattice.dimension == 3,
+              lattice.dimension == 3, True)
+    return Domain(tuple(float(v) for v in lo), tuple(float(v) for v in hi),
+                  float(lo[2] + wall_height), closed, 0.5 * lattice.spacing, lattice.dimension)
 
 
 def _box_counts(size, lattice: Lattice) -> np.ndarray:

@@ -39,6 +39,7 @@ import traceback
 from dataclasses import asdict, dataclass, field
 
 import numba
+from fluid import settings as fluid_settings
 
 from .fluid_problems import run_dam_break, run_still_water, run_submerged_box
 
@@ -141,7 +142,7 @@ PROBLEMS = {"dam_break": _dam_break, "still_water": _still_water,
 #: base settings and the axes swept away from them, per problem
 TOLERANCES = (1e-2, 1e-3, 1e-4, 1e-6, 1e-8)
 #: the wall models (fluid.Settings.walls); the 2D block's scene keeps its particle walls
-WALLS = ("particles", "surfaces")
+WALLS = fluid_settings.WALLS
 SWEEPS = {
     "dam_break": ({"resolution": 20, "solver_tolerance": 1e-6, "pressure_source": "mixed",
                    "courant": 0.2, "walls": "particles"}, {

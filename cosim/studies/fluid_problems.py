@@ -21,17 +21,21 @@ import time
 import numpy as np
 from scipy.optimize import brentq
 
-from fluid import BodyFrames, Kind, Settings, Solver, concatenate, fill_box, solid_box, tank
+from fluid import (BodyFrames, Kind, Settings, Solver, concatenate, fill_box, solid_box, tank,
+                   tank_domain)
 
 from .references import (G, KO_EXPERIMENT, KO_MPS, KO_MPS_WINDOW, MM_FRONT, MM_HEIGHT,
                          RELEASE_OFFSET, SPEED_WINDOW)
 
 
 # ------------------------------------------------------------------ scenes
-def _with_walls(s: Settings, walls, *pieces):
-    """The pieces of a scene joined, the tank's wall particles among them
-    unless its walls are surfaces."""
-    return concatenate([p for p in pieces if p is not walls or s.walls == "particles"])
+def _tank(s: Settings, hi, wall_height):
+    """(the tank's wall particles as a list — empty when its walls are
+    surfaces — and the Domain) around [0, hi]."""
+    if s.walls == "surfaces":
+        return [], tank_domain((0, 0, 0), hi, wall_height, s.lattice)
+    walls, domain = tank((0, 0, 0), hi, wall_height, s.lattice)
+    return [walls], domain
 
 
 def still_tank(dimension, spacing, depth, width, **settings):
@@ -40,9 +44,9 @@ def still_tank(dimension, spacing, depth, width, **settings):
     Returns (state, solver)."""
     s = Settings(spacing=spacing, dimension=dimension, **settings)
     hi = (width, width if dimension == 3 else 0.0, 0.0)
-    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, s.lattice)
+    walls, domain = _tank(s, hi, 1.5 * depth)
     water = fill_box((0, 0, 0), (width, width, depth), s.lattice)
-    return _with_walls(s, walls, water, walls), Solver(s, domain)
+    return concatenate([water, *walls]), Solver(s, domain)
 
 
 def submerged_box(dimension, spacing, depth, width, center, size, **settings):
@@ -51,7 +55,7 @@ def submerged_box(dimension, spacing, depth, width, center, size, **settings):
     Returns (state, solver, frames)."""
     s = Settings(spacing=spacing, dimension=dimension, **settings)
     hi = (width, width if dimension == 3 else 0.0, 0.0)
-    walls, domain = tank((0, 0, 0), hi, 1.5 * depth, s.lattice)
+    walls, domain = _tank(s, hi, 1.5 * depth)
     water = fill_box((0, 0, 0), (width, width, depth), s.lattice)
     lo = np.asarray(center) - 0.5 * np.asarray(size)
     axes = list(s.lattice.axes)
@@ -60,7 +64,7 @@ def submerged_box(dimension, spacing, depth, width, center, size, **settings):
     water.take(np.flatnonzero(~inside))
     box = solid_box(center, size, s.lattice, body_id=0)
     frames = BodyFrames.at_rest([center])
-    return _with_walls(s, walls, water, walls, box), Solver(s, domain), frames
+    return concatenate([water, *walls, box]), Solver(s, domain), frames
 
 
 def dam_break_setup(resolution: int = 40, width: float = 0.25, **settings):
@@ -68,9 +72,9 @@ def dam_break_setup(resolution: int = 40, width: float = 0.25, **settings):
     ``width`` long, ``resolution`` particles across: (state, solver)."""
     spacing = width / resolution
     s = Settings(spacing=spacing, dimension=2, **settings)
-    walls, domain = tank((0, 0, 0), (5 * width, 0, 0), 2.5 * width, s.lattice)
+    walls, domain = _tank(s, (5 * width, 0, 0), 2.5 * width)
     water = fill_box((0, 0, 0), (width, 0, 2 * width), s.lattice)
-    return _with_walls(s, walls, water, walls), Solver(s, domain)
+    return concatenate([water, *walls]), Solver(s, domain)
 
 
 def fluid_speeds(state) -> np.ndarray:

@@ -117,6 +117,11 @@ class SurfaceWalls:
             tables.append(None)
         self._tables = tables
         self._world = np.array([0, 2] if self.dimension == 2 else [0, 1, 2], dtype=np.int64)
+        #: (F, 3) axis, position, side of each face; (B, 6) centre and size of each box
+        self.face_array = np.array([[f.axis, f.position, f.side] for f in self.faces],
+                                   dtype=np.float64).reshape(-1, 3)
+        self._boxes = np.array([[*b.center, *b.size] for b in self.boxes],
+                               dtype=np.float64).reshape(-1, 6)
 
     def sums(self, position: np.ndarray) -> np.ndarray:
         """The wall region's sums at each particle, in world axes.
@@ -133,12 +138,8 @@ class SurfaceWalls:
         t1, t2, t3 = self._tables
         v3 = t3.values if t3 is not None else np.zeros((1, 1, 1, width(self.dimension)))
         grid = np.array([t1.low, t1.step, t2.step, t3.step if t3 is not None else 1.0])
-        faces = np.array([[f.axis, f.position, f.side] for f in self.faces], dtype=np.float64
-                         ).reshape(-1, 3)
-        boxes = np.array([[*b.center, *b.size] for b in self.boxes], dtype=np.float64
-                         ).reshape(-1, 6)
-        _sums(np.ascontiguousarray(position, dtype=np.float64), faces, boxes, self.spacing,
-              self.radius, self._world, t1.values, t2.values, v3, grid, out)
+        _sums(np.ascontiguousarray(position, dtype=np.float64), self.face_array, self._boxes,
+              self.spacing, self.radius, self._world, t1.values, t2.values, v3, grid, out)
         return out
 
 
@@ -365,8 +366,6 @@ class SurfaceWallPart(Boundary):
         #: sites, half a spacing beyond it, at the collision distance
         self.guard = max(0.0, collision_distance - 0.5) * spacing
         self.restitution = restitution
-        self._faces = np.array([[f.axis, f.position, f.side] for f in faces],
-                               dtype=np.float64).reshape(-1, 3)
 
     def begin_step(self, state) -> int:
         """Refuse wall particles: with them the walls would count twice."""
@@ -384,7 +383,7 @@ class SurfaceWallPart(Boundary):
         """Fluid closer to a face than :attr:`guard` and moving into it
         rebounds off it with the collision's restitution."""
         fluid = np.flatnonzero((state.kind == Kind.FLUID) & state.awake)
-        _guard(state.position, state.velocity, fluid, self._faces, self.guard,
+        _guard(state.position, state.velocity, fluid, self.near.face_array, self.guard,
                self.restitution)
 
 
