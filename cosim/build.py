@@ -52,8 +52,15 @@ def particle_counts(scene: Scene) -> tuple[int, int]:
              if scene.settings.walls == "particles" else 0)
     buffer = 0 if inflow is None else inflow.buffer_count(lattice)
     water = water_count(scene)
-    bodies = sum(fluid.solid_box_count(block_size(scene, b), lattice) for b in scene.block)
+    bodies = sum(fluid.solid_box_count(block_size(scene, b), lattice)
+                 for b in scene.block if not is_surface(scene, b))
     return water + buffer + walls + bodies, water
+
+
+def is_surface(scene: Scene, block) -> bool:
+    """Whether a block is a surface of the fluid, not particles: a fixed
+    block with surface walls (a dynamic block is always particles)."""
+    return scene.settings.walls == "surfaces" and block.motion == "fixed"
 
 
 def make_inflow(scene: Scene) -> fluid.Inflow | None:
@@ -79,9 +86,11 @@ def fluid_system(scene: Scene):
     water_boxes, holes, x_min = _water(scene)
     water = fluid.fill_boxes(water_boxes, lattice, holes, x_min)
     bodies = [fluid.solid_box(block_center(scene, b), block_size(scene, b), lattice, body_id=k)
-              for k, b in enumerate(scene.block)]
+              for k, b in enumerate(scene.block) if not is_surface(scene, b)]
+    boxes = [(k, fluid.Box(tuple(block_center(scene, b)), tuple(block_size(scene, b))))
+             for k, b in enumerate(scene.block) if is_surface(scene, b)]
     state = fluid.concatenate([p for p in [water, *parts, *channel, *bodies] if p.size])
-    return state, fluid.Solver(settings, domain, inflow=inflow)
+    return state, fluid.Solver(settings, domain, inflow=inflow, fixed_boxes=boxes)
 
 
 def rigid_world(scene: Scene):

@@ -20,7 +20,11 @@ times after the bore's arrival at the blocks (cosim.studies.findings.arrival_tim
 and the change of each between consecutive spacings; --plot writes Case 1's
 force histories (10 ms means, times after arrival) at every spacing.
 
+--walls surfaces runs the channel (and Case 1's fixed block) as surfaces
+(``numerics.walls``), into run files named ``CASE_lL0_surfaces.h5``.
+
     python examples/block_convergence_3d.py --out runs/conv3d [--spacings 0.125 0.1 0.05] [--plot fx.png]
+                                            [--walls surfaces]
 """
 
 from __future__ import annotations
@@ -43,13 +47,17 @@ ONSET = 0.01
 AFTER_ONSET = (0.3, 0.5, 0.7)
 
 
-def run_file(case: str, spacing: float, out_dir: str, until: float | None = None) -> str:
-    """The run of ``case`` at ``spacing``: finished or reaching ``until`` (s),
-    else run (or resumed); a new run ends at ``until`` (None: the preset's end)."""
-    path = os.path.join(out_dir, f"{case}_l{spacing:g}.h5")
+def run_file(case: str, spacing: float, out_dir: str, until: float | None = None,
+             walls: str = "particles") -> str:
+    """The run of ``case`` at ``spacing`` with the wall model ``walls``:
+    finished or reaching ``until`` (s), else run (or resumed); a new run ends
+    at ``until`` (None: the preset's end)."""
+    suffix = "" if walls == "particles" else f"_{walls}"
+    path = os.path.join(out_dir, f"{case}_l{spacing:g}{suffix}.h5")
 
     def scene():
-        changes = [f"numerics.spacing={spacing}", "output.checkpoint_every=0.1"]
+        changes = [f"numerics.spacing={spacing}", "output.checkpoint_every=0.1",
+                   f'numerics.walls="{walls}"']
         if until is not None:
             changes.append(f"scene.end_time={until}")
         if spacing <= FILM:
@@ -177,6 +185,8 @@ def main() -> None:
                         choices=["case1", "case2", "case4"])
     parser.add_argument("--at", type=float, help="time (s) Cases 2 and 4 are read to and new "
                         "runs end at; a run stopped after it is read as it is")
+    parser.add_argument("--walls", choices=["particles", "surfaces"], default="particles",
+                        help="the wall model (numerics.walls)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--plot", help="write Case 1's force histories here (PNG)")
     args = parser.parse_args()
@@ -184,7 +194,7 @@ def main() -> None:
     results = {}
     spacings = sorted(args.spacings, reverse=True)
     for case in args.cases:
-        runs = [cosim.open_run(run_file(case, spacing, args.out, args.at))
+        runs = [cosim.open_run(run_file(case, spacing, args.out, args.at, args.walls))
                 for spacing in spacings]
         at = args.at or min(float(r.body("b0").time[-1]) for r in runs)
         measure = {"case1": lambda run: load(run), "case2": lambda run: motion(run, at),

@@ -7,7 +7,11 @@ peak and the quasi-steady streamwise force against the experiment's, the
 impulse over the first second, and the change between levels; --plot writes
 the force histories beside the experiment.
 
+--walls surfaces runs the flume's walls and the column as surfaces
+(``numerics.walls``), into run files named ``yeh_petroff_L0_surfaces.h5``.
+
     python examples/yeh_petroff.py --out runs/yp [--spacings 0.02 0.014 0.01] [--until 1.35] [--plot yp.png]
+                                   [--walls surfaces]
 """
 
 from __future__ import annotations
@@ -23,13 +27,17 @@ from cosim.studies.loads import compare, experiment, yeh_petroff
 CHECKPOINT_EVERY = 0.1
 
 
-def level(spacing: float, out_dir: str, until: float) -> tuple[dict, tuple]:
+def level(spacing: float, out_dir: str, until: float,
+          walls: str = "particles") -> tuple[dict, tuple]:
     """The comparison row and the (time, F_x) history (s, N) of the run at
-    ``spacing``: read where its file reaches ``until`` (s), else run or resumed
-    (``wall_s`` is then the wall time of this call's part)."""
-    path = os.path.join(out_dir, f"yeh_petroff_{spacing:g}.h5")
+    ``spacing`` with the wall model ``walls``: read where its file reaches
+    ``until`` (s), else run or resumed (``wall_s`` is then the wall time of
+    this call's part)."""
+    suffix = "" if walls == "particles" else f"_{walls}"
+    path = os.path.join(out_dir, f"yeh_petroff_{spacing:g}{suffix}.h5")
     summary = cosim.run_or_resume(path, lambda: cosim.override(
-        yeh_petroff(spacing), [f"output.checkpoint_every={CHECKPOINT_EVERY}"]), until)
+        yeh_petroff(spacing), [f"output.checkpoint_every={CHECKPOINT_EVERY}",
+                               f'numerics.walls="{walls}"']), until)
     wall, particles = (summary.wall_seconds, summary.particles) if summary else (None, None)
     run = cosim.open_run(path)
     body = run.body("column")
@@ -63,13 +71,15 @@ def main() -> None:
     parser.add_argument("--until", type=float, default=1.5,
                         help="s: a run file that reaches this time is read as it is "
                              "(the comparison needs about 1.3 s)")
+    parser.add_argument("--walls", choices=["particles", "surfaces"], default="particles",
+                        help="the wall model (numerics.walls)")
     parser.add_argument("--json")
     parser.add_argument("--plot")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     histories = {}
     for h in sorted(args.spacings, reverse=True):
-        row, history = level(h, args.out, args.until)
+        row, history = level(h, args.out, args.until, args.walls)
         histories[h] = (row, history)
         print(json.dumps(row), flush=True)
         if args.json:

@@ -7,6 +7,7 @@ Each boundary (walls, domain faces, inflow, bodies, dormancy) is a part of
 """
 
 from .boundaries import BodyFrames, Inflow, body_wrenches, initial_buffer, place_bodies
+from .boundaries.surfaces import Box
 from .geometry import (Domain, WaterBox, fill_box, fill_boxes, fill_boxes_count, solid_box,
                        solid_box_count, tank, tank_count, tank_domain)
 from .kinds import Kind
@@ -16,7 +17,7 @@ from .solver import AdvanceInfo, PressureRoles, PressureSystem, Solver, StepInfo
 from .state import ParticleState, SimulationError, concatenate, make_state
 
 __all__ = [
-    "AdvanceInfo", "BodyFrames", "Domain", "Inflow", "Kind", "Lattice", "ParticleState",
+    "AdvanceInfo", "BodyFrames", "Box", "Domain", "Inflow", "Kind", "Lattice", "ParticleState",
     "PressureRoles", "PressureSystem", "SettingError", "Settings", "SimulationError", "Solver",
     "StepInfo", "WaterBox", "body_wrenches", "concatenate", "fill_box", "fill_boxes",
     "fill_boxes_count", "initial_buffer", "make_state", "place_bodies", "solid_box",

@@ -204,6 +204,9 @@ class Solver:
         settings: numerical and physical settings.
         domain: where fluid may be (closed walls, open faces, wall top).
         inflow: an optional inflow plane.
+        fixed_boxes: (body id, :class:`fluid.boundaries.surfaces.Box`) of each
+            fixed block that is a surface, not particles (``walls =
+            "surfaces"`` only); its pressure wrench is that body's.
 
     Attributes:
         kinds: the :class:`fluid.boundaries.KindTable` of its parts.
@@ -212,8 +215,12 @@ class Solver:
         inflow: the inflow part, or None.
     """
 
-    def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None):
+    def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None,
+                 fixed_boxes=()):
         blas_on_one_thread()
+        if fixed_boxes and settings.walls != "surfaces":
+            raise ValueError("fixed_boxes need walls = 'surfaces' (with particle walls a fixed "
+                             "block is particles)")
         self.settings = settings
         self.lattice = settings.lattice
         self.domain = domain
@@ -239,9 +246,9 @@ class Solver:
         self._gravity = np.asarray(s.gravity, dtype=np.float64)
         #: the surface walls' sums at the positions of the PPE (free_surface to correct)
         self._walls = None
-        self.boundaries, self.kinds = self._parts(domain, inflow)
+        self.boundaries, self.kinds = self._parts(domain, inflow, tuple(fixed_boxes))
 
-    def _parts(self, domain: Domain, inflow: Inflow | None):
+    def _parts(self, domain: Domain, inflow: Inflow | None, fixed_boxes: tuple):
         """(parts, kind table): walls, bodies, the inflow, the domain faces,
         dormancy — in the order their hooks run (inflow slabs are added before
         the domain check: they are part of the step's particles)."""
@@ -259,7 +266,8 @@ class Solver:
         if s.walls == "surfaces":
             self.surfaces = SurfaceWallPart(domain, s.spacing, s.radius_density,
                                             s.laplacian_radius, s.dimension,
-                                            s.collision_distance, s.restitution)
+                                            s.collision_distance, s.restitution, fixed_boxes,
+                                            s.density, self._gravity)
             parts.append(self.surfaces)
         if self.inflow is not None:
             parts.append(self.inflow)
@@ -340,6 +348,9 @@ class Solver:
             if bodies is not None:
                 info.force, info.torque = self.bodies.wrenches(state, state.neighbors.within().rows,
                                                                bodies)
+                if self.surfaces is not None:
+                    self.surfaces.add_wrenches(state, info.force, info.torque,
+                                               bodies.needs_force)
         with clock("correction"):
             self.correct(state, dt)
         self.end_step(state, info)

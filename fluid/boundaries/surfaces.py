@@ -116,12 +116,13 @@ class SurfaceWalls:
         if self.dimension == 2:
             tables.append(None)
         self._tables = tables
-        self._world = np.array([0, 2] if self.dimension == 2 else [0, 1, 2], dtype=np.int64)
+        #: the world axes of the sums' slots (x, z in 2D)
+        self.axes = np.array([0, 2] if self.dimension == 2 else [0, 1, 2], dtype=np.int64)
         #: (F, 3) axis, position, side of each face; (B, 6) centre and size of each box
         self.face_array = np.array([[f.axis, f.position, f.side] for f in self.faces],
                                    dtype=np.float64).reshape(-1, 3)
-        self._boxes = np.array([[*b.center, *b.size] for b in self.boxes],
-                               dtype=np.float64).reshape(-1, 6)
+        self.box_array = np.array([[*b.center, *b.size] for b in self.boxes],
+                                  dtype=np.float64).reshape(-1, 6)
 
     def sums(self, position: np.ndarray) -> np.ndarray:
         """The wall region's sums at each particle, in world axes.
@@ -138,8 +139,8 @@ class SurfaceWalls:
         t1, t2, t3 = self._tables
         v3 = t3.values if t3 is not None else np.zeros((1, 1, 1, width(self.dimension)))
         grid = np.array([t1.low, t1.step, t2.step, t3.step if t3 is not None else 1.0])
-        _sums(np.ascontiguousarray(position, dtype=np.float64), self.face_array, self._boxes,
-              self.spacing, self.radius, self._world, t1.values, t2.values, v3, grid, out)
+        _sums(np.ascontiguousarray(position, dtype=np.float64), self.face_array, self.box_array,
+              self.spacing, self.radius, self.axes, t1.values, t2.values, v3, grid, out)
         return out
 
 
@@ -334,13 +335,15 @@ def _particle_sums(i, position, faces, boxes, spacing, radius, world, slot, v1, 
 
 
 class SurfaceWallPart(Boundary):
-    """The domain's closed faces as surfaces: a boundary part with no particles.
+    """The domain's closed faces and the fixed boxes as surfaces: a boundary
+    part with no particles.
 
     It gives the solver each particle's wall sums at the positions of the
     stage that asks (:meth:`at`) — at the density radius and, where it
-    differs, the Laplacian's — and after the explicit move turns back the
-    fluid that comes closer to a face than a wall particle's collision would
-    let it (:meth:`after_move`).
+    differs, the Laplacian's — after the explicit move turns back the fluid
+    that comes closer to a face or a box than a wall particle's collision
+    would let it (:meth:`after_move`), and gives each box's pressure force
+    and torque (:meth:`wrenches`).
 
     Args:
         domain: the faces (:func:`channel_faces`).
@@ -350,22 +353,32 @@ class SurfaceWallPart(Boundary):
         dimension: 2 or 3.
         collision_distance: pairs closer than this (l0) collide.
         restitution: the collision's restitution coefficient.
+        boxes: (body id, :class:`Box`) of each fixed box; its wrench is that
+            body's.
+        density: the fluid's density (kg/m³), for the hydrostatic extension
+            of the face pressures.
+        gravity: (3,) m/s².
     """
 
     name = "surfaces"
 
     def __init__(self, domain: Domain, spacing: float, radius_density: float,
                  radius_laplacian: float, dimension: int, collision_distance: float,
-                 restitution: float):
+                 restitution: float, boxes=(), density: float = 1000.0,
+                 gravity=(0.0, 0.0, -9.81)):
         faces = channel_faces(domain)
         self.spacing = spacing
-        self.near = SurfaceWalls(faces, (), spacing, radius_density, dimension)
+        self.body_ids = np.array([k for k, _ in boxes], dtype=np.int64)
+        shapes = [b for _, b in boxes]
+        self.near = SurfaceWalls(faces, shapes, spacing, radius_density, dimension)
         self.lap = self.near if radius_laplacian == radius_density else \
-            SurfaceWalls(faces, (), spacing, radius_laplacian, dimension)
+            SurfaceWalls(faces, shapes, spacing, radius_laplacian, dimension)
         #: a particle this close to a face (m) meets its first row of wall
         #: sites, half a spacing beyond it, at the collision distance
         self.guard = max(0.0, collision_distance - 0.5) * spacing
         self.restitution = restitution
+        self.probes = FaceProbes(self.near.box_array, spacing, radius_density * spacing,
+                                 dimension, density, gravity)
 
     def begin_step(self, state) -> int:
         """Refuse wall particles: with them the walls would count twice."""
@@ -380,11 +393,142 @@ class SurfaceWallPart(Boundary):
         return near, (near if self.lap is self.near else self.lap.sums(position))
 
     def after_move(self, state, dt: float) -> None:
-        """Fluid closer to a face than :attr:`guard` and moving into it
-        rebounds off it with the collision's restitution."""
+        """Fluid closer to a face or a box than :attr:`guard` and moving into
+        it rebounds off it with the collision's restitution."""
         fluid = np.flatnonzero((state.kind == Kind.FLUID) & state.awake)
         _guard(state.position, state.velocity, fluid, self.near.face_array, self.guard,
                self.restitution)
+        if self.body_ids.size:
+            _guard_boxes(state.position, state.velocity, fluid, self.near.box_array,
+                         self.near.axes, self.guard, self.restitution)
+
+    def add_wrenches(self, state, force: np.ndarray, torque: np.ndarray,
+                     needs_force: np.ndarray) -> None:
+        """Add each box's pressure force and torque about its centre (world
+        axes, N or N/m in 2D) to its body's row of ``force`` and ``torque``
+        (each (B, 3)), for the bodies ``needs_force`` (B,) names."""
+        if not self.body_ids.size:
+            return
+        f, t = self.probes.wrenches(state)
+        for q, k in enumerate(self.body_ids):
+            if needs_force[k]:
+                force[k] += f[q]
+                torque[k] += t[q]
+
+
+class FaceProbes:
+    """The pressure on the faces of fixed boxes, from the fluid beside them.
+
+    Each face is cut into patches one spacing across; a patch's pressure is
+    the Shepard average, with the weight of r_e, of the FLUID pressures
+    within r_e of its centre, each extended hydrostatically to the centre (as
+    the surface walls extend a particle's pressure to their sites); a patch
+    no fluid reaches is dry (zero). Force: −Σ p A n; torque about the box's
+    centre.
+
+    Args:
+        boxes: (B, 6) centre (m) and size (m) of each box.
+        spacing: l0 (m), the patches' pitch.
+        radius: r_e (m) of the average.
+        dimension: 2 (patches across x and z; forces per unit width) or 3.
+        density: kg/m³.
+        gravity: (3,) m/s².
+    """
+
+    def __init__(self, boxes: np.ndarray, spacing: float, radius: float, dimension: int,
+                 density: float, gravity):
+        self.boxes = boxes
+        self.radius = radius
+        self.density = density
+        self.gravity = np.asarray(gravity, dtype=np.float64)
+        #: the axes distances are taken along (x, z in 2D)
+        self.axes = np.array([0, 2] if dimension == 2 else [0, 1, 2], dtype=np.int64)
+        points, area, owner = [], [], []
+        for b, row in enumerate(boxes):
+            p, a = face_patches(row[:3], row[3:], spacing, dimension)
+            points.append(p)
+            area.append(a)
+            owner.append(np.full(len(p), b, dtype=np.int64))
+        #: (P, 3) patch centres (m); (P, 3) outward area vectors (m², m in 2D); (P,) box
+        self.points = np.concatenate(points) if points else np.zeros((0, 3))
+        self.area = np.concatenate(area) if area else np.zeros((0, 3))
+        self.owner = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
+
+    def pressures(self, state) -> np.ndarray:
+        """(P,) the patches' pressures (Pa) from the FLUID of ``state``."""
+        fluid = state.kind == Kind.FLUID
+        axes = self.axes
+        lo = self.points[:, axes].min(axis=0) - self.radius
+        hi = self.points[:, axes].max(axis=0) + self.radius
+        inside = (state.position[:, axes] >= lo) & (state.position[:, axes] <= hi)
+        index = np.flatnonzero(fluid & np.all(inside, axis=1))
+        out = np.zeros(self.points.shape[0])
+        _patch_pressures(self.points, state.position[index], state.pressure[index], axes,
+                         self.radius, self.density, self.gravity, out)
+        return out
+
+    def wrenches(self, state) -> tuple[np.ndarray, np.ndarray]:
+        """(force, torque), each (B, 3), world axes, torque about each box's centre."""
+        f_patch = -self.pressures(state)[:, None] * self.area
+        arm = self.points - self.boxes[self.owner, :3]
+        t_patch = np.cross(arm, f_patch)
+        n = self.boxes.shape[0]
+        force = np.zeros((n, 3))
+        torque = np.zeros((n, 3))
+        for a in range(3):
+            force[:, a] = np.bincount(self.owner, weights=f_patch[:, a], minlength=n)
+            torque[:, a] = np.bincount(self.owner, weights=t_patch[:, a], minlength=n)
+        return force, torque
+
+
+def face_patches(center, size, spacing: float, dimension: int) -> tuple[np.ndarray, np.ndarray]:
+    """The patch centres (P, 3) (m) and outward area vectors (P, 3) of a box's
+    faces, about one spacing across each (a face's edge is cut into
+    round(edge / l0) equal parts, at least one); 2D: the four faces of the
+    x–z section, areas per unit width (m)."""
+    center = np.asarray(center, dtype=float)
+    size = np.asarray(size, dtype=float)
+    axes = [0, 2] if dimension == 2 else [0, 1, 2]
+    points, areas = [], []
+    for normal in axes:
+        along = [a for a in axes if a != normal]
+        cuts = [max(1, int(round(size[a] / spacing))) for a in along]
+        grids = np.meshgrid(*[(np.arange(c) + 0.5) / c - 0.5 for c in cuts], indexing="ij")
+        patch = float(np.prod([size[a] / c for a, c in zip(along, cuts)]))
+        for side in (-1.0, 1.0):
+            p = np.tile(center, (grids[0].size, 1))
+            p[:, normal] += side * 0.5 * size[normal]
+            for a, g in zip(along, grids):
+                p[:, a] += g.ravel() * size[a]
+            n = np.zeros((p.shape[0], 3))
+            n[:, normal] = side * patch
+            points.append(p)
+            areas.append(n)
+    return np.concatenate(points), np.concatenate(areas)
+
+
+@njit(cache=True, parallel=True)
+def _patch_pressures(points, position, pressure, axes, radius, density, gravity, out):
+    """Shepard average of the hydrostatically extended pressures within
+    ``radius`` (along ``axes``) of each patch centre into out (P,); zero where
+    none is."""
+    for q in prange(points.shape[0]):
+        total = 0.0
+        weights = 0.0
+        for j in range(position.shape[0]):
+            r2 = 0.0
+            lift = 0.0
+            for a in axes:
+                d = position[j, a] - points[q, a]
+                r2 += d * d
+                lift += gravity[a] * d
+            if r2 >= radius * radius:
+                continue
+            r = math.sqrt(r2)
+            w = radius / r - 1.0 if r > 1e-12 * radius else 1e12
+            total += w * (pressure[j] - density * lift)
+            weights += w
+        out[q] = total / weights if weights > 0.0 else 0.0
 
 
 @njit(cache=True)
@@ -400,3 +544,25 @@ def _guard(position, velocity, fluid, faces, guard, restitution):
             into = side * velocity[i, axis]
             if gap < guard and into > 0.0:
                 velocity[i, axis] -= (1.0 + restitution) * into * side
+
+
+@njit(cache=True, parallel=True)
+def _guard_boxes(position, velocity, fluid, boxes, axes, guard, restitution):
+    """Reverse (times the restitution) the velocity into a box, across its
+    nearest face, of the fluid within ``guard`` (m) of it (or inside it)."""
+    for q in prange(fluid.shape[0]):
+        i = fluid[q]
+        for b in range(boxes.shape[0]):
+            best = -1
+            gap = -1e300
+            for a in axes:
+                outside = abs(position[i, a] - boxes[b, a]) - 0.5 * boxes[b, 3 + a]
+                if outside > gap:
+                    gap = outside
+                    best = a
+            if gap >= guard:
+                continue
+            side = 1.0 if position[i, best] >= boxes[b, best] else -1.0
+            into = -side * velocity[i, best]
+            if into > 0.0:
+                velocity[i, best] += (1.0 + restitution) * into * side

@@ -95,3 +95,72 @@ def test_the_dam_break_meets_its_criteria_with_surface_walls_at_40(record_proper
         record_property(f"max {name}", round(float(out[name].max()), 4))
     record_property("speed_error", round(out["speed_error"], 4))
     assert _dam_break_criteria_met(out) and out["ko_mps_error"].max() < 0.05
+
+
+# ------------------------------------------------------------- fixed boxes
+def hydrostatic_around(box_center, box_size, dimension, spacing=0.05, depth=1.0):
+    """FLUID on the lattice of a 2 m tank to ``depth`` outside a box, each
+    particle's pressure hydrostatic, ρg(depth − z)."""
+    s = Settings(spacing=spacing, dimension=dimension)
+    width = 2.0 if dimension == 3 else 0.0
+    water = fill_box((0, 0, 0), (2.0, width, depth), s.lattice)
+    half = 0.5 * np.asarray(box_size)
+    inside = np.all(np.abs(water.position - box_center)[:, list(s.lattice.axes)]
+                    < half[list(s.lattice.axes)], axis=1)
+    water.take(np.flatnonzero(~inside))
+    water.pressure[:] = RHO_G * (depth - water.position[:, 2])
+    return water
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_face_probes_give_archimedes_in_a_hydrostatic_field(dimension):
+    """A linear pressure field is read exactly at every face patch (the
+    Shepard average of pressures each extended hydrostatically), so the force
+    on a submerged box is ρgV and its torque zero, to round-off."""
+    from fluid.boundaries.surfaces import FaceProbes
+    center, size = np.array([1.0, 1.0, 0.45]), np.array([0.4, 0.3, 0.5])
+    water = hydrostatic_around(center, size, dimension)
+    probes = FaceProbes(np.array([[*center, *size]]), 0.05, 2.1 * 0.05, dimension, 1000.0,
+                        (0.0, 0.0, -9.81))
+    force, torque = probes.wrenches(water)
+    volume = size[0] * size[2] * (size[1] if dimension == 3 else 1.0)
+    assert force[0, 2] == pytest.approx(RHO_G * volume, rel=1e-9)
+    assert np.abs(force[0, :2]).max() < 1e-9 * RHO_G * volume
+    assert np.abs(torque).max() < 1e-9 * RHO_G * volume
+
+
+def test_face_probes_read_a_dry_face_as_zero():
+    """A box held 0.1 m above the floor and standing out of the water: its top
+    and the dry part of its sides carry nothing, so the lift is the pressure
+    on the bottom alone, 0.3 m deep."""
+    from fluid.boundaries.surfaces import FaceProbes
+    center, size = np.array([1.0, 1.0, 0.6]), np.array([0.4, 0.4, 1.0])
+    water = hydrostatic_around(center, size, 3, depth=0.4)
+    probes = FaceProbes(np.array([[*center, *size]]), 0.05, 2.1 * 0.05, 3, 1000.0,
+                        (0.0, 0.0, -9.81))
+    pressure = probes.pressures(water)
+    top = probes.points[:, 2] > 1.09
+    high = probes.points[:, 2] > 0.4 + 2.1 * 0.05
+    assert np.all(pressure[top | high] == 0.0)
+    force, _ = probes.wrenches(water)
+    assert force[0, 2] == pytest.approx(RHO_G * 0.3 * size[0] * size[1], rel=1e-9)
+
+
+def test_the_box_guard_turns_back_fluid_moving_into_a_box_and_only_that():
+    from fluid.boundaries.surfaces import _guard_boxes
+    box = np.array([[1.0, 0.0, 0.25, 0.5, 1.0, 0.5]])
+    position = np.array([[0.72, 0.0, 0.2], [0.72, 0.0, 0.2], [0.5, 0.0, 0.2], [1.0, 0.0, 0.54]])
+    velocity = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.3, 0.0, -2.0]])
+    _guard_boxes(position, velocity, np.arange(4), box, np.array([0, 2]), 0.1 * 0.5, 0.2)
+    # into the −x face: reversed times the restitution; away from it, or out
+    # of reach, untouched; onto the top: its normal part reversed
+    np.testing.assert_allclose(velocity, [[-0.2, 0, 0], [-1.0, 0, 0], [1.0, 0, 0],
+                                          [0.3, 0, 0.4]])
+
+
+def test_fixed_boxes_need_surface_walls():
+    from fluid import Box
+    s = Settings(spacing=0.1, dimension=2)
+    _, domain = tank((0, 0, 0), (2.0, 0.0, 0.0), 1.0, s.lattice)
+    with pytest.raises(ValueError, match="fixed_boxes need walls = 'surfaces'"):
+        Solver(s, domain, fixed_boxes=[(0, Box((1.0, 0.5, 0.25), (0.5, 1.0, 0.5)))])
