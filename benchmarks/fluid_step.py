@@ -19,8 +19,13 @@ The size grows in one of two ways (``--grow``):
   and column wider — a longer or wider channel at the user's resolution, the
   way Case scenes grow.
 
+``--walls particles surfaces`` measures each size with both wall models
+(``numerics.walls``) at the same spacing and width — the sizes are those of
+the particle walls, so the fluid is the same and its particle-steps per second
+compare directly — and prints their ratio.
+
     python benchmarks/fluid_step.py [--grow refine widen] [--sizes 25000 ...] [--steps 20]
-                                    [--repeat 3]
+                                    [--repeat 3] [--walls particles surfaces]
 """
 
 from __future__ import annotations
@@ -46,11 +51,13 @@ WIDEN_SPACING = 0.05
 
 
 def dam_break_scene(spacing: float, width: float = 0.5, **settings):
-    """A column 0.5 × ``width`` × 1.0 m in a tank 2.0 × ``width`` m, walls 1.2 m high:
-    (state, settings, domain)."""
+    """A column 0.5 × ``width`` × 1.0 m in a tank 2.0 × ``width`` m, walls 1.2 m high
+    (wall particles unless ``walls="surfaces"``): (state, settings, domain)."""
     s = fluid.Settings(spacing=spacing, dimension=3, **settings)
-    walls, domain = fluid.tank((0, 0, 0), (2.0, width, 0), 1.2, s.lattice)
     water = fluid.fill_box((0, 0, 0), (0.5, width, 1.0), s.lattice)
+    if s.walls == "surfaces":
+        return water, s, fluid.tank_domain((0, 0, 0), (2.0, width, 0), 1.2, s.lattice)
+    walls, domain = fluid.tank((0, 0, 0), (2.0, width, 0), 1.2, s.lattice)
     return fluid.concatenate([water, walls]), s, domain
 
 
@@ -80,10 +87,10 @@ def width_for(target: int) -> float:
     return WIDEN_SPACING * max(1, round(width / WIDEN_SPACING))
 
 
-def measure(spacing: float, width: float, steps: int) -> dict:
+def measure(spacing: float, width: float, steps: int, walls: str = "particles") -> dict:
     """Time ``steps`` steps (after the flow has started) of the dam break."""
     tracemalloc.start()
-    state, solver = dam_break_3d(spacing, width)
+    state, solver = dam_break_3d(spacing, width, walls=walls)
     dt = 0.2 * spacing / math.sqrt(2 * 9.81 * 1.0)
     for _ in range(5):
         info = solver.step(state, dt)
@@ -101,7 +108,7 @@ def measure(spacing: float, width: float, steps: int) -> dict:
     total = (time.perf_counter() - clock) / steps
     return {
         "particles": state.size, "fluid": state.count(fluid.Kind.FLUID), "spacing": spacing,
-        "width": width,
+        "width": width, "walls": walls,
         "seconds_per_step": total, "stages": seconds,
         "cg_iterations": float(np.median(iterations)), "unknowns": info.unknowns,
         "particle_steps_per_second": state.size / total,
@@ -110,10 +117,11 @@ def measure(spacing: float, width: float, steps: int) -> dict:
     }
 
 
-def median_run(spacing: float, width: float, steps: int, repeat: int) -> dict:
+def median_run(spacing: float, width: float, steps: int, repeat: int,
+               walls: str = "particles") -> dict:
     """Measure one size ``repeat`` times, each in a fresh process; return the run
     with the median seconds per step, and every run's seconds per step."""
-    one = ["--one", repr(spacing), repr(width), "--steps", str(steps)]
+    one = ["--one", repr(spacing), repr(width), "--steps", str(steps), "--walls", walls]
     runs = []
     for _ in range(repeat):
         out = subprocess.run([sys.executable, __file__, *one], capture_output=True, text=True,
@@ -123,15 +131,16 @@ def median_run(spacing: float, width: float, steps: int, repeat: int) -> dict:
     return {**runs[len(runs) // 2], "repeats": [r["seconds_per_step"] for r in runs]}
 
 
-def run_sizes(grow: str, sizes: list[int], steps: int, repeat: int) -> dict:
-    """Measure every size (the median of ``repeat`` processes); print the table;
-    return the rows and the growth exponents."""
+def run_sizes(grow: str, sizes: list[int], steps: int, repeat: int,
+              walls: str = "particles") -> dict:
+    """Measure every size (the median of ``repeat`` processes) with the wall
+    model ``walls``; print the table; return the rows and the growth exponents."""
     rows = []
     for size in sizes:
         spacing, width = ((spacing_for(size), 0.5) if grow == "refine"
                           else (WIDEN_SPACING, width_for(size)))
-        rows.append(median_run(spacing, width, steps, repeat))
-    print(f"grow: {grow}")
+        rows.append(median_run(spacing, width, steps, repeat, walls))
+    print(f"grow: {grow}, walls: {walls}")
     header = (f"{'particles':>9} {'fluid':>7} {'l0 m':>6} {'width':>5} {'s/step':>7} "
               + " ".join(f"{k[:9]:>9}" for k in STAGES)
               + f" {'CG it':>6} {'p-steps/s':>10} {'fluid p/s':>10} {'B/part':>7} {'spread':>6}")
@@ -166,6 +175,18 @@ def run_sizes(grow: str, sizes: list[int], steps: int, repeat: int) -> dict:
             "mix_exponent": mix_exponent}
 
 
+def print_ratios(by_walls: dict) -> None:
+    """Each size's fluid particle-steps per second of every wall model over
+    the first model's (the same fluid: the same spacing and width)."""
+    names = list(by_walls)
+    print("fluid particle-steps/s: " + " / ".join(names))
+    for k, base in enumerate(by_walls[names[0]]["rows"]):
+        rates = [by_walls[n]["rows"][k]["fluid_particle_steps_per_second"] for n in names]
+        print(f"  {base['fluid']:8d} fluid: " + " / ".join(f"{r:,.0f}" for r in rates)
+              + "  (" + ", ".join(f"×{r / rates[0]:.2f}" for r in rates[1:]) + ")")
+    print()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--grow", nargs="+", choices=("refine", "widen"),
@@ -174,17 +195,24 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--repeat", type=int, default=3,
                         help="processes per size; the median is reported")
+    parser.add_argument("--walls", nargs="+", choices=fluid.settings.WALLS,
+                        default=["particles"], help="the wall models, each at every size")
     parser.add_argument("--one", type=float, nargs=2, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.one:
-        print(json.dumps(measure(*args.one, args.steps)))
+        print(json.dumps(measure(*args.one, args.steps, args.walls[0])))
         return
     # a first process compiles every kernel into the cache, so that the measured
     # processes load them and their peak memory is the simulation's
     subprocess.run([sys.executable, __file__, "--one", "0.1", "0.5", "--steps", "1"],
                    capture_output=True, check=True)
-    results = {grow: run_sizes(grow, args.sizes, args.steps, args.repeat)
-               for grow in args.grow}
+    results = {}
+    for grow in args.grow:
+        by_walls = {walls: run_sizes(grow, args.sizes, args.steps, args.repeat, walls)
+                    for walls in args.walls}
+        results[grow] = by_walls[args.walls[0]] if len(args.walls) == 1 else by_walls
+        if len(args.walls) > 1:
+            print_ratios(by_walls)
     os.makedirs(os.path.dirname(OUT), exist_ok=True)
     with open(OUT, "w") as fh:
         json.dump({**results, "threads": os.cpu_count()}, fh, indent=1)

@@ -59,8 +59,9 @@ def particle_counts(scene: Scene) -> tuple[int, int]:
 
 def is_surface(scene: Scene, block) -> bool:
     """Whether a block is a surface of the fluid, not particles: a fixed
-    block with surface walls (a dynamic block is always particles)."""
-    return scene.settings.walls == "surfaces" and block.motion == "fixed"
+    block with ``numerics.fixed_blocks = "surfaces"`` (a dynamic block is
+    always particles)."""
+    return scene.numerics.fixed_blocks == "surfaces" and block.motion == "fixed"
 
 
 def make_inflow(scene: Scene) -> fluid.Inflow | None:

@@ -173,22 +173,21 @@ def make_plan(scene: Scene) -> Plan:
                f"sleeps from t = {scene.settings.dormancy_after:g} s until that comes near")
               if scene.settings.dormancy else "numerics.dormancy = false: all water is simulated"),
         Stage("wall-surfaces", wet and scene.settings.walls == "surfaces",
-              "numerics.walls = \"surfaces\": the channel's faces are planes and the "
-              "fixed blocks boxes, without particles (experimental)"
-              if scene.settings.walls == "surfaces"
+              "numerics.walls = \"surfaces\": the channel's faces are planes without "
+              "particles (experimental)" if scene.settings.walls == "surfaces"
               else "the channel's walls are layers of wall particles"),
         Stage("inflow", scene.inflow is not None,
               (f"x = {scene.inflow.x} m keeps receiving {scene.inflow.depth} m at "
                f"{scene.inflow.velocity} m/s") if scene.inflow else "no [inflow] table"),
         Stage("fixed-blocks", bool(fixed),
-              (f"{', '.join(fixed)}: " + ("box surfaces, no particles"
-                                          if scene.settings.walls == "surfaces"
+              (f"{', '.join(fixed)}: " + ("box surfaces, no particles (experimental)"
+                                          if scene.numerics.fixed_blocks == "surfaces"
                                           else "boundary particles only")
                + ", no rigid dynamics") if fixed else "no fixed block"),
         Stage("fixed-block-forces", wet and bool(fixed) and scene.numerics.fixed_block_forces,
               ("numerics.fixed_block_forces: the load on the fixed blocks is recorded"
                + (" (face pressures from the fluid beside them)"
-                  if scene.settings.walls == "surfaces" else ""))
+                  if scene.numerics.fixed_blocks == "surfaces" else ""))
               if scene.numerics.fixed_block_forces and fixed
               else "fixed blocks need no force (numerics.fixed_block_forces = false)"),
         Stage("body-forces", wet and bool(dynamic),

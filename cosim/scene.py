@@ -55,6 +55,8 @@ MAX_SUBSTEPS = 10 ** 4
 MAX_COURANT_SUBSTEPS = 10 ** 6
 #: the densest fluid or block a scene may have (kg/m³; osmium is 2.3e4)
 MAX_DENSITY = 1.0e5
+#: what a fixed block may be made of (``numerics.fixed_blocks``)
+FIXED_BLOCKS = ("particles", "surfaces")
 
 
 def _positive(value, key):
@@ -67,6 +69,16 @@ def block_bounds(block: Block):
     lo = [c - s / 2 for c, s in zip(block.center, block.size)]
     hi = [c + s / 2 for c, s in zip(block.center, block.size)]
     return lo, hi
+
+
+def _check_fixed_blocks(model: str, walls: str) -> None:
+    """``numerics.fixed_blocks`` is a known model, and surfaces only beside
+    surface walls (the box is a region of that model)."""
+    if model not in FIXED_BLOCKS:
+        raise SceneError(f"numerics.fixed_blocks: must be one of {FIXED_BLOCKS} (got {model!r})")
+    if model == "surfaces" and walls != "surfaces":
+        raise SceneError('numerics.fixed_blocks: "surfaces" needs numerics.walls = "surfaces" '
+                         f'(got walls = "{walls}")')
 
 
 def validate(scene: Scene) -> None:
@@ -84,6 +96,7 @@ def validate(scene: Scene) -> None:
     except fluid.SettingError as err:
         table = "fluid" if err.name in ("density", "viscosity", "gravity") else "numerics"
         raise SceneError(f"{table}.{err.name}: {err.problem}") from None
+    _check_fixed_blocks(scene.numerics.fixed_blocks, settings.walls)
     ch = scene.channel
     for name in ("length", "width", "height"):
         _positive(getattr(ch, name), f"channel.{name}")

@@ -49,13 +49,16 @@ NUMERIC_KEYS = tuple(f.name for f in fields(fluid.Settings)
 class Numerics:
     """[numerics]: the step ``dt`` (s), the uplift model of contact faces,
     ``fixed_block_forces`` (also compute the fluid wrench on fixed blocks, to
-    record the load they take), and in ``fluid`` the :class:`fluid.Settings`
+    record the load they take), ``fixed_blocks`` (a fixed block as particles,
+    or as a box surface with ``walls = "surfaces"``; experimental), and in
+    ``fluid`` the :class:`fluid.Settings`
     keys the scene sets (spacing, courant, pressure_source, …), converted to
     their types; :attr:`Scene.settings` is the resolved Settings."""
 
     dt: float = 0.005
     uplift: bool = True
     fixed_block_forces: bool = False
+    fixed_blocks: str = "particles"
     fluid: dict = field(default_factory=dict)
 
 
@@ -232,7 +235,8 @@ def _numerics(table):
         raise SceneError(f"numerics: must be a table (got {table!r})")
     table = dict(table)
     own = {}
-    for name, kind in (("dt", "float"), ("uplift", "bool"), ("fixed_block_forces", "bool")):
+    for name, kind in (("dt", "float"), ("uplift", "bool"), ("fixed_block_forces", "bool"),
+                       ("fixed_blocks", "str")):
         if name in table:
             own[name] = _convert(table.pop(name), kind, f"numerics.{name}")
     defaults = {f.name: f.default for f in fields(fluid.Settings)}
@@ -240,7 +244,7 @@ def _numerics(table):
     for name, value in table.items():
         if name not in NUMERIC_KEYS:
             raise SceneError(f"numerics.{name}: unknown key (known: dt, uplift, "
-                             f"fixed_block_forces, {', '.join(NUMERIC_KEYS)})")
+                             f"fixed_block_forces, fixed_blocks, {', '.join(NUMERIC_KEYS)})")
         default = defaults[name]
         if isinstance(default, bool):
             settings[name] = _convert(value, "bool", f"numerics.{name}")
@@ -346,7 +350,8 @@ def to_dict(scene: Scene) -> dict:
             continue
         if f.name == "numerics":
             out[table] = {"dt": value.dt, "uplift": value.uplift,
-                          "fixed_block_forces": value.fixed_block_forces, **value.fluid}
+                          "fixed_block_forces": value.fixed_block_forces,
+                          "fixed_blocks": value.fixed_blocks, **value.fluid}
         elif isinstance(value, tuple):
             out[table] = [dataclasses.asdict(v) for v in value]
         else:

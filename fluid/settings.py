@@ -71,7 +71,8 @@ class Settings:
         walls: ``"particles"`` (the domain's walls are layers of WALL and
             DUMMY particles) or ``"surfaces"`` (its closed faces are planes
             without particles, whose share of each sum comes from wall-weight
-            tables, :mod:`fluid.boundaries.surfaces`; experimental).
+            tables, :mod:`fluid.boundaries.surfaces`, and so are the fixed
+            boxes a :class:`fluid.Solver` is given; experimental).
     """
 
     spacing: float = 0.1

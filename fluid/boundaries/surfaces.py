@@ -342,8 +342,8 @@ class SurfaceWallPart(Boundary):
     stage that asks (:meth:`at`) — at the density radius and, where it
     differs, the Laplacian's — after the explicit move turns back the fluid
     that comes closer to a face or a box than a wall particle's collision
-    would let it (:meth:`after_move`), and gives each box's pressure force
-    and torque (:meth:`wrenches`).
+    would let it (:meth:`after_move`), and adds each box's pressure force
+    and torque to its body's (:meth:`add_wrenches`).
 
     Args:
         domain: the faces (:func:`channel_faces`).

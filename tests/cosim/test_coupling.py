@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import rigid
+from fluid import Kind
 from cosim.scene import scene_from_dict
 from cosim.simulation import Simulation
 from cosim.studies.validation import tank_with_block, water_level
@@ -90,15 +91,18 @@ def test_one_sided_water_load_gives_force_and_torque():
 
 
 def test_surface_walls_carry_the_blocks_as_particle_walls_do():
-    """With numerics.walls = "surfaces": Archimedes on a fixed submerged block,
-    the resting block's floor load with the uplift, and the float's draught,
-    within the same 5 % (the figures side by side: docs/results/validation.md)."""
+    """With numerics.walls = "surfaces": Archimedes on a fixed submerged block
+    (of particles, and as a box surface), the resting block's floor load with
+    the uplift, and the float's draught, within the same 5 % (the figures side
+    by side: docs/results/validation.md)."""
     from cosim.scene import override
     surfaces = ['numerics.walls="surfaces"']
-    sim = Simulation(override(tank_with_block(1.2, 0.5, motion="fixed", fixed_forces=True),
-                              surfaces))
-    assert averaged(sim, 400, 0.3, lambda s: s.last_force[0])[2] == pytest.approx(
-        RHO_G * VOLUME, rel=0.05)
+    for fixed in ("particles", "surfaces"):
+        sim = Simulation(override(tank_with_block(1.2, 0.5, motion="fixed", fixed_forces=True),
+                                  surfaces + [f'numerics.fixed_blocks="{fixed}"']))
+        assert (sim.state.kind == Kind.BODY).any() == (fixed == "particles")
+        assert averaged(sim, 400, 0.3, lambda s: s.last_force[0])[2] == pytest.approx(
+            RHO_G * VOLUME, rel=0.05)
     sim = Simulation(override(tank_with_block(SIDE, SIDE / 2), surfaces))
     load = averaged(sim, 400, 0.3,
                     lambda s: rigid.contact_stack(s.rigid.contacts()).load_on("floor"))

@@ -65,6 +65,9 @@ ERRORS = [
                            {"pair": ["b1", "block"], "static": 0.5, "dynamic": 0.3}]),
      r"friction\[1\].pair: sets b0–b1 as friction\[0\] does"),
     (broken(["block", 0, "name"], "floor"), r"block\[0\].name: 'floor' is the name of"),
+    (broken(["numerics", "fixed_blocks"], "boxes"), "numerics.fixed_blocks: must be one of"),
+    (broken(["numerics", "fixed_blocks"], "surfaces"),
+     'numerics.fixed_blocks: "surfaces" needs numerics.walls = "surfaces"'),
 ]
 
 

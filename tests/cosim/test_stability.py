@@ -54,17 +54,24 @@ def run_checked(sim, end_time, every_step=None):
     return worst
 
 
+#: the wall models a hard case runs with: the particle walls, the surface walls
+#: (the blocks particles), and the surface walls with a fixed block as a box
+WALL_MODELS = {"particles": [], "surfaces": ['numerics.walls="surfaces"'],
+               "surfaces, box": ['numerics.walls="surfaces"', 'numerics.fixed_blocks="surfaces"']}
+
+
 @pytest.mark.parametrize("spacing,dt,walls", [
     (0.1, 0.004, "particles"),
-    pytest.param(0.1, 0.004, "surfaces", marks=pytest.mark.xfail(
-        strict=True, reason="surface walls: the jet tip's impact on the block's face reads "
+    (0.1, 0.004, "surfaces"),
+    pytest.param(0.1, 0.004, "surfaces, box", marks=pytest.mark.xfail(
+        strict=True, reason="a fixed box surface: the jet tip's impact on its face reads "
         "one step's pressure above the bound (docs/results/validation.md)")),
     pytest.param(0.05, 0.002, "particles", marks=pytest.mark.slow),
     pytest.param(0.05, 0.002, "surfaces", marks=pytest.mark.slow),
 ])
 def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
     sim = Simulation(override(bore_on_block(spacing, dt, end_time=2.5, length=7.0),  # its end wall too
-                              [f'numerics.walls="{walls}"']))
+                              WALL_MODELS[walls]))
     worst = run_checked(sim, 2.5)
     late = worst["force_x"][int(0.3 * worst["force_x"].size):]
     # the load's peak as the loads pages read it, a 10 ms mean: a single step's
