@@ -20,8 +20,9 @@ times after the bore's arrival at the blocks (cosim.studies.findings.arrival_tim
 and the change of each between consecutive spacings; --plot writes Case 1's
 force histories (10 ms means, times after arrival) at every spacing.
 
---walls surfaces runs the channel (and Case 1's fixed block) as surfaces
-(``numerics.walls``), into run files named ``CASE_lL0_surfaces.h5``.
+--walls surfaces runs the channel as surfaces (``numerics.walls``), into run
+files named ``CASE_lL0_surfaces.h5``; --walls boxes makes Case 1's fixed
+block a box surface too (``numerics.fixed_blocks``; ``CASE_lL0_boxes.h5``).
 
     python examples/block_convergence_3d.py --out runs/conv3d [--spacings 0.125 0.1 0.05] [--plot fx.png]
                                             [--walls surfaces]
@@ -38,6 +39,7 @@ import numpy as np
 import cosim
 from cosim.studies.findings import arrival_time, stack_outcome
 from cosim.studies.loads import running_mean
+from cosim.studies.validation import WALL_MODELS
 
 #: the quick preset's own film is one particle layer; finer spacings get the paper's
 FILM = 0.1
@@ -57,7 +59,7 @@ def run_file(case: str, spacing: float, out_dir: str, until: float | None = None
 
     def scene():
         changes = [f"numerics.spacing={spacing}", "output.checkpoint_every=0.1",
-                   f'numerics.walls="{walls}"']
+                   *WALL_MODELS[walls]]
         if until is not None:
             changes.append(f"scene.end_time={until}")
         if spacing <= FILM:
@@ -185,8 +187,8 @@ def main() -> None:
                         choices=["case1", "case2", "case4"])
     parser.add_argument("--at", type=float, help="time (s) Cases 2 and 4 are read to and new "
                         "runs end at; a run stopped after it is read as it is")
-    parser.add_argument("--walls", choices=["particles", "surfaces"], default="particles",
-                        help="the wall model (numerics.walls)")
+    parser.add_argument("--walls", choices=list(WALL_MODELS), default="particles",
+                        help="the wall model (numerics.walls; boxes: fixed blocks too)")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--plot", help="write Case 1's force histories here (PNG)")
     args = parser.parse_args()

@@ -7,8 +7,9 @@ peak and the quasi-steady streamwise force against the experiment's, the
 impulse over the first second, and the change between levels; --plot writes
 the force histories beside the experiment.
 
---walls surfaces runs the flume's walls and the column as surfaces
-(``numerics.walls``), into run files named ``yeh_petroff_L0_surfaces.h5``.
+--walls surfaces runs the flume's walls as surfaces (``numerics.walls``), into
+run files named ``yeh_petroff_L0_surfaces.h5``; --walls boxes makes the column
+a box surface too (``numerics.fixed_blocks``; ``yeh_petroff_L0_boxes.h5``).
 
     python examples/yeh_petroff.py --out runs/yp [--spacings 0.02 0.014 0.01] [--until 1.35] [--plot yp.png]
                                    [--walls surfaces]
@@ -22,6 +23,7 @@ import os
 
 import cosim
 from cosim.studies.loads import compare, experiment, yeh_petroff
+from cosim.studies.validation import WALL_MODELS
 
 #: s of simulated time between checkpoints: a stopped level loses at most this
 CHECKPOINT_EVERY = 0.1
@@ -37,7 +39,7 @@ def level(spacing: float, out_dir: str, until: float,
     path = os.path.join(out_dir, f"yeh_petroff_{spacing:g}{suffix}.h5")
     summary = cosim.run_or_resume(path, lambda: cosim.override(
         yeh_petroff(spacing), [f"output.checkpoint_every={CHECKPOINT_EVERY}",
-                               f'numerics.walls="{walls}"']), until)
+                               *WALL_MODELS[walls]]), until)
     wall, particles = (summary.wall_seconds, summary.particles) if summary else (None, None)
     run = cosim.open_run(path)
     body = run.body("column")
@@ -71,8 +73,8 @@ def main() -> None:
     parser.add_argument("--until", type=float, default=1.5,
                         help="s: a run file that reaches this time is read as it is "
                              "(the comparison needs about 1.3 s)")
-    parser.add_argument("--walls", choices=["particles", "surfaces"], default="particles",
-                        help="the wall model (numerics.walls)")
+    parser.add_argument("--walls", choices=list(WALL_MODELS), default="particles",
+                        help="the wall model (numerics.walls; boxes: the column too)")
     parser.add_argument("--json")
     parser.add_argument("--plot")
     args = parser.parse_args()

@@ -24,6 +24,11 @@ from .fluid_problems import shallow_water_bore
 from ..scene import override, scene_from_dict
 from ..simulation import Simulation
 
+#: the scene changes of each wall model the validations compare: the particle
+#: walls; the surface walls with the blocks of particles; and with the fixed
+#: blocks box surfaces too (docs/results/validation.md)
+WALL_MODELS = {"particles": [], "surfaces": ['numerics.walls="surfaces"'],
+               "boxes": ['numerics.walls="surfaces"', 'numerics.fixed_blocks="surfaces"']}
 #: m: :func:`bore_on_block`'s block has started to move once it is this far
 #: from its start (its onset time is the first step beyond it)
 BLOCK_ONSET = 1e-3

@@ -10,8 +10,8 @@ from cosim.scene import override, scene_from_dict
 from cosim.simulation import Simulation
 from fluid import Kind
 from cosim.studies.loads import running_mean
-from cosim.studies.validation import (bore_on_block, column_on_block, drop_light_box, gaps_3d,
-                              mechanical_energy)
+from cosim.studies.validation import (WALL_MODELS, bore_on_block, column_on_block,
+                                      drop_light_box, gaps_3d, mechanical_energy)
 
 RHO, G = 1000.0, 9.81
 BORE_DEPTH, BORE_SPEED = 1.0, 2.5
@@ -54,16 +54,10 @@ def run_checked(sim, end_time, every_step=None):
     return worst
 
 
-#: the wall models a hard case runs with: the particle walls, the surface walls
-#: (the blocks particles), and the surface walls with a fixed block as a box
-WALL_MODELS = {"particles": [], "surfaces": ['numerics.walls="surfaces"'],
-               "surfaces, box": ['numerics.walls="surfaces"', 'numerics.fixed_blocks="surfaces"']}
-
-
 @pytest.mark.parametrize("spacing,dt,walls", [
     (0.1, 0.004, "particles"),
     (0.1, 0.004, "surfaces"),
-    pytest.param(0.1, 0.004, "surfaces, box", marks=pytest.mark.xfail(
+    pytest.param(0.1, 0.004, "boxes", marks=pytest.mark.xfail(
         strict=True, reason="a fixed box surface: the jet tip's impact on its face reads "
         "one step's pressure above the bound (docs/results/validation.md)")),
     pytest.param(0.05, 0.002, "particles", marks=pytest.mark.slow),
