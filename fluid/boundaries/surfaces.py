@@ -364,8 +364,7 @@ class SurfaceWallPart(Boundary):
 
     def __init__(self, domain: Domain, spacing: float, radius_density: float,
                  radius_laplacian: float, dimension: int, collision_distance: float,
-                 restitution: float, boxes=(), density: float = 1000.0,
-                 gravity=(0.0, 0.0, -9.81)):
+                 restitution: float, boxes, density: float, gravity):
         faces = channel_faces(domain)
         self.spacing = spacing
         self.body_ids = np.array([k for k, _ in boxes], dtype=np.int64)
@@ -407,7 +406,7 @@ class SurfaceWallPart(Boundary):
         """Add each box's pressure force and torque about its centre (world
         axes, N or N/m in 2D) to its body's row of ``force`` and ``torque``
         (each (B, 3)), for the bodies ``needs_force`` (B,) names."""
-        if not self.body_ids.size:
+        if not np.any(needs_force[self.body_ids]):
             return
         f, t = self.probes.wrenches(state)
         for q, k in enumerate(self.body_ids):
