@@ -377,7 +377,7 @@ class SurfaceWallPart(Boundary):
         self.guard = max(0.0, collision_distance - 0.5) * spacing
         self.restitution = restitution
         self.probes = FaceProbes(self.near.box_array, spacing, radius_density * spacing,
-                                 dimension, density, gravity)
+                                 self.near.axes, density, gravity)
 
     def begin_step(self, state) -> int:
         """Refuse wall particles: with them the walls would count twice."""
@@ -429,22 +429,22 @@ class FaceProbes:
         boxes: (B, 6) centre (m) and size (m) of each box.
         spacing: l0 (m), the patches' pitch.
         radius: r_e (m) of the average.
-        dimension: 2 (patches across x and z; forces per unit width) or 3.
+        axes: the world axes of the scene (x, z in 2D: patches across them,
+            forces per unit width).
         density: kg/m³.
         gravity: (3,) m/s².
     """
 
-    def __init__(self, boxes: np.ndarray, spacing: float, radius: float, dimension: int,
+    def __init__(self, boxes: np.ndarray, spacing: float, radius: float, axes: np.ndarray,
                  density: float, gravity):
         self.boxes = boxes
         self.radius = radius
         self.density = density
         self.gravity = np.asarray(gravity, dtype=np.float64)
-        #: the axes distances are taken along (x, z in 2D)
-        self.axes = np.array([0, 2] if dimension == 2 else [0, 1, 2], dtype=np.int64)
+        self.axes = axes
         points, area, owner = [], [], []
         for b, row in enumerate(boxes):
-            p, a = face_patches(row[:3], row[3:], spacing, dimension)
+            p, a = face_patches(row[:3], row[3:], spacing, axes)
             points.append(p)
             area.append(a)
             owner.append(np.full(len(p), b, dtype=np.int64))
@@ -480,14 +480,14 @@ class FaceProbes:
         return force, torque
 
 
-def face_patches(center, size, spacing: float, dimension: int) -> tuple[np.ndarray, np.ndarray]:
+def face_patches(center, size, spacing: float, axes) -> tuple[np.ndarray, np.ndarray]:
     """The patch centres (P, 3) (m) and outward area vectors (P, 3) of a box's
-    faces, about one spacing across each (a face's edge is cut into
-    round(edge / l0) equal parts, at least one); 2D: the four faces of the
-    x–z section, areas per unit width (m)."""
+    faces normal to ``axes``, about one spacing across each (a face's edge is
+    cut into round(edge / l0) equal parts, at least one); 2D (axes x, z): the
+    four faces of the x–z section, areas per unit width (m)."""
     center = np.asarray(center, dtype=float)
     size = np.asarray(size, dtype=float)
-    axes = [0, 2] if dimension == 2 else [0, 1, 2]
+    axes = [int(a) for a in axes]
     points, areas = [], []
     for normal in axes:
         along = [a for a in axes if a != normal]

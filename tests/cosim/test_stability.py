@@ -57,9 +57,13 @@ def run_checked(sim, end_time, every_step=None):
 @pytest.mark.parametrize("spacing,dt,walls", [
     (0.1, 0.004, "particles"),
     (0.1, 0.004, "surfaces"),
+    # a known, measured failure of an experimental, non-default model
+    # (numerics.fixed_blocks = "surfaces"): kept in the suite so that it is
+    # run, and strict so that it reports the day the box meets the bound
     pytest.param(0.1, 0.004, "boxes", marks=pytest.mark.xfail(
-        strict=True, reason="a fixed box surface: the jet tip's impact on its face reads "
-        "one step's pressure above the bound (docs/results/validation.md)")),
+        strict=True, reason="fixed block as a box surface (experimental, not the default): "
+        "the jet tip's first strike reads 184 kPa on its face against the 178 kPa bound "
+        "(docs/results/validation.md)")),
     pytest.param(0.05, 0.002, "particles", marks=pytest.mark.slow),
     pytest.param(0.05, 0.002, "surfaces", marks=pytest.mark.slow),
 ])
