@@ -121,7 +121,7 @@ def collide(particles, rows, collision, dt, targets):
             velocity[i, a] = new_v[q, a]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _asymmetry(position, start, index, i, re_n, wall):
     """``|Σ_j w_ij r_ij/|r_ij||`` over every neighbour of i within re_n (unnormalised),
     with the wall's share ``wall[i]`` (3,) where ``wall`` has rows."""
@@ -142,7 +142,7 @@ def _asymmetry(position, start, index, i, re_n, wall):
     return math.sqrt(sx * sx + sy * sy + sz * sz)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _feels_water(position, start, index, kind, water, i, re_lap):
     """Whether some particle of a ``water`` kind lies within re_lap of i."""
     for m in range(start[i], start[i + 1]):

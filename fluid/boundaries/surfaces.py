@@ -160,7 +160,7 @@ def _cell(s, low, step, n):
     return k, x - k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _lookup(planes, s, v1, v2, v3, grid, radius, out):
     """Multilinear table value at signed distances s[:planes] into out (K,);
     zero when any plane is out of reach."""
@@ -196,7 +196,7 @@ def _lookup(planes, s, v1, v2, v3, grid, radius, out):
                         out[c] += share * v3[i + a, j + b, k + e, c]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _add_world(table, sign, axes, signs, world, d, out):
     """Add ``sign`` × a table value (table axes: the planes' normals, then the
     world axes along them) to a particle's world sums ``out`` (WORLD,), laid
@@ -214,14 +214,17 @@ def _add_world(table, sign, axes, signs, world, d, out):
 
 @njit(cache=True, inline="always")
 def _axis_order(normal_axes, count, d, axes):
-    """Table axes → world axis slots: the normals first, then the rest in order."""
-    used = np.zeros(d, dtype=np.bool_)
+    """Table axes → world axis slots: the normals first, then the rest in order
+    (no scratch array: it runs for every particle near a wall, in parallel)."""
     for k in range(count):
         axes[k] = normal_axes[k]
-        used[normal_axes[k]] = True
     k = count
     for a in range(d):
-        if not used[a]:
+        normal = False
+        for q in range(count):
+            if normal_axes[q] == a:
+                normal = True
+        if not normal:
             axes[k] = a
             k += 1
 
@@ -251,7 +254,7 @@ def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out)
                            grid, out[i], table, s, normal, signs, axes, near, thin, shifted)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _particle_sums(i, position, faces, boxes, spacing, radius, world, slot, v1, v2, v3, grid,
                    row, table, s, normal, signs, axes, near, thin, shifted):
     """One particle's sums into ``row`` (WORLD,); the rest are scratch arrays."""
