@@ -10,7 +10,11 @@ and the extrapolated value of displacement and onset (cosim.studies.convergence)
 Run files go to --out; a finished one is read, not run again, and a stopped
 one (killed, or Ctrl-C) is resumed from its checkpoint.
 
+--walls surfaces runs the channel as surfaces (``numerics.walls``; the block
+stays particles), into run files named ``bore_block_2d_L0_surfaces.h5``.
+
     python examples/block_convergence_2d.py --out runs/conv2d [--spacings 0.1 0.05 0.025]
+                                            [--walls surfaces]
 """
 
 from __future__ import annotations
@@ -24,20 +28,22 @@ import numpy as np
 import cosim
 from cosim.studies.convergence import observed_order
 from cosim.run import checkpoint_path
-from cosim.studies.validation import BLOCK_ONSET, bore_on_block
+from cosim.studies.validation import BLOCK_ONSET, WALL_MODELS, bore_on_block
 
 T_END = 2.5
 
 
-def level(spacing: float, out_dir: str) -> dict:
-    """One level: its run file read, or run (resumed from its checkpoint when a
-    run was stopped); wall_s is this call's part of the run (None when read)."""
-    path = os.path.join(out_dir, f"bore_block_2d_{spacing:g}.h5")
+def level(spacing: float, out_dir: str, walls: str = "particles") -> dict:
+    """One level with the wall model ``walls``: its run file read, or run
+    (resumed from its checkpoint when a run was stopped); wall_s is this
+    call's part of the run (None when read)."""
+    suffix = "" if walls == "particles" else f"_{walls}"
+    path = os.path.join(out_dir, f"bore_block_2d_{spacing:g}{suffix}.h5")
     resumed = os.path.exists(checkpoint_path(path))
     # the finest level runs for hours: a checkpoint every 0.1 s loses little to a kill
     summary = cosim.run_or_resume(path, lambda: cosim.override(
         bore_on_block(spacing, 0.002, T_END, motion="dynamic"),
-        ["output.every=0.5", "output.checkpoint_every=0.1"]))
+        ["output.every=0.5", "output.checkpoint_every=0.1", *WALL_MODELS[walls]]))
     wall, particles = (summary.wall_seconds, summary.particles) if summary else (None, None)
     resumed = resumed and summary is not None
     run = cosim.open_run(path)
@@ -58,11 +64,14 @@ def main() -> None:
     parser.add_argument("--out", required=True)
     parser.add_argument("--spacings", type=float, nargs="+", default=[0.1, 0.05, 0.025, 0.0125])
     parser.add_argument("--json")
+    parser.add_argument("--walls", choices=["particles", "surfaces"], default="particles",
+                        help="the channel's wall model (numerics.walls; the block is free, "
+                        "so it stays particles)")
     args = parser.parse_args()
     os.makedirs(args.out, exist_ok=True)
     rows = []
     for h in sorted(args.spacings, reverse=True):
-        rows.append(level(h, args.out))
+        rows.append(level(h, args.out, args.walls))
         print(json.dumps(rows[-1]), flush=True)
         if args.json:
             with open(args.json, "w") as fh:

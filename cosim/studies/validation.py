@@ -190,10 +190,11 @@ def water_level(state, spacing: float, x_ranges) -> float:
 
 
 def drop_light_box(density: float = 300.0, dt: float = 0.002, substeps: int = 1,
-                   end_time: float = 3.0, drop: float = 0.2) -> dict:
+                   end_time: float = 3.0, drop: float = 0.2, walls: str = "particles") -> dict:
     """A 0.6 × 0.3 m box of ``density`` released ``drop`` m above still water 1 m
     deep (the 3 m tank of :func:`tank_with_block`): the hard case of staggered
-    coupling, a body much lighter than the water it moves.
+    coupling, a body much lighter than the water it moves. ``walls`` is the
+    tank's wall model (``numerics.walls``).
 
     Returns ``status`` ("stable", or the error that stopped the run),
     ``time`` (s reached), ``draught`` (mean over the last third, m) and
@@ -204,6 +205,7 @@ def drop_light_box(density: float = 300.0, dt: float = 0.002, substeps: int = 1,
     height = 0.3
     scene = tank_with_block(1.0, 1.0 + drop + height / 2, density=density, size=0.6,
                             height=height, end_time=end_time)
+    scene = override(scene, WALL_MODELS[walls])
     scene = replace(scene, numerics=replace(scene.numerics, dt=dt),
                     rigid=replace(scene.rigid, substeps=substeps))
     sim = Simulation(scene)

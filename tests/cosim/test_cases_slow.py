@@ -139,8 +139,9 @@ def test_case3_under_both_engines(tmp_path, record_property):
 
 
 @pytest.mark.slow
-def test_case4_stacks_move_and_stay_numerically_sound(tmp_path, record_property):
-    summary, run = run_quick("case4", tmp_path)
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_case4_stacks_move_and_stay_numerically_sound(walls, tmp_path, record_property):
+    summary, run = run_quick("case4", tmp_path, [f'numerics.walls="{walls}"'])
     for name in run.body_names:
         b = run.body(name)
         record_property(f"{name} displacement m",

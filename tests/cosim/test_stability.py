@@ -96,11 +96,13 @@ def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
     assert peak < 4.5 * RHO * G * BORE_DEPTH ** 2
 
 
-def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_a_step_beyond_the_courant_limit_is_split_not_crashed(walls, record_property):
     """dt = 0.02 s at l0 = 0.1 m is Courant ≈ 1.3 at the front: every step is
     split, and the flow matches a run with five times smaller steps."""
     def run(dt):
-        sim = Simulation(bore_on_block(0.1, dt, end_time=1.0, length=7.0))
+        sim = Simulation(override(bore_on_block(0.1, dt, end_time=1.0, length=7.0),
+                                  WALL_MODELS[walls]))
         substeps = []
         worst = run_checked(sim, 1.0, lambda s, r: substeps.append(r.substeps))
         s = sim.state
@@ -110,12 +112,15 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed():
 
     long_steps, worst, front = run(0.02)
     short_steps, reference, reference_front = run(0.004)
+    late, reference_late = (w["force_x"][w["force_x"].size // 2:].mean() for w in (worst, reference))
+    for name, value in (("substeps min", long_steps.min()), ("substeps max", long_steps.max()),
+                        ("front m", front), ("reference front m", reference_front),
+                        ("late load kN/m", late / 1e3), ("reference late load kN/m", reference_late / 1e3)):
+        record_property(name, round(float(value), 3))
     assert long_steps.min() >= 2 and long_steps.max() >= 6
     assert worst["inside"] == 0 and worst["speed"] < 1.25 * FRONT_SPEED
     assert abs(front - reference_front) < 0.3
-    half = worst["force_x"].size // 2
-    assert worst["force_x"][half:].mean() == pytest.approx(
-        reference["force_x"][reference["force_x"].size // 2:].mean(), rel=0.15)
+    assert late == pytest.approx(reference_late, rel=0.15)
 
 
 @pytest.mark.parametrize("walls", ["particles", "surfaces"])
@@ -138,23 +143,29 @@ def test_gaps_of_one_particle_between_blocks_and_walls(walls):
         assert np.count_nonzero(behind & (y > lo) & (y < hi)) > 0
 
 
-def test_light_box_is_stable_at_the_documented_step():
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_light_box_is_stable_at_the_documented_step(walls, record_property):
     """Density 300 dropped 0.2 m into water at numerics.dt = 0.002 s, one rigid
     substep (docs/results/stability.md: stable up to dt = 0.004 s with one substep, 0.008 s
     with four)."""
-    out = drop_light_box(300.0, dt=0.002, substeps=1)
+    out = drop_light_box(300.0, dt=0.002, substeps=1, walls=walls)
+    for name, key in (("draught m", "draught"), ("heave m", "heave"),
+                      ("peak speed m/s", "peak_speed")):
+        record_property(name, round(out[key], 4))
     assert out["status"] == "stable"
     assert out["draught"] == pytest.approx(out["expected"], rel=0.1)
     assert out["heave"] < 0.04  # 2–3 s after the drop
     assert out["peak_speed"] < 1.05 * out["impact_speed"]  # never faster than it fell
 
 
-def test_light_box_coupling_blow_up_is_an_error_not_a_flight():
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_light_box_coupling_blow_up_is_an_error_not_a_flight(walls, record_property):
     """A box of density 100 at dt = 0.016 s is unstable (docs/results/stability.md):
     it is warned about when built, and the run ends with a
     SimulationError that says where."""
     with pytest.warns(LightBodyWarning, match="measured stable for it is 0.002 s"):
-        out = drop_light_box(100.0, dt=0.016, substeps=1)
+        out = drop_light_box(100.0, dt=0.016, substeps=1, walls=walls)
+    record_property("status", out["status"])
     assert out["status"] != "stable"
     assert "at step" in out["status"] and ("left the channel" in out["status"]
                                            or "leaked" in out["status"])

@@ -8,27 +8,43 @@ from cosim.studies.fluid_problems import run_still_water
 DEPTH = 0.5
 
 
-def test_hydrostatic_tank_for_ten_seconds_does_not_drift():
-    out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5)
+@pytest.mark.parametrize("walls", [
+    "particles",
+    # a measured failure of the experimental, non-default surface walls, kept
+    # so that it runs, strict so that it reports the day it is mended
+    pytest.param("surfaces", marks=pytest.mark.xfail(
+        strict=True, reason="surface walls (experimental, not the default): the still "
+        "water's fastest particles ride the side walls at the free surface and grow "
+        "to 0.25 sqrt(gH) in 10 s against the 0.15 bound (docs/results/stability.md)")),
+])
+def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, record_property):
+    out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5, walls=walls)
     assert out["lost"] == 0
     windows = np.array_split(out["bottom"] / out["expected"], 10)
     means = np.array([w.mean() for w in windows])
+    speeds = np.array_split(out["speeds"], 5)
+    settled = np.concatenate(windows[5:]) * out["expected"] / (1000 * 9.81 * DEPTH)
+    for name, value in (("worst window error", np.abs(means - 1).max()),
+                        ("trend", means[-3:].mean() - means[1:4].mean()),
+                        ("noise / rho g h", settled.std()),
+                        ("peak speed / sqrt(gH)", out["peak_speed"] / np.sqrt(9.81 * DEPTH)),
+                        ("late / middle max speed", speeds[4].mean() / speeds[2].mean())):
+        record_property(name, round(float(value), 4))
     # every 1 s window near ρg(h − l0/2), no trend (the figures: docs/results/stability.md)
     assert np.all(np.abs(means - 1) < 0.03)
     assert abs(means[-3:].mean() - means[1:4].mean()) < 0.015
     # bounded pressure noise: the bottom row's mean, once settled
-    settled = np.concatenate(windows[5:]) * out["expected"] / (1000 * 9.81 * DEPTH)
     assert settled.std() < 0.05
     # no growing circulation, which plain MPS (gradient_correction = 0) shows
     # (the figures: docs/results/stability.md)
-    speeds = np.array_split(out["speeds"], 5)
     assert out["peak_speed"] < 0.15 * np.sqrt(9.81 * DEPTH)
     assert speeds[4].mean() < 1.3 * speeds[2].mean()
 
 
 @pytest.mark.slow
-def test_hydrostatic_tank_3d_for_five_seconds(record_property):
-    out = run_still_water(3, 0.1, 0.6, 1.0, 0.004, 5.0, settle=0.5)
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_hydrostatic_tank_3d_for_five_seconds(walls, record_property):
+    out = run_still_water(3, 0.1, 0.6, 1.0, 0.004, 5.0, settle=0.5, walls=walls)
     record_property("bottom pressure error", round(out["error"], 4))
     record_property("peak speed / sqrt(gH)", round(out["peak_speed"] / np.sqrt(9.81 * 0.6), 4))
     assert out["lost"] == 0
