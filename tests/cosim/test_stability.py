@@ -112,10 +112,12 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed(walls, record_prop
 
     long_steps, worst, front = run(0.02)
     short_steps, reference, reference_front = run(0.004)
-    late, reference_late = (w["force_x"][w["force_x"].size // 2:].mean() for w in (worst, reference))
+    late, reference_late = (w["force_x"][w["force_x"].size // 2:].mean()
+                            for w in (worst, reference))
     for name, value in (("substeps min", long_steps.min()), ("substeps max", long_steps.max()),
                         ("front m", front), ("reference front m", reference_front),
-                        ("late load kN/m", late / 1e3), ("reference late load kN/m", reference_late / 1e3)):
+                        ("late load kN/m", late / 1e3),
+                        ("reference late load kN/m", reference_late / 1e3)):
         record_property(name, round(float(value), 3))
     assert long_steps.min() >= 2 and long_steps.max() >= 6
     assert worst["inside"] == 0 and worst["speed"] < 1.25 * FRONT_SPEED
