@@ -120,7 +120,7 @@ def test_face_probes_give_archimedes_in_a_hydrostatic_field(dimension):
     from fluid.boundaries.surfaces import FaceProbes
     center, size = np.array([1.0, 1.0, 0.45]), np.array([0.4, 0.3, 0.5])
     water = hydrostatic_around(center, size, dimension)
-    axes = np.array([0, 2] if dimension == 2 else [0, 1, 2])
+    axes = np.array(Settings(spacing=0.05, dimension=dimension).lattice.axes)
     probes = FaceProbes(np.array([[*center, *size]]), 0.05, 2.1 * 0.05, axes, 1000.0,
                         (0.0, 0.0, -9.81))
     force, torque = probes.wrenches(water)
@@ -137,7 +137,8 @@ def test_face_probes_read_a_dry_face_as_zero():
     from fluid.boundaries.surfaces import FaceProbes
     center, size = np.array([1.0, 1.0, 0.6]), np.array([0.4, 0.4, 1.0])
     water = hydrostatic_around(center, size, 3, depth=0.4)
-    probes = FaceProbes(np.array([[*center, *size]]), 0.05, 2.1 * 0.05, np.arange(3), 1000.0,
+    axes = np.array(Settings(spacing=0.05, dimension=3).lattice.axes)
+    probes = FaceProbes(np.array([[*center, *size]]), 0.05, 2.1 * 0.05, axes, 1000.0,
                         (0.0, 0.0, -9.81))
     pressure = probes.pressures(water)
     top = probes.points[:, 2] > 1.09
