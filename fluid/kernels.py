@@ -6,16 +6,12 @@ kernel treats come from the boundary parts' :class:`fluid.boundaries.KindTable`.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
-from .kinds import P_FREE_SURFACE, P_IMPOSED, P_NONE, Kind
-from .operators import offset
-
-FLUID = np.int8(Kind.FLUID)
+from .pointwise import CPU as at
 
 
 class Collision(NamedTuple):
@@ -60,8 +56,7 @@ def move_fluid(particles, moves, dt):
     kind, awake = particles.kind, particles.awake
     for i in prange(position.shape[0]):
         if awake[i] and moves[kind[i]]:
-            for a in range(3):
-                position[i, a] += dt * velocity[i, a]
+            at.move_at(position, velocity, i, dt)
 
 
 @njit(cache=True, parallel=True)
@@ -69,12 +64,7 @@ def add_gravity_and_viscosity(velocity, laplacian_u, nu, gravity, dt, targets):
     """u* = u + Δt (ν ∇²u + g) at the FLUID ``targets``; laplacian_u may be empty (ν = 0)."""
     viscous = laplacian_u.shape[0] > 0
     for q in prange(targets.shape[0]):
-        i = targets[q]
-        for a in range(3):
-            acc = gravity[a]
-            if viscous:
-                acc += nu * laplacian_u[i, a]
-            velocity[i, a] += dt * acc
+        at.accelerate_at(velocity, laplacian_u, targets[q], nu, gravity, dt, viscous)
 
 
 @njit(cache=True, parallel=True)
@@ -88,71 +78,14 @@ def collide(particles, rows, collision, dt, targets):
     """
     position, velocity, kind = particles.position, particles.velocity, particles.kind
     start, index = rows.start, rows.index
-    restitution = collision.restitution
     new_v = np.empty((targets.shape[0], 3))
     d2 = collision.distance * collision.distance
     for q in prange(targets.shape[0]):
-        i = targets[q]
-        vx = velocity[i, 0]
-        vy = velocity[i, 1]
-        vz = velocity[i, 2]
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            dx, dy, dz, r2 = offset(position, i, j)
-            if not 0.0 < r2 < d2:
-                continue
-            approach = ((velocity[i, 0] - velocity[j, 0]) * dx
-                        + (velocity[i, 1] - velocity[j, 1]) * dy
-                        + (velocity[i, 2] - velocity[j, 2]) * dz)
-            if approach <= 0.0:
-                continue
-            share = 0.5 if kind[j] == FLUID else 1.0
-            c = (1.0 + restitution) * share * approach / r2
-            vx -= c * dx
-            vy -= c * dy
-            vz -= c * dz
-        new_v[q, 0] = vx
-        new_v[q, 1] = vy
-        new_v[q, 2] = vz
+        new_v[q, 0], new_v[q, 1], new_v[q, 2] = at.collide_at(
+            position, velocity, kind, start, index, targets[q], d2, collision.restitution)
     for q in prange(targets.shape[0]):
-        i = targets[q]
-        for a in range(3):
-            position[i, a] += dt * (new_v[q, a] - velocity[i, a])
-            velocity[i, a] = new_v[q, a]
-
-
-@njit(cache=True, inline="always")
-def _asymmetry(position, start, index, i, re_n, wall):
-    """``|Σ_j w_ij r_ij/|r_ij||`` over every neighbour of i within re_n (unnormalised),
-    with the wall's share ``wall[i]`` (3,) where ``wall`` has rows."""
-    sx = 0.0
-    sy = 0.0
-    sz = 0.0
-    if wall.shape[0] > 0:
-        sx, sy, sz = wall[i, 0], wall[i, 1], wall[i, 2]
-    for m in range(start[i], start[i + 1]):
-        j = index[m]
-        dx, dy, dz, r2 = offset(position, i, j)
-        if 0.0 < r2 < re_n * re_n:
-            r = math.sqrt(r2)
-            c = (re_n / r - 1.0) / r
-            sx += c * dx
-            sy += c * dy
-            sz += c * dz
-    return math.sqrt(sx * sx + sy * sy + sz * sz)
-
-
-@njit(cache=True, inline="always")
-def _feels_water(position, start, index, kind, water, i, re_lap):
-    """Whether some particle of a ``water`` kind lies within re_lap of i."""
-    for m in range(start[i], start[i + 1]):
-        j = index[m]
-        if not water[kind[j]]:
-            continue
-        dx, dy, dz, r2 = offset(position, i, j)
-        if r2 < re_lap * re_lap:
-            return True
-    return False
+        at.shift_velocity_at(position, velocity, targets[q], new_v[q, 0], new_v[q, 1],
+                             new_v[q, 2], dt)
 
 
 @njit(cache=True, parallel=True)
@@ -176,33 +109,15 @@ def classify(particles, rows, n_star, table, test, out, wall_asymmetry):
     position, kind, awake = particles.position, particles.kind, particles.awake
     start, index = rows.start, rows.index
     unknown, surface, imposed = out.unknown, out.surface, out.imposed
+    pressure_role, water = table.pressure, table.water
+    walls = wall_asymmetry.shape[0] > 0
     for i in prange(position.shape[0]):
-        role = table.pressure[kind[i]]
-        unknown[i] = False
-        if not awake[i] and role != P_NONE:
-            imposed[i] = True
-            continue
-        surface[i] = False
-        imposed[i] = role == P_IMPOSED
-        if role == P_NONE or role == P_IMPOSED:
-            continue
-        if start[i + 1] == start[i]:
-            # no water near enough to give it a list: n* = 0, a dry boundary
-            # particle at p = 0 (the hull of a floating body above the water)
-            imposed[i] = role != P_FREE_SURFACE
-            continue
-        dense = n_star[i] >= test.beta_n0
-        if role == P_FREE_SURFACE:
-            if not dense and test.asymmetry_n0 > 0.0:
-                dense = _asymmetry(position, start, index, i, test.re_n,
-                                   wall_asymmetry) < test.asymmetry_n0
-            surface[i] = not dense
-            unknown[i] = dense
-            imposed[i] = not dense
-        elif dense:
-            unknown[i] = _feels_water(position, start, index, kind, table.water, i, test.re_lap)
-        else:
-            imposed[i] = True
+        sx = sy = sz = 0.0
+        if walls:
+            sx, sy, sz = wall_asymmetry[i, 0], wall_asymmetry[i, 1], wall_asymmetry[i, 2]
+        unknown[i], surface[i], imposed[i] = at.classify_at(
+            position, kind, awake, start, index, n_star, pressure_role, water, i,
+            surface[i], test.beta_n0, test.re_n, test.re_lap, test.asymmetry_n0, sx, sy, sz)
 
 
 @njit(cache=True, parallel=True)
@@ -210,8 +125,4 @@ def correct(particles, grad_p, dt, density, targets):
     """u' = −(Δt/ρ)∇p; u += u'; r += Δt u' at the FLUID ``targets``."""
     position, velocity = particles.position, particles.velocity
     for q in prange(targets.shape[0]):
-        i = targets[q]
-        for a in range(3):
-            du = -dt / density * grad_p[i, a]
-            velocity[i, a] += du
-            position[i, a] += dt * du
+        at.correct_at(position, velocity, grad_p, targets[q], dt, density)

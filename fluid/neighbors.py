@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from .args import Rows
-from .kinds import ROW_ALWAYS, ROW_NEVER
+from .pointwise import CPU as at
 
 #: cells per list radius of the binning: a particle scans (2·2 + 1)³ cells of
 #: r/2, a volume of 15.6 r³ instead of the 27 r³ of cells of edge r
@@ -104,10 +104,7 @@ def cell_index(position, origin, size, dims):
     n = position.shape[0]
     cell = np.empty(n, dtype=np.int64)
     for i in range(n):
-        cx = min(max(int((position[i, 0] - origin[0]) / size), 0), dims[0] - 1)
-        cy = min(max(int((position[i, 1] - origin[1]) / size), 0), dims[1] - 1)
-        cz = min(max(int((position[i, 2] - origin[2]) / size), 0), dims[2] - 1)
-        cell[i] = (cx * dims[1] + cy) * dims[2] + cz
+        cell[i] = at.cell_of(position, i, origin, size, dims)[3]
     return cell
 
 
@@ -129,20 +126,13 @@ def _counting_sort(cell, n_cells):
     return count, order
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def dilate(marked, dims):
     """(C,) bool: the cells of the grid ``dims`` (3,) that are marked or have a
     marked one among their 26 neighbours."""
-    near = np.zeros(marked.shape[0], dtype=np.bool_)
-    for cx in range(dims[0]):
-        for cy in range(dims[1]):
-            for cz in range(dims[2]):
-                if not marked[(cx * dims[1] + cy) * dims[2] + cz]:
-                    continue
-                for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
-                    for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
-                        for az in range(max(cz - 1, 0), min(cz + 2, dims[2])):
-                            near[(ax * dims[1] + ay) * dims[2] + az] = True
+    near = np.empty(marked.shape[0], dtype=np.bool_)
+    for c in prange(marked.shape[0]):
+        near[c] = at.dilated_at(marked, dims, c)
     return near
 
 
@@ -188,28 +178,16 @@ def bin_particles(position: np.ndarray, kind: np.ndarray, radius: float, water: 
     return CellGrid(lo, radius, size, dims, cell_start, order, coarse_dims, near, awake)
 
 
-@njit(cache=True, inline="always")
-def _needs_row(i, position, kind, grid, row_rule):
-    """Whether particle i needs its own neighbours (see module docstring);
-    ``row_rule`` (K,) int8 is the kind table's ``row``."""
-    rule = row_rule[kind[i]]
-    if rule == ROW_NEVER or not grid.awake[i]:
-        return False
-    if rule == ROW_ALWAYS:
-        return True
-    origin, radius, coarse_dims = grid.origin, grid.radius, grid.coarse_dims
-    cx = min(max(int((position[i, 0] - origin[0]) / radius), 0), coarse_dims[0] - 1)
-    cy = min(max(int((position[i, 1] - origin[1]) / radius), 0), coarse_dims[1] - 1)
-    cz = min(max(int((position[i, 2] - origin[2]) / radius), 0), coarse_dims[2] - 1)
-    return grid.water_near[(cx * coarse_dims[1] + cy) * coarse_dims[2] + cz]
-
-
 @njit(cache=True, parallel=True)
 def _rows_needed(position, kind, grid, row_rule):
-    """(N,) bool: which particles get a row."""
+    """(N,) bool: which particles get a row (see module docstring); ``row_rule``
+    (K,) int8 is the kind table's ``row``."""
+    awake, origin, radius = grid.awake, grid.origin, grid.radius
+    coarse_dims, water_near = grid.coarse_dims, grid.water_near
     need = np.empty(position.shape[0], dtype=np.bool_)
     for i in prange(position.shape[0]):
-        need[i] = _needs_row(i, position, kind, grid, row_rule)
+        need[i] = at.needs_row_at(position, kind, awake, row_rule, i, origin, radius, coarse_dims,
+                                  water_near)
     return need
 
 
@@ -218,40 +196,13 @@ def _scan_cells(position, need, grid, base, limit, out, count):
     """The neighbours within ``grid.radius`` of every particle that needs a
     row: the first ``limit`` into ``out[base[i]:]``, and how many there are
     into ``count[i]``."""
-    n = position.shape[0]
     origin, size, dims = grid.origin, grid.size, grid.dims
     cell_start, order = grid.cell_start, grid.order
     radius2 = grid.radius * grid.radius
-    reach = CELLS_PER_RADIUS
-    for i in prange(n):
-        if not need[i]:
-            count[i] = 0
-            continue
-        cx = min(max(int((position[i, 0] - origin[0]) / size), 0), dims[0] - 1)
-        cy = min(max(int((position[i, 1] - origin[1]) / size), 0), dims[1] - 1)
-        cz = min(max(int((position[i, 2] - origin[2]) / size), 0), dims[2] - 1)
-        xi = position[i, 0]
-        yi = position[i, 1]
-        zi = position[i, 2]
-        m = 0
-        b = base[i]
-        for ax in range(max(cx - reach, 0), min(cx + reach + 1, dims[0])):
-            for ay in range(max(cy - reach, 0), min(cy + reach + 1, dims[1])):
-                row = (ax * dims[1] + ay) * dims[2]
-                c0 = row + max(cz - reach, 0)
-                c1 = row + min(cz + reach + 1, dims[2])
-                for s in range(cell_start[c0], cell_start[c1]):
-                    j = order[s]
-                    if j == i:
-                        continue
-                    dx = position[j, 0] - xi
-                    dy = position[j, 1] - yi
-                    dz = position[j, 2] - zi
-                    if dx * dx + dy * dy + dz * dz < radius2:
-                        if m < limit:
-                            out[b + m] = j
-                        m += 1
-        count[i] = m
+    for i in prange(position.shape[0]):
+        count[i] = 0 if not need[i] else at.scan_cells_at(
+            position, i, origin, size, dims, cell_start, order, radius2, CELLS_PER_RADIUS, out,
+            base[i], limit)
 
 
 @njit(cache=True, parallel=True)
@@ -321,17 +272,7 @@ def _cut_rows(position, rows, radius2, base, limit, out, count):
     ``out[base[i]:]``, how many into ``count[i]``."""
     start, index = rows.start, rows.index
     for i in prange(start.shape[0] - 1):
-        m = 0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            dx = position[j, 0] - position[i, 0]
-            dy = position[j, 1] - position[i, 1]
-            dz = position[j, 2] - position[i, 2]
-            if dx * dx + dy * dy + dz * dz < radius2:
-                if m < limit:
-                    out[base[i] + m] = j
-                m += 1
-        count[i] = m
+        count[i] = at.cut_row_at(position, start, index, i, radius2, out, base[i], limit)
 
 
 def cut(nl: NeighborList, position: np.ndarray, radius: float) -> NeighborList:
@@ -358,8 +299,5 @@ def max_displacement(position, reference):
     n = position.shape[0]
     best = np.zeros(n)
     for i in prange(n):
-        dx = position[i, 0] - reference[i, 0]
-        dy = position[i, 1] - reference[i, 1]
-        dz = position[i, 2] - reference[i, 2]
-        best[i] = dx * dx + dy * dy + dz * dz
+        best[i] = at.displacement2_at(position, reference, i)
     return np.sqrt(best.max()) if n > 0 else 0.0

@@ -26,22 +26,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-
-@njit(cache=True, inline="always")
-def weight_of(r, re):
-    """MPS weight w(r) = r_e/r − 1 inside r_e, 0 outside (r > 0)."""
-    if r >= re:
-        return 0.0
-    return re / r - 1.0
+from .pointwise import CPU as at
 
 
-@njit(cache=True, inline="always")
-def offset(position, i, j):
-    """r_ij = r_j − r_i as (dx, dy, dz) and |r_ij|², for rows i, j of position (N, 3)."""
-    dx = position[j, 0] - position[i, 0]
-    dy = position[j, 1] - position[i, 1]
-    dz = position[j, 2] - position[i, 2]
-    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+#: the weight and the pair offset, for the kernels of other modules that walk rows
+weight_of = at.weight_of
+offset = at.offset
 
 
 def lattice_constants(radius: float, dimension: int) -> tuple[float, float]:
@@ -67,16 +57,8 @@ def lattice_constants(radius: float, dimension: int) -> tuple[float, float]:
 def number_density(position, rows, weight, out):
     """n_i = Σ_j w(|r_ij|) over every listed neighbour. position (N, 3); out (N,)."""
     start, index = rows.start, rows.index
-    re = weight.re
     for i in prange(position.shape[0]):
-        s = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            dx, dy, dz, r2 = offset(position, i, j)
-            r = math.sqrt(r2)
-            if 0.0 < r < re:
-                s += weight_of(r, re)
-        out[i] = s
+        out[i] = at.number_density_at(position, start, index, i, weight.re)
 
 
 @njit(cache=True, parallel=True)
@@ -84,17 +66,8 @@ def local_minimum(particles, rows, use_kind, phi, weight, out):
     """φ̂_i = min of φ over i and its used neighbours within r_e, for every row."""
     position, kind = particles.position, particles.kind
     start, index = rows.start, rows.index
-    re = weight.re
     for i in prange(position.shape[0]):
-        phi_min = phi[i]
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if not use_kind[kind[j]]:
-                continue
-            dx, dy, dz, r2 = offset(position, i, j)
-            if 0.0 < r2 < re * re and phi[j] < phi_min:
-                phi_min = phi[j]
-        out[i] = phi_min
+        out[i] = at.local_minimum_at(position, kind, start, index, use_kind, phi, i, weight.re)
 
 
 #: (wall_sum, wall_moment) of :func:`gradient` without surface walls
@@ -122,88 +95,28 @@ def gradient(particles, rows, use_kind, phi, phi_min, weight, targets, out, corr
     """
     position, kind = particles.position, particles.kind
     start, index = rows.start, rows.index
-    re = weight.re
-    dim = weight.dim
-    scale = dim / weight.n0
+    scale = weight.dim / weight.n0
     for q in prange(targets.shape[0]):
         i = targets[q]
-        gx = gy = gz = 0.0
-        cxx = cxy = cxz = cyy = cyz = czz = 0.0
-        if wall_sum.shape[0] > 0:
-            gx, gy, gz = wall_sum[i, 0], wall_sum[i, 1], wall_sum[i, 2]
-            cxx, cxy, cxz = wall_moment[i, 0, 0], wall_moment[i, 0, 1], wall_moment[i, 0, 2]
-            cyy, cyz, czz = wall_moment[i, 1, 1], wall_moment[i, 1, 2], wall_moment[i, 2, 2]
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if not use_kind[kind[j]]:
-                continue
-            dx, dy, dz, r2 = offset(position, i, j)
-            if 0.0 < r2 < re * re:
-                w = weight_of(math.sqrt(r2), re) / r2
-                c = (phi[j] - phi_min[i]) * w
-                gx += c * dx
-                gy += c * dy
-                gz += c * dz
-                cxx += w * dx * dx
-                cxy += w * dx * dy
-                cxz += w * dx * dz
-                cyy += w * dy * dy
-                cyz += w * dy * dz
-                czz += w * dz * dz
-        gx *= scale
-        gy *= scale
-        gz *= scale
-        if correction > 0.0:
-            cxx *= scale
-            cxz *= scale
-            czz *= scale
-            if dim == 2:
-                det = cxx * czz - cxz * cxz
-                if det > correction:
-                    gx, gz = (czz * gx - cxz * gz) / det, (cxx * gz - cxz * gx) / det
-            else:
-                cxy *= scale
-                cyy *= scale
-                cyz *= scale
-                m00 = cyy * czz - cyz * cyz
-                m01 = cxz * cyz - cxy * czz
-                m02 = cxy * cyz - cxz * cyy
-                det = cxx * m00 + cxy * m01 + cxz * m02
-                if det > correction:
-                    m11 = cxx * czz - cxz * cxz
-                    m12 = cxy * cxz - cxx * cyz
-                    m22 = cxx * cyy - cxy * cxy
-                    gx, gy, gz = ((m00 * gx + m01 * gy + m02 * gz) / det,
-                                  (m01 * gx + m11 * gy + m12 * gz) / det,
-                                  (m02 * gx + m12 * gy + m22 * gz) / det)
-        out[i, 0] = gx
-        out[i, 1] = gy
-        out[i, 2] = gz
+        gx, gy, gz, cxx, cxy, cxz, cyy, cyz, czz = at.gradient_sums_at(
+            position, kind, start, index, use_kind, phi, phi_min[i], i, weight.re, wall_sum,
+            wall_moment)
+        out[i, 0], out[i, 1], out[i, 2] = at.scaled_gradient(
+            gx, gy, gz, cxx, cxy, cxz, cyy, cyz, czz, scale, weight.dim, correction)
 
 
 @njit(cache=True, parallel=True)
 def laplacian(particles, rows, use_kind, phi, weight, targets, out):
-    """MPS Laplacian of a field φ (N, m) at the particles ``targets`` into out (N, m)."""
+    """MPS Laplacian of a vector field φ (N, 3) at the particles ``targets`` into out (N, 3)."""
     position, kind = particles.position, particles.kind
     start, index = rows.start, rows.index
-    re = weight.re
-    m = phi.shape[1]
     scale = 2.0 * weight.dim / (weight.lam * weight.n0)
     for q in prange(targets.shape[0]):
         i = targets[q]
-        acc = np.zeros(m)
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if not use_kind[kind[j]]:
-                continue
-            dx, dy, dz, r2 = offset(position, i, j)
-            r = math.sqrt(r2)
-            if 0.0 < r < re:
-                w = weight_of(r, re)
-                for c in range(m):
-                    acc[c] += (phi[j, c] - phi[i, c]) * w
-        for c in range(m):
-            out[i, c] = scale * acc[c]
+        ax, ay, az = at.laplacian_at(position, kind, start, index, use_kind, phi, i, weight.re)
+        out[i, 0] = scale * ax
+        out[i, 1] = scale * ay
+        out[i, 2] = scale * az
 
 
 @njit(cache=True, parallel=True)
@@ -211,18 +124,7 @@ def divergence(particles, rows, use_kind, u, weight, targets, out):
     """MPS divergence of a vector field u (N, 3) at the particles ``targets`` into out (N,)."""
     position, kind = particles.position, particles.kind
     start, index = rows.start, rows.index
-    re = weight.re
     scale = weight.dim / weight.n0
     for q in prange(targets.shape[0]):
         i = targets[q]
-        s = 0.0
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if not use_kind[kind[j]]:
-                continue
-            dx, dy, dz, r2 = offset(position, i, j)
-            if 0.0 < r2 < re * re:
-                du = ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy
-                      + (u[j, 2] - u[i, 2]) * dz)
-                s += du * weight_of(math.sqrt(r2), re) / r2
-        out[i] = scale * s
+        out[i] = scale * at.divergence_at(position, kind, start, index, use_kind, u, i, weight.re)

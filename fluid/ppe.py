@@ -27,7 +27,7 @@ import scipy.sparse.linalg
 from numba import njit, prange
 
 from .neighbors import bounds, cell_index, compact_slots
-from .operators import offset, weight_of
+from .pointwise import CPU as at
 
 
 class Csr(NamedTuple):
@@ -108,34 +108,12 @@ def _fill_rows(position, rows, numbering, known, poisson, source, slots, rhs, di
     diagonal first."""
     start, index = rows.start, rows.index
     row, particle = numbering.row, numbering.particle
-    imposed, known_pressure = known.imposed, known.pressure
-    re, coef = poisson.re, poisson.coef
     base, cols, vals, length = slots.base, slots.cols, slots.vals, slots.length
+    imposed, known_pressure = known.imposed, known.pressure
     for q in prange(particle.shape[0]):
-        i = particle[q]
-        m = base[q] + 1
-        d = poisson.shift
-        b = source[q]
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if row[j] < 0 and not imposed[j]:
-                continue
-            dx, dy, dz, r2 = offset(position, i, j)
-            if not 0.0 < r2 < re * re:
-                continue
-            a = coef * weight_of(math.sqrt(r2), re)
-            d += a
-            if row[j] >= 0:
-                cols[m] = row[j]
-                vals[m] = -a
-                m += 1
-            else:
-                b += a * known_pressure[j]
-        cols[base[q]] = q
-        vals[base[q]] = d
-        length[q + 1] = m - base[q]
-        diag[q] = d
-        rhs[q] = b
+        length[q + 1], diag[q], rhs[q] = at.fill_row_at(
+            position, start, index, row, imposed, known_pressure, particle[q], q, poisson.re,
+            poisson.coef, poisson.shift, source[q], cols, vals, base[q])
 
 
 def assemble(position, rows, unknown, known: Known, poisson: Poisson, source):
@@ -182,9 +160,7 @@ def _spmv_dot(matrix, x, y):
     indptr, cols, vals = matrix.indptr, matrix.cols, matrix.vals
     s = 0.0
     for q in prange(x.shape[0]):
-        acc = 0.0
-        for k in range(indptr[q], indptr[q + 1]):
-            acc += vals[k] * x[cols[k]]
+        acc = at.row_product_at(indptr, cols, vals, x, q)
         y[q] = acc
         s += acc * x[q]
     return s
@@ -404,10 +380,7 @@ def _csr_apply(matrix, x, y):
     """y = A x for a :class:`Csr` matrix of any shape."""
     indptr, cols, vals = matrix.indptr, matrix.cols, matrix.vals
     for q in prange(indptr.shape[0] - 1):
-        acc = 0.0
-        for k in range(indptr[q], indptr[q + 1]):
-            acc += vals[k] * x[cols[k]]
-        y[q] = acc
+        y[q] = at.row_product_at(indptr, cols, vals, x, q)
 
 
 @njit(cache=True)

@@ -8,20 +8,16 @@ A NaN or infinite position, velocity or pressure stops the run too.
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from ..geometry import Domain
+from ..pointwise import CPU as at
+from ..pointwise import LEAKED, LEFT, NOT_FINITE, OK
 from ..state import SimulationError
 from .base import Boundary
-
-OK = 0
-LEFT = 1
-LEAKED = 2
-NOT_FINITE = 3
 
 
 class Faces(NamedTuple):
@@ -52,30 +48,9 @@ def domain_status(particles, contained, faces, status):
     kind = particles.kind
     lo, hi, closed, tolerance = faces.lo, faces.hi, faces.closed, faces.tolerance
     for i in prange(position.shape[0]):
-        status[i] = OK
-        if not contained[kind[i]]:
-            continue
-        finite = math.isfinite(pressure[i])
-        for a in range(3):
-            finite = finite and math.isfinite(position[i, a]) and math.isfinite(velocity[i, a])
-        if not finite:
-            status[i] = NOT_FINITE
-            continue
-        z = position[i, 2]
-        if z < lo[2] - tolerance:
-            status[i] = LEAKED
-            continue
-        for a in range(2):
-            if a == 1 and faces.dimension == 2:
-                continue
-            for side in range(2):
-                beyond = (lo[a] - position[i, a]) if side == 0 else (position[i, a] - hi[a])
-                if beyond <= 0.0:
-                    continue
-                if z > faces.wall_top or not closed[2 * a + side]:
-                    status[i] = LEFT
-                elif beyond > tolerance and status[i] == OK:
-                    status[i] = LEAKED
+        status[i] = OK if not contained[kind[i]] else at.domain_code_at(
+            position, velocity, pressure, i, lo, hi, faces.wall_top, closed, tolerance,
+            faces.dimension)
 
 
 class DomainFaces(Boundary):

@@ -43,7 +43,7 @@ def test_operators_exact_on_lattice(dimension, radius):
     number_density(state.position, nl.rows, weight, n)
     assert np.allclose(n[inner], weight.n0, rtol=1e-9)
 
-    r2 = (state.position ** 2).sum(axis=1)[:, None].copy()
+    r2 = np.repeat((state.position ** 2).sum(axis=1)[:, None], 3, axis=1)
     lap = np.zeros_like(r2)
     laplacian(particles, nl.rows, ONLY_FLUID, r2, weight, inner, lap)
     assert np.allclose(lap[inner, 0], 2 * dimension, rtol=0.01)

@@ -1,0 +1,480 @@
+"""The per-particle formulas of the MPS step, written once and compiled for each target.
+
+Every formula here is a plain Python function of arrays, indices and numbers
+that computes one particle's share of a stage: its number density, its
+pressure gradient, its PPE row, its neighbours in the cell grid, its collision
+impulse. A kernel is then only the loop around a formula: a ``prange`` loop
+for the CPU (:mod:`fluid.operators`, :mod:`fluid.kernels`, :mod:`fluid.ppe`,
+:mod:`fluid.neighbors`), one thread per particle for the GPU
+(:mod:`fluid.gpu.kernels`). No formula is written twice, so that the GPU path
+cannot drift from the CPU reference (docs/explanation/gpu.md).
+
+:func:`compiled` compiles the whole set with one Numba decorator and links
+the copies to each other: a formula that calls another calls that target's
+copy. :data:`CPU` is the set compiled by ``njit(inline="always")`` (the
+kernels' loops inline them, as they would hand-written code); the GPU set is
+made by :mod:`fluid.gpu` with ``cuda.jit(device=True)``.
+
+Conventions: ``position`` and ``velocity`` are (N, 3) (m, m/s); ``start``
+(N + 1,) and ``index`` are a CSR neighbour list (:class:`fluid.args.Rows`);
+radii are in metres; a kind mask such as ``use_kind`` is (K,) bool by
+:class:`fluid.Kind`. Formulas allocate nothing (a GPU thread cannot). A CPU
+kernel takes the fields of its named tuples out before its ``prange`` loop:
+passed to an inlined formula as ``slots.cols`` from inside the loop, the
+formula's writes through them were lost (Numba 0.68).
+"""
+
+from __future__ import annotations
+
+import math
+import types
+
+from numba import njit
+
+from .kinds import P_FREE_SURFACE, P_IMPOSED, P_NONE, ROW_ALWAYS, ROW_NEVER, Kind
+
+#: the FLUID kind: the collision model's equal-mass partner
+FLUID_KIND = int(Kind.FLUID)
+#: what :func:`domain_code_at` says of a particle
+OK, LEFT, LEAKED, NOT_FINITE = 0, 1, 2, 3
+
+
+def weight_of(r, re):
+    """MPS weight w(r) = r_e/r − 1 inside r_e, 0 outside (r > 0)."""
+    if r >= re:
+        return 0.0
+    return re / r - 1.0
+
+
+def offset(position, i, j):
+    """r_ij = r_j − r_i as (dx, dy, dz) and |r_ij|², for rows i, j of position (N, 3)."""
+    dx = position[j, 0] - position[i, 0]
+    dy = position[j, 1] - position[i, 1]
+    dz = position[j, 2] - position[i, 2]
+    return dx, dy, dz, dx * dx + dy * dy + dz * dz
+
+
+def cell_of(position, i, origin, size, dims):
+    """The cell of particle i in the grid ``dims`` (3,) of edge ``size`` (m)
+    from ``origin`` (3,), positions outside clamped to the edge cells:
+    (cx, cy, cz) and the flat index ``(cx·dims[1] + cy)·dims[2] + cz``."""
+    cx = min(max(int((position[i, 0] - origin[0]) / size), 0), dims[0] - 1)
+    cy = min(max(int((position[i, 1] - origin[1]) / size), 0), dims[1] - 1)
+    cz = min(max(int((position[i, 2] - origin[2]) / size), 0), dims[2] - 1)
+    return cx, cy, cz, (cx * dims[1] + cy) * dims[2] + cz
+
+
+def dilated_at(marked, dims, c):
+    """Whether cell c of the grid ``dims`` (3,) or one of its 26 neighbours is
+    ``marked`` ((C,) bool)."""
+    cz = c % dims[2]
+    cy = (c // dims[2]) % dims[1]
+    cx = c // (dims[1] * dims[2])
+    for ax in range(max(cx - 1, 0), min(cx + 2, dims[0])):
+        for ay in range(max(cy - 1, 0), min(cy + 2, dims[1])):
+            for az in range(max(cz - 1, 0), min(cz + 2, dims[2])):
+                if marked[(ax * dims[1] + ay) * dims[2] + az]:
+                    return True
+    return False
+
+
+def needs_row_at(position, kind, awake, row_rule, i, origin, radius, coarse_dims, water_near):
+    """Whether particle i gets its own neighbour row (:mod:`fluid.neighbors`):
+    by its kind's ``row_rule`` ((K,) int8), FLUID always, DUMMY and INFLOW
+    never, WALL/BODY where ``water_near`` ((C,) bool) marks its coarse cell of
+    edge ``radius`` (m); a dormant particle never."""
+    rule = row_rule[kind[i]]
+    if rule == ROW_NEVER or not awake[i]:
+        return False
+    if rule == ROW_ALWAYS:
+        return True
+    return water_near[cell_of(position, i, origin, radius, coarse_dims)[3]]
+
+
+def scan_cells_at(position, i, origin, size, dims, cell_start, order, radius2, reach, out, base,
+                  limit):
+    """The neighbours of i closer than √radius2 (m) in the cells within
+    ``reach`` cells of its own (``cell_start`` (C + 1,), ``order`` (N,): the
+    particles sorted by cell): the first ``limit`` into ``out[base:]``;
+    returns how many there are."""
+    cx, cy, cz, _ = cell_of(position, i, origin, size, dims)
+    xi = position[i, 0]
+    yi = position[i, 1]
+    zi = position[i, 2]
+    m = 0
+    for ax in range(max(cx - reach, 0), min(cx + reach + 1, dims[0])):
+        for ay in range(max(cy - reach, 0), min(cy + reach + 1, dims[1])):
+            row = (ax * dims[1] + ay) * dims[2]
+            c0 = row + max(cz - reach, 0)
+            c1 = row + min(cz + reach + 1, dims[2])
+            for s in range(cell_start[c0], cell_start[c1]):
+                j = order[s]
+                if j == i:
+                    continue
+                dx = position[j, 0] - xi
+                dy = position[j, 1] - yi
+                dz = position[j, 2] - zi
+                if dx * dx + dy * dy + dz * dz < radius2:
+                    if m < limit:
+                        out[base + m] = j
+                    m += 1
+    return m
+
+
+def cut_row_at(position, start, index, i, radius2, out, base, limit):
+    """The entries of row i closer than √radius2 (m), in order: the first
+    ``limit`` into ``out[base:]``; returns how many there are."""
+    m = 0
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        dx = position[j, 0] - position[i, 0]
+        dy = position[j, 1] - position[i, 1]
+        dz = position[j, 2] - position[i, 2]
+        if dx * dx + dy * dy + dz * dz < radius2:
+            if m < limit:
+                out[base + m] = j
+            m += 1
+    return m
+
+
+def displacement2_at(position, reference, i):
+    """|position_i − reference_i|² (m²)."""
+    dx = position[i, 0] - reference[i, 0]
+    dy = position[i, 1] - reference[i, 1]
+    dz = position[i, 2] - reference[i, 2]
+    return dx * dx + dy * dy + dz * dz
+
+
+def number_density_at(position, start, index, i, re):
+    """n_i = Σ_j w(|r_ij|) over the listed neighbours of i."""
+    s = 0.0
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        dx, dy, dz, r2 = offset(position, i, j)
+        r = math.sqrt(r2)
+        if 0.0 < r < re:
+            s += weight_of(r, re)
+    return s
+
+
+def local_minimum_at(position, kind, start, index, use_kind, phi, i, re):
+    """φ̂_i = min of φ (N,) over i and its used neighbours within r_e."""
+    phi_min = phi[i]
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        if not use_kind[kind[j]]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if 0.0 < r2 < re * re and phi[j] < phi_min:
+            phi_min = phi[j]
+    return phi_min
+
+
+def gradient_sums_at(position, kind, start, index, use_kind, phi, phi_min_i, i, re, wall_sum,
+                     wall_moment):
+    """The unscaled sums of the MPS gradient at i: Σ (φ_j − φ̂_i) r_ij w_ij/|r_ij|²
+    (3 values, φ/m) and the moment matrix's Σ w_ij r_ij ⊗ r_ij/|r_ij|² (xx, xy,
+    xz, yy, yz, zz), over the used neighbours within r_e, starting from the
+    surface walls' shares ``wall_sum`` (N, 3) and ``wall_moment`` (N, 3, 3)
+    where they have rows."""
+    gx = gy = gz = 0.0
+    cxx = cxy = cxz = cyy = cyz = czz = 0.0
+    if wall_sum.shape[0] > 0:
+        gx, gy, gz = wall_sum[i, 0], wall_sum[i, 1], wall_sum[i, 2]
+        cxx, cxy, cxz = wall_moment[i, 0, 0], wall_moment[i, 0, 1], wall_moment[i, 0, 2]
+        cyy, cyz, czz = wall_moment[i, 1, 1], wall_moment[i, 1, 2], wall_moment[i, 2, 2]
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        if not use_kind[kind[j]]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if 0.0 < r2 < re * re:
+            w = weight_of(math.sqrt(r2), re) / r2
+            c = (phi[j] - phi_min_i) * w
+            gx += c * dx
+            gy += c * dy
+            gz += c * dz
+            cxx += w * dx * dx
+            cxy += w * dx * dy
+            cxz += w * dx * dz
+            cyy += w * dy * dy
+            cyz += w * dy * dz
+            czz += w * dz * dz
+    return gx, gy, gz, cxx, cxy, cxz, cyy, cyz, czz
+
+
+def scaled_gradient(gx, gy, gz, cxx, cxy, cxz, cyy, cyz, czz, scale, dim, correction):
+    """The gradient (3 values) from the sums of :func:`gradient_sums_at`:
+    times ``scale`` = d/n0, and with ``correction`` > 0 times the inverse
+    moment matrix where its determinant exceeds ``correction`` (see
+    :func:`fluid.operators.gradient`)."""
+    gx *= scale
+    gy *= scale
+    gz *= scale
+    if correction > 0.0:
+        cxx *= scale
+        cxz *= scale
+        czz *= scale
+        if dim == 2:
+            det = cxx * czz - cxz * cxz
+            if det > correction:
+                gx, gz = (czz * gx - cxz * gz) / det, (cxx * gz - cxz * gx) / det
+        else:
+            cxy *= scale
+            cyy *= scale
+            cyz *= scale
+            m00 = cyy * czz - cyz * cyz
+            m01 = cxz * cyz - cxy * czz
+            m02 = cxy * cyz - cxz * cyy
+            det = cxx * m00 + cxy * m01 + cxz * m02
+            if det > correction:
+                m11 = cxx * czz - cxz * cxz
+                m12 = cxy * cxz - cxx * cyz
+                m22 = cxx * cyy - cxy * cxy
+                gx, gy, gz = ((m00 * gx + m01 * gy + m02 * gz) / det,
+                              (m01 * gx + m11 * gy + m12 * gz) / det,
+                              (m02 * gx + m12 * gy + m22 * gz) / det)
+    return gx, gy, gz
+
+
+def laplacian_at(position, kind, start, index, use_kind, phi, i, re):
+    """The unscaled MPS Laplacian of a vector field φ (N, 3) at i:
+    Σ (φ_j − φ_i) w_ij over the used neighbours within r_e (3 values)."""
+    ax = ay = az = 0.0
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        if not use_kind[kind[j]]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        r = math.sqrt(r2)
+        if 0.0 < r < re:
+            w = weight_of(r, re)
+            ax += (phi[j, 0] - phi[i, 0]) * w
+            ay += (phi[j, 1] - phi[i, 1]) * w
+            az += (phi[j, 2] - phi[i, 2]) * w
+    return ax, ay, az
+
+
+def divergence_at(position, kind, start, index, use_kind, u, i, re):
+    """The unscaled MPS divergence of u (N, 3) at i: Σ (u_j − u_i)·r_ij w_ij/|r_ij|²."""
+    s = 0.0
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        if not use_kind[kind[j]]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if 0.0 < r2 < re * re:
+            du = ((u[j, 0] - u[i, 0]) * dx + (u[j, 1] - u[i, 1]) * dy
+                  + (u[j, 2] - u[i, 2]) * dz)
+            s += du * weight_of(math.sqrt(r2), re) / r2
+    return s
+
+
+def accelerate_at(velocity, laplacian_u, i, nu, gravity, dt, viscous):
+    """u_i += Δt (ν ∇²u_i + g); ``laplacian_u`` (N, 3) is read only when ``viscous``."""
+    for a in range(3):
+        acc = gravity[a]
+        if viscous:
+            acc += nu * laplacian_u[i, a]
+        velocity[i, a] += dt * acc
+
+
+def move_at(position, velocity, i, dt):
+    """r_i += Δt u_i."""
+    for a in range(3):
+        position[i, a] += dt * velocity[i, a]
+
+
+def collide_at(position, velocity, kind, start, index, i, d2, restitution):
+    """The velocity of i after the collision model (MPS-Basic, see
+    :func:`fluid.kernels.collide`) with its listed neighbours closer than √d2 (m):
+    (vx, vy, vz)."""
+    vx = velocity[i, 0]
+    vy = velocity[i, 1]
+    vz = velocity[i, 2]
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        dx, dy, dz, r2 = offset(position, i, j)
+        if not 0.0 < r2 < d2:
+            continue
+        approach = ((velocity[i, 0] - velocity[j, 0]) * dx
+                    + (velocity[i, 1] - velocity[j, 1]) * dy
+                    + (velocity[i, 2] - velocity[j, 2]) * dz)
+        if approach <= 0.0:
+            continue
+        share = 0.5 if kind[j] == FLUID_KIND else 1.0
+        c = (1.0 + restitution) * share * approach / r2
+        vx -= c * dx
+        vy -= c * dy
+        vz -= c * dz
+    return vx, vy, vz
+
+
+def shift_velocity_at(position, velocity, i, vx, vy, vz, dt):
+    """u_i becomes (vx, vy, vz) and r_i moves by Δt times the change."""
+    position[i, 0] += dt * (vx - velocity[i, 0])
+    position[i, 1] += dt * (vy - velocity[i, 1])
+    position[i, 2] += dt * (vz - velocity[i, 2])
+    velocity[i, 0] = vx
+    velocity[i, 1] = vy
+    velocity[i, 2] = vz
+
+
+def asymmetry_at(position, start, index, i, re_n, sx, sy, sz):
+    """``|Σ_j w_ij r_ij/|r_ij||`` over every neighbour of i within re_n
+    (unnormalised), starting from the wall's share (sx, sy, sz)."""
+    for m in range(start[i], start[i + 1]):
+        j = index[m]
+        dx, dy, dz, r2 = offset(position, i, j)
+        if 0.0 < r2 < re_n * re_n:
+            r = math.sqrt(r2)
+            c = (re_n / r - 1.0) / r
+            sx += c * dx
+            sy += c * dy
+            sz += c * dz
+    return math.sqrt(sx * sx + sy * sy + sz * sz)
+
+
+def feels_water_at(position, start, index, kind, water, i, re_lap):
+    """Whether some particle of a ``water`` kind ((K,) bool) lies within re_lap of i."""
+    for m in range(start[i], start[i + 1]):
+        j = index[m]
+        if not water[kind[j]]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if r2 < re_lap * re_lap:
+            return True
+    return False
+
+
+def classify_at(position, kind, awake, start, index, n_star, pressure_role, water, i, surface_i,
+                beta_n0, re_n, re_lap, asymmetry_n0, sx, sy, sz):
+    """Particle i's role in the PPE (see :func:`fluid.kernels.classify`):
+    (unknown, on the free surface, imposes its known pressure). ``surface_i``
+    is its surface flag of the last step (a dormant particle keeps it);
+    (sx, sy, sz) the surface walls' share of the asymmetry sum."""
+    role = pressure_role[kind[i]]
+    if not awake[i] and role != P_NONE:
+        return False, surface_i, True
+    if role == P_NONE or role == P_IMPOSED:
+        return False, False, role == P_IMPOSED
+    if start[i + 1] == start[i]:
+        # no water near enough to give it a list: n* = 0, a dry boundary
+        # particle at p = 0 (the hull of a floating body above the water)
+        return False, False, role != P_FREE_SURFACE
+    dense = n_star[i] >= beta_n0
+    if role == P_FREE_SURFACE:
+        if not dense and asymmetry_n0 > 0.0:
+            dense = asymmetry_at(position, start, index, i, re_n, sx, sy, sz) < asymmetry_n0
+        return dense, not dense, not dense
+    if dense:
+        return feels_water_at(position, start, index, kind, water, i, re_lap), False, False
+    return False, False, True
+
+
+def fill_row_at(position, start, index, row, imposed, known_pressure, i, q, re, coef, shift,
+                source_q, cols, vals, base):
+    """PPE row q (particle i) into ``cols``/``vals`` from ``base``, the diagonal
+    first: a = coef·w_ij per neighbour within r_e that is an unknown
+    (``row`` (N,) its row, −1 if none) or ``imposed`` (its ``known_pressure``
+    moves to the right-hand side). Returns (entries, diagonal, right-hand side)."""
+    m = base + 1
+    d = shift
+    b = source_q
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        if row[j] < 0 and not imposed[j]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if not 0.0 < r2 < re * re:
+            continue
+        a = coef * weight_of(math.sqrt(r2), re)
+        d += a
+        if row[j] >= 0:
+            cols[m] = row[j]
+            vals[m] = -a
+            m += 1
+        else:
+            b += a * known_pressure[j]
+    cols[base] = q
+    vals[base] = d
+    return m - base, d, b
+
+
+def row_product_at(indptr, cols, vals, x, q):
+    """(A x)_q for A in CSR (``indptr``, ``cols``, ``vals``)."""
+    acc = 0.0
+    for k in range(indptr[q], indptr[q + 1]):
+        acc += vals[k] * x[cols[k]]
+    return acc
+
+
+def correct_at(position, velocity, grad_p, i, dt, density):
+    """u' = −(Δt/ρ)∇p_i; u_i += u'; r_i += Δt u'."""
+    for a in range(3):
+        du = -dt / density * grad_p[i, a]
+        velocity[i, a] += du
+        position[i, a] += dt * du
+
+
+def domain_code_at(position, velocity, pressure, i, lo, hi, wall_top, closed, tolerance,
+                   dimension):
+    """Where particle i is against the domain (:mod:`fluid.boundaries.domain`):
+    OK, LEFT (an open face or over a wall top), LEAKED (beyond a closed face
+    by more than ``tolerance``, m) or NOT_FINITE. ``lo``, ``hi`` (3,) the
+    fluid region (m); ``closed`` (5,) bool: x_lo, x_hi, y_lo, y_hi, floor."""
+    finite = math.isfinite(pressure[i])
+    for a in range(3):
+        finite = finite and math.isfinite(position[i, a]) and math.isfinite(velocity[i, a])
+    if not finite:
+        return NOT_FINITE
+    z = position[i, 2]
+    if z < lo[2] - tolerance:
+        return LEAKED
+    code = OK
+    for a in range(2):
+        if a == 1 and dimension == 2:
+            continue
+        for side in range(2):
+            beyond = (lo[a] - position[i, a]) if side == 0 else (position[i, a] - hi[a])
+            if beyond <= 0.0:
+                continue
+            if z > wall_top or not closed[2 * a + side]:
+                code = LEFT
+            elif beyond > tolerance and code == OK:
+                code = LEAKED
+    return code
+
+
+#: every formula, as :func:`compiled` compiles them
+FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at, cut_row_at,
+            displacement2_at, number_density_at, local_minimum_at, gradient_sums_at,
+            scaled_gradient, laplacian_at, divergence_at, accelerate_at, move_at, collide_at,
+            shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
+            row_product_at, correct_at, domain_code_at)
+
+
+def compiled(jit, name: str) -> types.ModuleType:
+    """The formulas compiled by ``jit`` (a Numba decorator), as the attributes
+    of a new module ``fluid.pointwise.<name>`` that kernels of that target call.
+
+    Each formula is re-bound to a namespace in which the other formulas'
+    names are their compiled copies, so that a formula calling another calls
+    the same target's copy (Numba resolves a jitted function's globals when it
+    compiles it).
+    """
+    target = types.ModuleType(f"{__name__}.{name}")
+    namespace = dict(globals())
+    for formula in FORMULAS:
+        clone = types.FunctionType(formula.__code__, namespace, formula.__name__,
+                                   formula.__defaults__)
+        clone.__qualname__ = formula.__qualname__
+        clone.__doc__ = formula.__doc__
+        clone.__module__ = __name__
+        namespace[formula.__name__] = jit(clone)
+        setattr(target, formula.__name__, namespace[formula.__name__])
+    return target
+
+
+#: the formulas for the CPU kernels
+CPU = compiled(njit(cache=True, inline="always"), "cpu")
