@@ -182,6 +182,15 @@ def blas_on_one_thread() -> None:
     threadpool_limits(limits=1, user_api="blas")
 
 
+def courant_substeps(speed: float, dt: float, gravity: np.ndarray, settings: Settings) -> int:
+    """Substeps of a step ``dt`` (s) that keep u_max·Δt/l0 below the Courant
+    cap, where u_max is the fastest particle's ``speed`` (m/s) plus what
+    ``gravity`` (3,) adds over the step."""
+    speed += float(np.linalg.norm(gravity)) * dt
+    limit = settings.courant * settings.spacing
+    return max(1, math.ceil(speed * dt / limit - 1e-12))
+
+
 class _StageClock:
     """Adds the wall time of ``with clock(stage):`` blocks to a StepInfo's seconds."""
 
@@ -278,13 +287,12 @@ class Solver:
 
     # ----------------------------------------------------------------- stepping
     def substeps(self, state: ParticleState, dt: float) -> int:
-        """Substeps needed so that u_max·Δt/l0 stays below the Courant cap."""
+        """Substeps needed so that u_max·Δt/l0 stays below the Courant cap
+        (:func:`courant_substeps` of the fastest particle that is not WALL)."""
         moving = state.kind != Kind.WALL
         speed = float(np.sqrt((state.velocity[moving] ** 2).sum(axis=1)).max()) \
             if moving.any() else 0.0
-        speed += float(np.linalg.norm(self._gravity)) * dt
-        limit = self.settings.courant * self.settings.spacing
-        return max(1, math.ceil(speed * dt / limit - 1e-12))
+        return courant_substeps(speed, dt, self._gravity, self.settings)
 
     def advance(self, state: ParticleState, dt: float, bodies: BodyFrames | None = None,
                 stop=None) -> AdvanceInfo:

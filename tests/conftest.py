@@ -1,6 +1,13 @@
 """Test-wide settings."""
 
+import os
+
 import pytest
+
+# the GPU path's tests run under Numba's CUDA simulator unless the caller
+# asks for the device (NUMBA_ENABLE_CUDASIM=0, benchmarks/gpu_check.py); it
+# must be set before Numba is first imported
+os.environ.setdefault("NUMBA_ENABLE_CUDASIM", "1")
 
 
 @pytest.fixture(autouse=True, scope="session")

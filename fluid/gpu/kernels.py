@@ -1,0 +1,510 @@
+"""The GPU kernels of the MPS step: one thread per particle (or PPE row, or
+cell) around the formulas of :mod:`fluid.pointwise`, compiled for the device
+by numba-cuda, and the few primitives the step needs besides (an exclusive
+scan, reductions, a stable bin sort, gathers).
+
+Every kernel takes plain device arrays and numbers (no named tuples) and
+returns nothing; the launch size is the length its first comment names.
+Threads that fall past the end return at once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import config, cuda
+
+from .. import pointwise
+from ..kinds import Kind
+
+#: whether Numba's CUDA simulator stands in for the GPU (NUMBA_ENABLE_CUDASIM=1)
+SIMULATED = bool(config.ENABLE_CUDASIM)
+
+#: the formulas compiled for the device
+at = pointwise.compiled(cuda.jit(device=True), "cuda")
+
+#: threads per block; the simulator runs each thread as a Python thread, so
+#: it gets small blocks
+THREADS = 32 if SIMULATED else 128
+#: threads per block of the scan (its shared array's length)
+SCAN_THREADS = 32 if SIMULATED else 256
+
+FLUID = int(Kind.FLUID)
+WALL = int(Kind.WALL)
+
+
+def launch(kernel, n: int):
+    """``kernel`` configured for n threads (at least one block)."""
+    return kernel[max(1, (n + THREADS - 1) // THREADS), THREADS]
+
+
+# ---------------------------------------------------------------- primitives
+@cuda.jit
+def _block_scan(values, out, block_sums):
+    """Per-block exclusive scan of ``values`` (n,) into out (n,), each block's
+    total into block_sums (blocks,). Launch: n threads in SCAN_THREADS blocks."""
+    tile = cuda.shared.array(SCAN_THREADS, dtype=np.int64)
+    t = cuda.threadIdx.x
+    i = cuda.blockIdx.x * SCAN_THREADS + t
+    own = values[i] if i < values.shape[0] else 0
+    tile[t] = own
+    cuda.syncthreads()
+    step = 1
+    while step < SCAN_THREADS:
+        add = tile[t - step] if t >= step else 0
+        cuda.syncthreads()
+        tile[t] += add
+        cuda.syncthreads()
+        step *= 2
+    if i < values.shape[0]:
+        out[i] = tile[t] - own
+    if t == SCAN_THREADS - 1:
+        block_sums[cuda.blockIdx.x] = tile[t]
+
+
+@cuda.jit
+def _add_block_offsets(out, offsets):
+    """out[i] += offsets[block of i]. Launch: n threads in SCAN_THREADS blocks."""
+    i = cuda.blockIdx.x * SCAN_THREADS + cuda.threadIdx.x
+    if i < out.shape[0]:
+        out[i] += offsets[cuda.blockIdx.x]
+
+
+def exclusive_scan(values) -> tuple:
+    """(offsets, total): the exclusive prefix sums of an integer device array
+    (n,) as int64 (n + 1,) — ``offsets[n]`` is the total — and the total as
+    an int (the one number that comes back to the host)."""
+    n = values.shape[0]
+    out = cuda.device_array(n + 1, dtype=np.int64)
+    blocks = max(1, (n + SCAN_THREADS - 1) // SCAN_THREADS)
+    sums = cuda.device_array(blocks, dtype=np.int64)
+    _block_scan[blocks, SCAN_THREADS](values, out[:n], sums)
+    if blocks > 1:
+        offsets, _ = exclusive_scan(sums)
+        _add_block_offsets[blocks, SCAN_THREADS](out[:n], offsets)
+        total_of_blocks = offsets[blocks:blocks + 1]
+    else:
+        total_of_blocks = sums[:1]
+    out[n:n + 1].copy_to_device(total_of_blocks)
+    total = int(out[n:n + 1].copy_to_host()[0])
+    return out, total
+
+
+@cuda.reduce
+def sum_of(a, b):
+    """Σ of a device array (a fixed tree: the same sum every run)."""
+    return a + b
+
+
+@cuda.reduce
+def max_of(a, b):
+    """max of a device array."""
+    return max(a, b)
+
+
+@cuda.reduce
+def min_of(a, b):
+    """min of a device array."""
+    return min(a, b)
+
+
+@cuda.jit
+def gather_rows(source, index, out):
+    """out[q] = source[index[q]] for a 1D or 2D array. Launch: len(index)."""
+    q = cuda.grid(1)
+    if q >= index.shape[0]:
+        return
+    if source.ndim == 1:
+        out[q] = source[index[q]]
+    else:
+        for a in range(source.shape[1]):
+            out[q, a] = source[index[q], a]
+
+
+@cuda.jit
+def scatter(values, index, out):
+    """out[index[q]] = values[q]. Launch: len(index)."""
+    q = cuda.grid(1)
+    if q < index.shape[0]:
+        out[index[q]] = values[q]
+
+
+@cuda.jit
+def product(a, b, out):
+    """out[q] = a_q b_q (the terms of a dot product). Launch: len(a)."""
+    q = cuda.grid(1)
+    if q < a.shape[0]:
+        out[q] = a[q] * b[q]
+
+
+@cuda.jit
+def component(vectors, a, out):
+    """out[i] = vectors[i, a]. Launch: N."""
+    i = cuda.grid(1)
+    if i < vectors.shape[0]:
+        out[i] = vectors[i, a]
+
+
+# ------------------------------------------------------------------- binning
+@cuda.jit
+def cells(position, origin, size, dims, cell):
+    """cell[i]: the flat cell of particle i. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        cell[i] = at.cell_of(position, i, origin, size, dims)[3]
+
+
+@cuda.jit
+def count_cells(cell, count):
+    """count[c] += particles in cell c. Launch: N."""
+    i = cuda.grid(1)
+    if i < cell.shape[0]:
+        cuda.atomic.add(count, cell[i], 1)
+
+
+@cuda.jit
+def fill_cells(cell, fill, order):
+    """Each particle into a slot of its cell (in no particular order). Launch: N."""
+    i = cuda.grid(1)
+    if i < cell.shape[0]:
+        order[cuda.atomic.add(fill, cell[i], 1)] = i
+
+
+@cuda.jit
+def sort_cells(cell_start, order):
+    """Each cell's particles by index (insertion sort of a few entries), so
+    that the order is the CPU's stable counting sort. Launch: C."""
+    c = cuda.grid(1)
+    if c >= cell_start.shape[0] - 1:
+        return
+    for s in range(cell_start[c] + 1, cell_start[c + 1]):
+        v = order[s]
+        t = s - 1
+        while t >= cell_start[c] and order[t] > v:
+            order[t + 1] = order[t]
+            t -= 1
+        order[t + 1] = v
+
+
+@cuda.jit
+def mark_wet(cell, kind, awake, water, wet):
+    """wet[c] = True for the cells holding an awake particle of a water kind. Launch: N."""
+    i = cuda.grid(1)
+    if i < cell.shape[0] and awake[i] and water[kind[i]]:
+        wet[cell[i]] = True
+
+
+@cuda.jit
+def dilate(marked, dims, near):
+    """near[c]: cell c or a neighbour of it is marked. Launch: C."""
+    c = cuda.grid(1)
+    if c < marked.shape[0]:
+        near[c] = at.dilated_at(marked, dims, c)
+
+
+@cuda.jit
+def rows_needed(position, kind, awake, row_rule, origin, radius, coarse_dims, water_near, need):
+    """need[i]: particle i gets a neighbour row. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        need[i] = at.needs_row_at(position, kind, awake, row_rule, i, origin, radius,
+                                  coarse_dims, water_near)
+
+
+@cuda.jit
+def scan_cells(position, need, origin, size, dims, cell_start, order, radius2, reach, out, base,
+               limit, count):
+    """Row i of the neighbour list (its first ``limit`` entries from
+    ``out[base[i]]``), its length into count[i]. Launch: N."""
+    i = cuda.grid(1)
+    if i >= position.shape[0]:
+        return
+    count[i] = 0
+    if need[i]:
+        count[i] = at.scan_cells_at(position, i, origin, size, dims, cell_start, order, radius2,
+                                    reach, out, base[i], limit)
+
+
+@cuda.jit
+def cut_rows(position, start, index, radius2, out, base, limit, count):
+    """Row i cut to √radius2 (m). Launch: N."""
+    i = cuda.grid(1)
+    if i < start.shape[0] - 1:
+        count[i] = at.cut_row_at(position, start, index, i, radius2, out, base[i], limit)
+
+
+@cuda.jit
+def displacement2(position, reference, out):
+    """out[i] = |r_i − reference_i|² (m²). Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        out[i] = at.displacement2_at(position, reference, i)
+
+
+# ------------------------------------------------------------------ the step
+@cuda.jit
+def number_density(position, start, index, re, out):
+    """out[i] = n_i. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        out[i] = at.number_density_at(position, start, index, i, re)
+
+
+@cuda.jit
+def viscous_laplacian(position, kind, awake, start, index, use_kind, velocity, re, scale, out):
+    """out[i] = ∇²u at the awake FLUID (zero elsewhere). Launch: N."""
+    i = cuda.grid(1)
+    if i >= position.shape[0]:
+        return
+    ax = ay = az = 0.0
+    if kind[i] == FLUID and awake[i]:
+        ax, ay, az = at.laplacian_at(position, kind, start, index, use_kind, velocity, i, re)
+    out[i, 0] = scale * ax
+    out[i, 1] = scale * ay
+    out[i, 2] = scale * az
+
+
+@cuda.jit
+def accelerate(velocity, laplacian_u, kind, awake, nu, gravity, dt, viscous):
+    """u* = u + Δt (ν ∇²u + g) at the awake FLUID. Launch: N."""
+    i = cuda.grid(1)
+    if i < velocity.shape[0] and kind[i] == FLUID and awake[i]:
+        at.accelerate_at(velocity, laplacian_u, i, nu, gravity, dt, viscous)
+
+
+@cuda.jit
+def move(position, velocity, kind, awake, moves, dt):
+    """r += Δt u for the awake particles of the kinds that move. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0] and awake[i] and moves[kind[i]]:
+        at.move_at(position, velocity, i, dt)
+
+
+@cuda.jit
+def collide(position, velocity, kind, awake, start, index, d2, restitution, new_v):
+    """The awake FLUID's velocities after the collision model into new_v. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0] and kind[i] == FLUID and awake[i]:
+        new_v[i, 0], new_v[i, 1], new_v[i, 2] = at.collide_at(position, velocity, kind, start,
+                                                             index, i, d2, restitution)
+
+
+@cuda.jit
+def shift_velocity(position, velocity, kind, awake, new_v, dt):
+    """The awake FLUID takes new_v and moves by Δt times the change. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0] and kind[i] == FLUID and awake[i]:
+        at.shift_velocity_at(position, velocity, i, new_v[i, 0], new_v[i, 1], new_v[i, 2], dt)
+
+
+@cuda.jit
+def classify(position, kind, awake, start, index, n_star, pressure_role, water, beta_n0, re_n,
+             re_lap, asymmetry_n0, unknown, surface, imposed):
+    """Each particle's role in the PPE (:func:`fluid.pointwise.classify_at`). Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        unknown[i], surface[i], imposed[i] = at.classify_at(
+            position, kind, awake, start, index, n_star, pressure_role, water, i, surface[i],
+            beta_n0, re_n, re_lap, asymmetry_n0, 0.0, 0.0, 0.0)
+
+
+@cuda.jit
+def standard_source(n_star, n0, factor, out):
+    """out[i] = factor (n*_i − n0)/n0, factor = γρ/Δt². Launch: N."""
+    i = cuda.grid(1)
+    if i < n_star.shape[0]:
+        out[i] = factor * (n_star[i] - n0) / n0
+
+
+@cuda.jit
+def mixed_source(position, kind, unknown, start, index, use_kind, velocity, re, scale, n_k, n0,
+                 div_factor, density_factor, out):
+    """out[i] = −(1−γ)ρ/Δt ∇·u* + γρ/Δt² (n^k − n0)/n0 (the divergence only
+    at the unknowns, as on the CPU). Launch: N."""
+    i = cuda.grid(1)
+    if i >= position.shape[0]:
+        return
+    div = 0.0
+    if unknown[i]:
+        div = scale * at.divergence_at(position, kind, start, index, use_kind, velocity, i, re)
+    out[i] = div_factor * div + density_factor * (n_k[i] - n0) / n0
+
+
+@cuda.jit
+def number_rows(unknown, offsets, row, particle):
+    """row[i]: the PPE row of an unknown (−1 elsewhere); particle[row] = i. Launch: N."""
+    i = cuda.grid(1)
+    if i >= unknown.shape[0]:
+        return
+    row[i] = -1
+    if unknown[i]:
+        row[i] = offsets[i]
+        particle[offsets[i]] = i
+
+
+@cuda.jit
+def row_room(start, particle, source, room, rhs_source):
+    """room[q]: slots of row q (its list row and the diagonal); its source. Launch: M."""
+    q = cuda.grid(1)
+    if q < particle.shape[0]:
+        i = particle[q]
+        room[q] = start[i + 1] - start[i] + 1
+        rhs_source[q] = source[i]
+
+
+@cuda.jit
+def fill_rows(position, start, index, row, imposed, known_pressure, particle, re, coef, shift,
+              source, cols, vals, base, length, diag, rhs):
+    """Each PPE row into its slot (:func:`fluid.pointwise.fill_row_at`). Launch: M."""
+    q = cuda.grid(1)
+    if q < particle.shape[0]:
+        length[q], diag[q], rhs[q] = at.fill_row_at(position, start, index, row, imposed,
+                                                    known_pressure, particle[q], q, re, coef,
+                                                    shift, source[q], cols, vals, base[q])
+
+
+@cuda.jit
+def compact(buf, base, start, out):
+    """Row i from ``buf[base[i]:]`` to ``out[start[i]:start[i + 1]]``. Launch: rows."""
+    i = cuda.grid(1)
+    if i < start.shape[0] - 1:
+        for k in range(start[i + 1] - start[i]):
+            out[start[i] + k] = buf[base[i] + k]
+
+
+@cuda.jit
+def spmv(indptr, cols, vals, x, y, xy):
+    """y = A x; xy[q] = x_q y_q (for x·A x). Launch: M."""
+    q = cuda.grid(1)
+    if q < x.shape[0]:
+        acc = at.row_product_at(indptr, cols, vals, x, q)
+        y[q] = acc
+        xy[q] = acc * x[q]
+
+
+@cuda.jit
+def residual(b, ax, inv_diag, r, z, p, rz, rr):
+    """r = b − A x, z = p = M⁻¹ r, and the terms of r·z and r·r. Launch: M."""
+    q = cuda.grid(1)
+    if q < b.shape[0]:
+        r[q] = b[q] - ax[q]
+        z[q] = inv_diag[q] * r[q]
+        p[q] = z[q]
+        rz[q] = r[q] * z[q]
+        rr[q] = r[q] * r[q]
+
+
+@cuda.jit
+def cg_update(x, r, z, p, aq, alpha, inv_diag, rz, rr):
+    """x += αp; r −= α A p; z = M⁻¹ r; the terms of r·z and r·r. Launch: M."""
+    k = cuda.grid(1)
+    if k < x.shape[0]:
+        x[k] += alpha * p[k]
+        r[k] -= alpha * aq[k]
+        z[k] = inv_diag[k] * r[k]
+        rz[k] = r[k] * z[k]
+        rr[k] = r[k] * r[k]
+
+
+@cuda.jit
+def cg_direction(p, z, beta):
+    """p = z + β p. Launch: M."""
+    k = cuda.grid(1)
+    if k < p.shape[0]:
+        p[k] = z[k] + beta * p[k]
+
+
+@cuda.jit
+def inverse_or_one(diag, jacobi, out):
+    """out = 1/diag (Jacobi) or 1 (plain CG). Launch: M."""
+    q = cuda.grid(1)
+    if q < diag.shape[0]:
+        out[q] = 1.0 / diag[q] if jacobi else 1.0
+
+
+@cuda.jit
+def set_pressure(x, particle, clamp, pressure):
+    """The solved unknowns into pressure (zero elsewhere was set before), clamped at 0. Launch: M."""
+    q = cuda.grid(1)
+    if q < particle.shape[0]:
+        value = x[q]
+        if clamp and value < 0.0:
+            # not max(): a NaN must reach the domain check
+            value = 0.0
+        pressure[particle[q]] = value
+
+
+@cuda.jit
+def local_minimum(position, kind, start, index, use_kind, phi, re, out):
+    """out[i] = φ̂_i. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        out[i] = at.local_minimum_at(position, kind, start, index, use_kind, phi, i, re)
+
+
+@cuda.jit
+def pressure_gradient(position, kind, awake, start, index, use_kind, pressure, p_min, re, scale,
+                      dim, correction, no_wall, no_moment, out):
+    """out[i] = ∇p at the awake FLUID (zero elsewhere). Launch: N."""
+    i = cuda.grid(1)
+    if i >= position.shape[0]:
+        return
+    gx = gy = gz = 0.0
+    if kind[i] == FLUID and awake[i]:
+        sums = at.gradient_sums_at(position, kind, start, index, use_kind, pressure, p_min[i], i,
+                                   re, no_wall, no_moment)
+        gx, gy, gz = at.scaled_gradient(sums[0], sums[1], sums[2], sums[3], sums[4], sums[5],
+                                        sums[6], sums[7], sums[8], scale, dim, correction)
+    out[i, 0] = gx
+    out[i, 1] = gy
+    out[i, 2] = gz
+
+
+@cuda.jit
+def correct(position, velocity, kind, awake, grad_p, dt, density, flat):
+    """u' = −(Δt/ρ)∇p, u += u', r += Δt u' at the awake FLUID; in 2D (``flat``)
+    its y set to 0, as the CPU does. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0] and kind[i] == FLUID and awake[i]:
+        at.correct_at(position, velocity, grad_p, i, dt, density)
+        if flat:
+            position[i, 1] = 0.0
+            velocity[i, 1] = 0.0
+
+
+@cuda.jit
+def domain_codes(position, velocity, pressure, kind, contained, lo, hi, wall_top, closed,
+                 tolerance, dimension, status):
+    """status[i]: OK, LEFT, LEAKED or NOT_FINITE (:func:`fluid.pointwise.domain_code_at`). Launch: N."""
+    i = cuda.grid(1)
+    if i >= position.shape[0]:
+        return
+    status[i] = pointwise.OK
+    if contained[kind[i]]:
+        status[i] = at.domain_code_at(position, velocity, pressure, i, lo, hi, wall_top, closed,
+                                      tolerance, dimension)
+
+
+@cuda.jit
+def moving_speed2(velocity, kind, out):
+    """out[i] = |u_i|² for every particle but WALL (the Courant number's speed). Launch: N."""
+    i = cuda.grid(1)
+    if i < velocity.shape[0]:
+        out[i] = 0.0
+        if kind[i] != WALL:
+            out[i] = velocity[i, 0] ** 2 + velocity[i, 1] ** 2 + velocity[i, 2] ** 2
+
+
+@cuda.jit
+def keep_flags(status, left, keep):
+    """keep[i] = 1 unless status[i] is ``left``. Launch: N."""
+    i = cuda.grid(1)
+    if i < status.shape[0]:
+        keep[i] = 0 if status[i] == left else 1
+
+
+@cuda.jit
+def kept_index(keep, offsets, index):
+    """index[offsets[i]] = i for the kept particles. Launch: N."""
+    i = cuda.grid(1)
+    if i < keep.shape[0] and keep[i]:
+        index[offsets[i]] = i

@@ -1,0 +1,558 @@
+"""The MPS step on a GPU (experimental): the stages of :class:`fluid.Solver`
+with every particle array on the device.
+
+:class:`CudaSolver` runs the same chain as :meth:`fluid.Solver.step` — the
+Verlet list (cells by a stable bin sort, re-sorted by cell at each rebuild),
+the explicit stage, the free surface, the PPE, Jacobi-PCG, the correction,
+the domain check and the Courant substeps — through the kernels of
+:mod:`fluid.gpu.kernels`, which are the loops around the same formulas
+(:mod:`fluid.pointwise`) as the CPU's. Particles stay on the device
+(:class:`DeviceState`); only a few numbers per step come back (list sizes,
+the CG scalars, the domain check's worst code), and the whole state when
+:meth:`CudaSolver.download` asks for it.
+
+What it runs: fluid with wall particles, body particles held where they are
+(a fixed block of particles), the standard and mixed sources, Jacobi or no
+preconditioner. What it refuses, with a one-line error naming the setting:
+surface walls, dormancy, an inflow, deflation (docs/explanation/gpu.md).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import cuda
+
+from .. import pointwise
+from ..geometry import Domain
+from ..kinds import ALL_KINDS
+from ..neighbors import CELLS_PER_RADIUS
+from ..settings import Settings
+from ..solver import AdvanceInfo, Solver, StepInfo, courant_substeps
+from ..state import PARTICLE_ARRAYS, ParticleState, SimulationError
+from . import kernels as k
+
+#: the settings the GPU step does not run yet, and the values it runs
+UNSUPPORTED = {"walls": ("particles",), "dormancy": (False,),
+               "preconditioner": ("jacobi", "none")}
+
+
+class UnsupportedOnDevice(ValueError):
+    """A setting or scene part the GPU step does not run yet (one line)."""
+
+
+def check_supported(settings: Settings, inflow=None) -> None:
+    """Raise :class:`UnsupportedOnDevice` naming the first setting the GPU
+    step does not run."""
+    for name, allowed in UNSUPPORTED.items():
+        value = getattr(settings, name)
+        if value not in allowed:
+            raise UnsupportedOnDevice(
+                f"device 'cuda' does not run {name} = {value!r} yet (it runs "
+                f"{' or '.join(repr(a) for a in allowed)}; docs/explanation/gpu.md)")
+    if inflow is not None:
+        raise UnsupportedOnDevice("device 'cuda' does not run an inflow yet "
+                                  "(docs/explanation/gpu.md)")
+
+
+@dataclass
+class DeviceList:
+    """A CSR neighbour list on the device: ``start`` (N + 1,) int64, ``index``
+    int32, and the rows cut to the smaller r_e (``near``, or None: the list
+    itself serves them)."""
+
+    start: object
+    index: object
+    near: "DeviceList | None" = None
+
+    def within(self) -> "DeviceList":
+        """The list for the operators of the smaller r_e."""
+        return self if self.near is None else self.near
+
+
+@dataclass
+class DeviceState:
+    """A :class:`fluid.ParticleState` whose particle arrays live on the device.
+
+    Attributes:
+        arrays: each of :data:`fluid.state.PARTICLE_ARRAYS` by name, as a
+            device array of the host array's shape and dtype.
+        time, step, next_tag, removed, boundary: as in ParticleState.
+        neighbors: the :class:`DeviceList` built at ``build_position``, or None.
+    """
+
+    arrays: dict
+    time: float = 0.0
+    step: int = 0
+    next_tag: int = 0
+    removed: int = 0
+    boundary: dict = field(default_factory=dict)
+    neighbors: DeviceList | None = None
+
+    @property
+    def size(self) -> int:
+        """Number of particles N."""
+        return self.arrays["position"].shape[0]
+
+    def __getattr__(self, name):
+        arrays = self.__dict__.get("arrays", {})
+        if name in arrays:
+            return arrays[name]
+        raise AttributeError(name)
+
+    def take(self, index) -> None:
+        """Keep the particles ``index`` (a device int64 array), in that order."""
+        for name, a in self.arrays.items():
+            out = cuda.device_array((index.shape[0],) + a.shape[1:], dtype=a.dtype)
+            k.launch(k.gather_rows, index.shape[0])(a, index, out)
+            self.arrays[name] = out
+        self.neighbors = None
+
+
+def upload(state: ParticleState) -> DeviceState:
+    """A device copy of ``state`` (its neighbour list is rebuilt on the device)."""
+    arrays = {name: cuda.to_device(np.ascontiguousarray(getattr(state, name)))
+              for name in PARTICLE_ARRAYS}
+    return DeviceState(arrays, state.time, state.step, state.next_tag, state.removed,
+                       {name: dict(part) for name, part in state.boundary.items()})
+
+
+def download(device: DeviceState) -> ParticleState:
+    """The host :class:`fluid.ParticleState` of ``device`` (without a neighbour list)."""
+    arrays = {name: a.copy_to_host() for name, a in device.arrays.items()}
+    return ParticleState(**arrays, time=device.time, step=device.step,
+                         next_tag=device.next_tag, removed=device.removed,
+                         boundary={name: dict(part) for name, part in device.boundary.items()})
+
+
+class _DeviceClock:
+    """Adds each ``with clock(stage):`` block's wall time, the device's work
+    included (it synchronises at the end), to a StepInfo's seconds."""
+
+    def __init__(self, seconds: dict):
+        self.seconds = seconds
+
+    @contextlib.contextmanager
+    def __call__(self, stage: str):
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            cuda.synchronize()
+            self.seconds[stage] += time.perf_counter() - started
+
+
+def _empty(shape, dtype=np.float64):
+    return cuda.device_array(shape, dtype=dtype)
+
+
+def _zeros(shape, dtype=np.float64):
+    return cuda.to_device(np.zeros(shape, dtype=dtype))
+
+
+class CudaSolver:
+    """The MPS solver on a CUDA GPU, for one particle system (experimental).
+
+    Args:
+        settings: as for :class:`fluid.Solver` (see :func:`check_supported`).
+        domain: where fluid may be.
+
+    Attributes:
+        reference: the CPU :class:`fluid.Solver` of the same settings and
+            domain, whose constants (weights, radii, kind table, surface
+            test, domain faces) this one uses, so that the two cannot differ
+            in anything but where the loops run.
+    """
+
+    def __init__(self, settings: Settings, domain: Domain):
+        check_supported(settings)
+        if not cuda.is_available():
+            raise UnsupportedOnDevice("device 'cuda': no CUDA GPU is available to numba-cuda")
+        self.settings = settings
+        self.reference = Solver(settings, domain)
+        ref = self.reference
+        self.faces = next(part.faces for part in ref.boundaries if part.name == "domain")
+        kinds = ref.kinds
+        self._table = {name: cuda.to_device(getattr(kinds, name))
+                       for name in ("row", "pressure", "water", "moves", "contained")}
+        self._pressure_kinds = cuda.to_device(ref.pressure_kinds)
+        self._all_kinds = cuda.to_device(ALL_KINDS)
+        self._gravity = cuda.to_device(ref._gravity)
+        self._lo = cuda.to_device(self.faces.lo)
+        self._hi = cuda.to_device(self.faces.hi)
+        self._closed = cuda.to_device(self.faces.closed)
+        self._no_wall = _zeros((0, 3))
+        self._no_moment = _zeros((0, 3, 3))
+
+    upload = staticmethod(upload)
+    download = staticmethod(download)
+
+    # ----------------------------------------------------------------- stepping
+    def substeps(self, state: DeviceState, dt: float) -> int:
+        """Substeps needed so that u_max·Δt/l0 stays below the Courant cap
+        (:func:`fluid.solver.courant_substeps`)."""
+        speed2 = _empty(state.size)
+        k.launch(k.moving_speed2, state.size)(state.velocity, state.kind, speed2)
+        speed = math.sqrt(k.max_of(speed2)) if state.size else 0.0
+        return courant_substeps(speed, dt, self.reference._gravity, self.settings)
+
+    def advance(self, state: DeviceState, dt: float) -> AdvanceInfo:
+        """Advance by ``dt`` (s) in as many equal substeps as the Courant cap needs."""
+        if not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"time step dt must be a finite number > 0 (got {dt!r})")
+        n = self.substeps(state, dt)
+        steps = [self.step(state, dt / n) for _ in range(n)]
+        zero = np.zeros((0, 3))
+        return AdvanceInfo(steps, zero, zero, dt)
+
+    def step(self, state: DeviceState, dt: float) -> StepInfo:
+        """One MPS step of length ``dt`` (s), in place on the device state.
+
+        Raises:
+            SimulationError: a NaN appeared or fluid passed through a closed wall.
+        """
+        info = StepInfo(dt=dt)
+        clock = _DeviceClock(info.seconds)
+        with clock("neighbors"):
+            info.rebuilt += self.update_neighbors(state, reorder=True)
+        with clock("explicit"):
+            n_k = self.explicit(state, dt)
+        with clock("neighbors"):
+            info.rebuilt += self.update_neighbors(state, reorder=False)
+        with clock("free_surface"):
+            roles = self.free_surface(state)
+            info.surface = k.exclusive_scan(state.free_surface)[1]
+        with clock("assembly"):
+            system = self.pressure_system(state, dt, n_k, roles)
+            info.unknowns = system["particle"].shape[0]
+        with clock("solve"):
+            self.solve(state, system, info)
+        with clock("correction"):
+            self.correct(state, dt)
+        with clock("domain"):
+            info.removed = self.check_domain(state)
+        state.time += dt
+        state.step += 1
+        return info
+
+    # ------------------------------------------------------------------- stages
+    def update_neighbors(self, state: DeviceState, reorder: bool = True) -> int:
+        """Make ``state.neighbors`` valid at the current positions (as
+        :meth:`fluid.Solver.update_neighbors`); returns the rebuilds (0 or 1)."""
+        n = state.size
+        stale = state.neighbors is None
+        if not stale:
+            moved2 = _empty(n)
+            k.launch(k.displacement2, n)(state.position, state.build_position, moved2)
+            moved = math.sqrt(k.max_of(moved2)) if n else 0.0
+            stale = 2.0 * moved >= self.settings.neighbor_skin * self.settings.spacing
+        if not stale:
+            return 0
+        grid = self._bin(state)
+        if reorder:
+            state.take(grid["order"])
+            grid = self._bin(state)
+        state.neighbors = self._neighbor_list(state, grid)
+        state.arrays["build_position"] = _copy(state.position)
+        return 1
+
+    def _bin(self, state: DeviceState) -> dict:
+        """The cell grid of :func:`fluid.neighbors.bin_particles`, on the device."""
+        n = state.size
+        radius = self.reference.list_radius
+        lo, hi = _bounds(state.position)
+        lo -= 1e-9
+        hi += 1e-9
+        size = radius / CELLS_PER_RADIUS
+        dims = np.maximum(np.ceil((hi - lo) / size).astype(np.int64), 1)
+        coarse_dims = np.maximum(np.ceil((hi - lo) / radius).astype(np.int64), 1)
+        origin = cuda.to_device(lo)
+        d_dims = cuda.to_device(dims)
+        n_cells = int(np.prod(dims))
+        cell = _empty(n, np.int64)
+        k.launch(k.cells, n)(state.position, origin, size, d_dims, cell)
+        count = _zeros(n_cells, np.int64)
+        k.launch(k.count_cells, n)(cell, count)
+        cell_start, _ = k.exclusive_scan(count)
+        fill = _copy(cell_start[:n_cells])
+        order = _empty(n, np.int64)
+        k.launch(k.fill_cells, n)(cell, fill, order)
+        k.launch(k.sort_cells, n_cells)(cell_start, order)
+        d_coarse = cuda.to_device(coarse_dims)
+        n_coarse = int(np.prod(coarse_dims))
+        coarse = _empty(n, np.int64)
+        k.launch(k.cells, n)(state.position, origin, radius, d_coarse, coarse)
+        wet = _zeros(n_coarse, np.bool_)
+        k.launch(k.mark_wet, n)(coarse, state.kind, state.awake, self._table["water"], wet)
+        near = _empty(n_coarse, np.bool_)
+        k.launch(k.dilate, n_coarse)(wet, d_coarse, near)
+        return {"origin": origin, "size": size, "dims": d_dims, "cell_start": cell_start,
+                "order": order, "coarse_dims": d_coarse, "water_near": near}
+
+    def _neighbor_list(self, state: DeviceState, grid: dict) -> DeviceList:
+        """The Verlet list of :func:`fluid.neighbors.neighbor_list`: a count
+        scan, its offsets, a fill scan; then the cut rows."""
+        n = state.size
+        ref = self.reference
+        need = _empty(n, np.bool_)
+        k.launch(k.rows_needed, n)(state.position, state.kind, state.awake, self._table["row"],
+                                   grid["origin"], ref.list_radius, grid["coarse_dims"],
+                                   grid["water_near"], need)
+        count = _empty(n, np.int64)
+        radius2 = ref.list_radius * ref.list_radius
+
+        def scan(out, base, limit):
+            k.launch(k.scan_cells, n)(state.position, need, grid["origin"], grid["size"],
+                                      grid["dims"], grid["cell_start"], grid["order"], radius2,
+                                      CELLS_PER_RADIUS, out, base, limit, count)
+
+        scan(_empty(0, np.int32), _zeros(n, np.int64), 0)
+        start, total = k.exclusive_scan(count)
+        index = _empty(max(total, 1), np.int32)[:total]
+        scan(index, start, total + 1)
+        rows = DeviceList(start, index)
+        if ref.near_radius is not None:
+            rows.near = self._cut(state, rows, ref.near_radius)
+        return rows
+
+    def _cut(self, state: DeviceState, rows: DeviceList, radius: float) -> DeviceList:
+        """The rows of ``rows`` closer than ``radius`` (m)."""
+        n = state.size
+        count = _empty(n, np.int64)
+        r2 = radius * radius
+        k.launch(k.cut_rows, n)(state.position, rows.start, rows.index, r2, _empty(0, np.int32),
+                                _zeros(n, np.int64), 0, count)
+        start, total = k.exclusive_scan(count)
+        index = _empty(max(total, 1), np.int32)[:total]
+        k.launch(k.cut_rows, n)(state.position, rows.start, rows.index, r2, index, start,
+                                total + 1, count)
+        return DeviceList(start, index)
+
+    def explicit(self, state: DeviceState, dt: float):
+        """Viscosity and gravity, r*, collisions (:meth:`fluid.Solver.explicit`);
+        returns n^k for the mixed source (None for the standard one)."""
+        s = self.settings
+        ref = self.reference
+        n = state.size
+        nl = state.neighbors
+        near = nl.within()
+        n_k = None
+        if s.pressure_source == "mixed":
+            n_k = _empty(n)
+            k.launch(k.number_density, n)(state.position, near.start, near.index,
+                                          ref.weight_n.re, n_k)
+        viscous = s.viscosity > 0
+        lap_u = _empty((n, 3) if viscous else (0, 3))
+        if viscous:
+            lap = ref.weight_lap
+            k.launch(k.viscous_laplacian, n)(state.position, state.kind, state.awake, nl.start,
+                                             nl.index, self._all_kinds, state.velocity, lap.re,
+                                             2.0 * lap.dim / (lap.lam * lap.n0), lap_u)
+        k.launch(k.accelerate, n)(state.velocity, lap_u, state.kind, state.awake,
+                                  s.kinematic_viscosity, self._gravity, dt, viscous)
+        k.launch(k.move, n)(state.position, state.velocity, state.kind, state.awake,
+                            self._table["moves"], dt)
+        if s.collision:
+            new_v = _empty((n, 3))
+            d = s.collision_distance * s.spacing
+            k.launch(k.collide, n)(state.position, state.velocity, state.kind, state.awake,
+                                   near.start, near.index, d * d, s.restitution, new_v)
+            k.launch(k.shift_velocity, n)(state.position, state.velocity, state.kind,
+                                          state.awake, new_v, dt)
+        return n_k
+
+    def free_surface(self, state: DeviceState) -> dict:
+        """n* into ``state.number_density``, the free surface, each particle's
+        role in the PPE (:meth:`fluid.Solver.free_surface`)."""
+        ref = self.reference
+        n = state.size
+        nl = state.neighbors
+        near = nl.within()
+        k.launch(k.number_density, n)(state.position, near.start, near.index, ref.weight_n.re,
+                                      state.number_density)
+        roles = {"unknown": _empty(n, np.bool_), "imposed": _empty(n, np.bool_)}
+        test = ref.surface_test
+        k.launch(k.classify, n)(state.position, state.kind, state.awake, nl.start, nl.index,
+                                state.number_density, self._table["pressure"],
+                                self._table["water"], test.beta_n0, test.re_n, test.re_lap,
+                                test.asymmetry_n0, roles["unknown"], state.free_surface,
+                                roles["imposed"])
+        return roles
+
+    def pressure_system(self, state: DeviceState, dt: float, n_k, roles: dict) -> dict:
+        """The PPE of this step in CSR on the device (:meth:`fluid.Solver.pressure_system`):
+        ``indptr``, ``cols``, ``vals``, ``rhs``, ``diag``, ``particle`` (M,)."""
+        s = self.settings
+        ref = self.reference
+        n = state.size
+        nl = state.neighbors
+        n0 = ref.weight_n.n0
+        gamma = s.relaxation
+        source = _empty(n)
+        if s.pressure_source == "standard":
+            k.launch(k.standard_source, n)(state.number_density, n0,
+                                           gamma * s.density / dt ** 2, source)
+        else:
+            near = nl.within()
+            k.launch(k.mixed_source, n)(state.position, state.kind, roles["unknown"], near.start,
+                                        near.index, self._all_kinds, state.velocity,
+                                        ref.weight_n.re, s.dimension / n0, n_k, n0,
+                                        -(1.0 - gamma) * s.density / dt,
+                                        gamma * s.density / dt ** 2, source)
+        offsets, m = k.exclusive_scan(roles["unknown"])
+        row = _empty(n, np.int32)
+        particle = _empty(max(m, 1), np.int64)[:m]
+        k.launch(k.number_rows, n)(roles["unknown"], offsets, row, particle)
+        room = _empty(m, np.int64)
+        rhs_source = _empty(m)
+        k.launch(k.row_room, m)(nl.start, particle, source, room, rhs_source)
+        base, slots = k.exclusive_scan(room)
+        buf_cols = _empty(max(slots, 1), np.int32)
+        buf_vals = _empty(max(slots, 1))
+        length = _empty(m, np.int64)
+        diag = _empty(m)
+        rhs = _empty(m)
+        lap = ref.weight_lap
+        known = _zeros(n)
+        k.launch(k.fill_rows, m)(state.position, nl.start, nl.index, row, roles["imposed"],
+                                 known, particle, lap.re, 2.0 * s.dimension / (lap.lam * lap.n0),
+                                 s.density * s.compressibility / dt ** 2, rhs_source, buf_cols,
+                                 buf_vals, base, length, diag, rhs)
+        indptr, nnz = k.exclusive_scan(length)
+        cols = _empty(max(nnz, 1), np.int32)
+        vals = _empty(max(nnz, 1))
+        k.launch(k.compact, m)(buf_cols, base, indptr, cols)
+        k.launch(k.compact, m)(buf_vals, base, indptr, vals)
+        return {"indptr": indptr, "cols": cols, "vals": vals, "rhs": rhs, "diag": diag,
+                "particle": particle}
+
+    def solve(self, state: DeviceState, system: dict, info: StepInfo) -> None:
+        """Jacobi-PCG (or plain CG) warm-started from the last pressure
+        (:func:`fluid.ppe.pcg`, the same iteration); the result, negatives
+        clamped, into ``state.pressure``."""
+        s = self.settings
+        particle, b = system["particle"], system["rhs"]
+        m = particle.shape[0]
+        x = _empty(m)
+        if m:
+            k.launch(k.gather_rows, m)(state.pressure, particle, x)
+        inv = _empty(m)
+        k.launch(k.inverse_or_one, m)(system["diag"], s.preconditioner == "jacobi", inv)
+        it, res = self._pcg(system, b, inv, x)
+        info.iterations, info.residual = it, res
+        info.converged = res <= s.solver_tolerance
+        pressure = _zeros(state.size)
+        if m:
+            k.launch(k.set_pressure, m)(x, particle, s.clamp_negative_pressure, pressure)
+        state.arrays["pressure"] = pressure
+
+    def _pcg(self, system: dict, b, inv, x) -> tuple[int, float]:
+        """CG on A x = b in place on x; (iterations, ‖r‖₂/‖b‖₂)."""
+        s = self.settings
+        m = b.shape[0]
+        launch = k.launch
+        bnorm = math.sqrt(_dot(b, b, _empty(m))) if m else 0.0
+        if m == 0 or bnorm == 0.0:
+            if m:
+                x.copy_to_device(np.zeros(m))
+            return 0, 0.0
+        q, r, z, p, t1, t2 = (_empty(m) for _ in range(6))
+        indptr, cols, vals = system["indptr"], system["cols"], system["vals"]
+        launch(k.spmv, m)(indptr, cols, vals, x, q, t1)
+        launch(k.residual, m)(b, q, inv, r, z, p, t1, t2)
+        rz = k.sum_of(t1)
+        rr = k.sum_of(t2)
+        it = 0
+        while math.sqrt(rr) > s.solver_tolerance * bnorm and it < s.max_iterations:
+            launch(k.spmv, m)(indptr, cols, vals, p, q, t1)
+            alpha = rz / k.sum_of(t1)
+            launch(k.cg_update, m)(x, r, z, p, q, alpha, inv, t1, t2)
+            rz_new = k.sum_of(t1)
+            rr = k.sum_of(t2)
+            launch(k.cg_direction, m)(p, z, rz_new / rz)
+            rz = rz_new
+            it += 1
+        return it, math.sqrt(rr) / bnorm
+
+    def correct(self, state: DeviceState, dt: float) -> None:
+        """u' = −(Δt/ρ)∇p for FLUID (:meth:`fluid.Solver.correct`)."""
+        s = self.settings
+        ref = self.reference
+        n = state.size
+        near = state.neighbors.within()
+        w = ref.weight_n
+        p_min = _empty(n)
+        k.launch(k.local_minimum, n)(state.position, state.kind, near.start, near.index,
+                                     self._pressure_kinds, state.pressure, w.re, p_min)
+        grad = _empty((n, 3))
+        k.launch(k.pressure_gradient, n)(state.position, state.kind, state.awake, near.start,
+                                         near.index, self._pressure_kinds, state.pressure, p_min,
+                                         w.re, w.dim / w.n0, w.dim, float(s.gradient_correction),
+                                         self._no_wall, self._no_moment, grad)
+        k.launch(k.correct, n)(state.position, state.velocity, state.kind, state.awake, grad, dt,
+                               s.density, s.dimension == 2)
+
+    def check_domain(self, state: DeviceState) -> int:
+        """Raise SimulationError on a NaN or a leak (as
+        :class:`fluid.boundaries.DomainFaces`); remove what left; returns
+        the particles removed."""
+        n = state.size
+        f = self.faces
+        status = _empty(n, np.int8)
+        k.launch(k.domain_codes, n)(state.position, state.velocity, state.pressure, state.kind,
+                                    self._table["contained"], self._lo, self._hi, f.wall_top,
+                                    self._closed, f.tolerance, f.dimension, status)
+        worst = int(k.max_of(status)) if n else pointwise.OK
+        if worst >= pointwise.LEAKED:
+            self._raise(state, status.copy_to_host())
+        if worst != pointwise.LEFT:
+            return 0
+        keep = _empty(n, np.int8)
+        k.launch(k.keep_flags, n)(status, pointwise.LEFT, keep)
+        offsets, kept = k.exclusive_scan(keep)
+        index = _empty(kept, np.int64)
+        k.launch(k.kept_index, n)(keep, offsets, index)
+        state.take(index)
+        state.removed += n - kept
+        return n - kept
+
+    @staticmethod
+    def _raise(state: DeviceState, status: np.ndarray) -> None:
+        for code, problem in ((pointwise.NOT_FINITE, "non-finite value"),
+                              (pointwise.LEAKED, "fluid leaked through a closed wall")):
+            bad = np.flatnonzero(status == code)
+            if bad.size:
+                i = bad[0]
+                raise SimulationError(f"{problem} ({bad.size} particles)", state.step + 1,
+                                      state.time + 0.0, int(state.tag.copy_to_host()[i]),
+                                      state.position.copy_to_host()[i])
+
+
+def _copy(a):
+    """A device copy of a device array."""
+    out = cuda.device_array(a.shape, dtype=a.dtype)
+    out.copy_to_device(a)
+    return out
+
+
+def _bounds(position) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) corner of the particles' bounding box, host (3,) each."""
+    n = position.shape[0]
+    lo = np.empty(3)
+    hi = np.empty(3)
+    axis = _empty(n)
+    for a in range(3):
+        k.launch(k.component, n)(position, a, axis)
+        lo[a] = k.min_of(axis, init=np.inf)
+        hi[a] = k.max_of(axis, init=-np.inf)
+    return lo, hi
+
+
+def _dot(a, b, scratch) -> float:
+    """a·b of two device vectors, through ``scratch`` (same length)."""
+    k.launch(k.product, a.shape[0])(a, b, scratch)
+    return k.sum_of(scratch)

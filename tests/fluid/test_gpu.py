@@ -1,0 +1,116 @@
+"""The GPU step against the CPU step it ports (docs/explanation/gpu.md).
+
+Without a GPU these run under Numba's CUDA simulator (tests/conftest.py sets
+NUMBA_ENABLE_CUDASIM=1 unless the caller chose): the same kernels, one
+Python thread per CUDA thread, so the scenes are tiny. On a GPU machine
+``NUMBA_ENABLE_CUDASIM=0 pytest tests/fluid/test_gpu.py`` runs them on the
+device (benchmarks/gpu_check.py does).
+"""
+
+import numpy as np
+import pytest
+
+import fluid
+
+cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed "
+                           "(pip install 'cosim-mps[cuda]')")
+if not cuda.is_available():
+    pytest.skip("no CUDA GPU, and the CUDA simulator is off (NUMBA_ENABLE_CUDASIM=0)",
+                allow_module_level=True)
+
+from fluid.gpu import CudaSolver, UnsupportedOnDevice  # noqa: E402
+from fluid.gpu import kernels  # noqa: E402
+from fluid.gpu.solver import download, upload  # noqa: E402
+
+#: the PPE solved far below the default tolerance, so that the comparison
+#: sees the formulas, not where two reduction orders stop CG
+SETTINGS = dict(preconditioner="jacobi", solver_tolerance=1e-12)
+
+
+def column_2d():
+    """A 2D column (15 fluid, 140 wall) slumping in a closed tank."""
+    s = fluid.Settings(spacing=0.05, dimension=2, **SETTINGS)
+    water = fluid.fill_box((0, 0, 0), (0.15, 0, 0.25), s.lattice)
+    walls, domain = fluid.tank((0, 0, 0), (0.3, 0, 0), 0.3, s.lattice)
+    return fluid.concatenate([water, walls]), s, domain
+
+
+def block_3d():
+    """A 3D block of water (18 fluid) on a floor with open ends and a low
+    rim: it spreads, and leaves over the rim and through the ends."""
+    s = fluid.Settings(spacing=0.1, dimension=3, **SETTINGS)
+    water = fluid.fill_box((0, 0, 0), (0.2, 0.3, 0.3), s.lattice)
+    walls, domain = fluid.tank((0, 0, 0), (0.3, 0.3, 0), 0.05, s.lattice, open_ends=(True, True))
+    return fluid.concatenate([water, walls]), s, domain
+
+
+def by_tag(state, name):
+    """``state``'s array ``name`` in tag order."""
+    return getattr(state, name)[np.argsort(state.tag)]
+
+
+@pytest.mark.parametrize("scene,steps", [(column_2d, 20), (block_3d, 12)])
+def test_steps_match_the_cpu(scene, steps):
+    state, settings, domain = scene()
+    cpu = fluid.Solver(settings, domain)
+    gpu = CudaSolver(settings, domain)
+    host = state.copy()
+    device = upload(state)
+    removed = 0
+    for _ in range(steps):
+        a = cpu.advance(host, 0.006)
+        b = gpu.advance(device, 0.006)
+        assert [s.iterations for s in b.steps] == [s.iterations for s in a.steps]
+        assert [s.unknowns for s in b.steps] == [s.unknowns for s in a.steps]
+        removed += sum(s.removed for s in a.steps)
+    out = download(device)
+    # the particles in the same order (the same re-sorts by cell), the same removed
+    assert np.array_equal(out.tag, host.tag)
+    assert out.removed == host.removed == removed
+    scale = np.abs(host.position).max()
+    assert np.abs(out.position - host.position).max() <= 1e-9 * scale
+    assert np.abs(out.velocity - host.velocity).max() <= 1e-9 * np.abs(host.velocity).max()
+    assert np.abs(out.pressure - host.pressure).max() <= 1e-9 * host.pressure.max()
+    assert np.array_equal(out.free_surface, host.free_surface)
+    if scene is block_3d:
+        assert removed > 0, "the 3D scene is meant to exercise the removal"
+
+
+def test_neighbor_lists_match_the_cpu():
+    state, settings, domain = column_2d()
+    cpu = fluid.Solver(settings, domain)
+    gpu = CudaSolver(settings, domain)
+    device = upload(state)
+    gpu.update_neighbors(device)
+    cpu.update_neighbors(state)
+    rows = device.neighbors
+    assert np.array_equal(download(device).tag, state.tag)
+    for mine, theirs in ((rows, state.neighbors), (rows.near, state.neighbors.near)):
+        assert np.array_equal(mine.start.copy_to_host(), theirs.start)
+        assert np.array_equal(mine.index.copy_to_host(), theirs.index)
+
+
+def test_scan_over_several_blocks():
+    values = np.random.default_rng(1).integers(0, 9, 3 * kernels.SCAN_THREADS + 5)
+    offsets, total = kernels.exclusive_scan(cuda.to_device(values))
+    assert total == values.sum()
+    assert np.array_equal(offsets.copy_to_host(), np.concatenate([[0], np.cumsum(values)]))
+
+
+def test_non_finite_velocity_stops_the_run():
+    state, settings, domain = column_2d()
+    state.velocity[3, 0] = np.nan
+    device = upload(state)
+    with pytest.raises(fluid.SimulationError, match="non-finite value"):
+        CudaSolver(settings, domain).check_domain(device)
+
+
+@pytest.mark.parametrize("setting,value", [("walls", "surfaces"), ("dormancy", True),
+                                           ("preconditioner", "deflation")])
+def test_what_it_does_not_run_is_named(setting, value):
+    state, settings, domain = column_2d()
+    s = fluid.Settings(**{**settings.__dict__, setting: value})
+    if setting == "walls":
+        domain = fluid.tank_domain((0, 0, 0), (0.3, 0, 0), 0.3, s.lattice)
+    with pytest.raises(UnsupportedOnDevice, match=f"{setting} = {value!r}"):
+        CudaSolver(s, domain)
