@@ -10,6 +10,8 @@ Threads that fall past the end return at once.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import config, cuda
 
@@ -25,8 +27,8 @@ at = pointwise.compiled(cuda.jit(device=True), "cuda")
 #: threads per block; the simulator runs each thread as a Python thread, so
 #: it gets small blocks
 THREADS = 32 if SIMULATED else 128
-#: threads per block of the scan (its shared array's length)
-SCAN_THREADS = 32 if SIMULATED else 256
+#: entries one thread of the scan adds up in turn
+SCAN_CHUNK = 64
 
 FLUID = int(Kind.FLUID)
 WALL = int(Kind.WALL)
@@ -39,54 +41,52 @@ def launch(kernel, n: int):
 
 # ---------------------------------------------------------------- primitives
 @cuda.jit
-def _block_scan(values, out, block_sums):
-    """Per-block exclusive scan of ``values`` (n,) into out (n,), each block's
-    total into block_sums (blocks,). Launch: n threads in SCAN_THREADS blocks."""
-    tile = cuda.shared.array(SCAN_THREADS, dtype=np.int64)
-    t = cuda.threadIdx.x
-    i = cuda.blockIdx.x * SCAN_THREADS + t
-    own = values[i] if i < values.shape[0] else 0
-    tile[t] = own
-    cuda.syncthreads()
-    step = 1
-    while step < SCAN_THREADS:
-        add = tile[t - step] if t >= step else 0
-        cuda.syncthreads()
-        tile[t] += add
-        cuda.syncthreads()
-        step *= 2
-    if i < values.shape[0]:
-        out[i] = tile[t] - own
-    if t == SCAN_THREADS - 1:
-        block_sums[cuda.blockIdx.x] = tile[t]
+def _chunk_sums(values, sums):
+    """sums[c] = Σ values over chunk c (SCAN_CHUNK entries). Launch: chunks."""
+    c = cuda.grid(1)
+    if c < sums.shape[0]:
+        total = 0
+        for i in range(c * SCAN_CHUNK, min((c + 1) * SCAN_CHUNK, values.shape[0])):
+            total += values[i]
+        sums[c] = total
 
 
 @cuda.jit
-def _add_block_offsets(out, offsets):
-    """out[i] += offsets[block of i]. Launch: n threads in SCAN_THREADS blocks."""
-    i = cuda.blockIdx.x * SCAN_THREADS + cuda.threadIdx.x
-    if i < out.shape[0]:
-        out[i] += offsets[cuda.blockIdx.x]
+def _chunk_scan(values, chunk_offsets, out):
+    """out[i]: the exclusive prefix sum at i, from its chunk's offset; out[n]
+    the total. Launch: chunks."""
+    c = cuda.grid(1)
+    n = values.shape[0]
+    if c >= chunk_offsets.shape[0] - 1:
+        return
+    running = chunk_offsets[c]
+    for i in range(c * SCAN_CHUNK, min((c + 1) * SCAN_CHUNK, n)):
+        out[i] = running
+        running += values[i]
+    if c == chunk_offsets.shape[0] - 2:
+        out[n] = running
 
 
 def exclusive_scan(values) -> tuple:
-    """(offsets, total): the exclusive prefix sums of an integer device array
-    (n,) as int64 (n + 1,) — ``offsets[n]`` is the total — and the total as
-    an int (the one number that comes back to the host)."""
+    """(offsets, total): the exclusive prefix sums of an integer or bool
+    device array (n,) as int64 (n + 1,) — ``offsets[n]`` is the total — and
+    the total as an int (the one number that comes back to the host).
+
+    Each thread scans a chunk of SCAN_CHUNK entries in turn, after the
+    chunks' own sums were scanned the same way (recursively): no shared
+    memory and no barriers, which the simulator runs slowly."""
     n = values.shape[0]
+    chunks = max(1, (n + SCAN_CHUNK - 1) // SCAN_CHUNK)
     out = cuda.device_array(n + 1, dtype=np.int64)
-    blocks = max(1, (n + SCAN_THREADS - 1) // SCAN_THREADS)
-    sums = cuda.device_array(blocks, dtype=np.int64)
-    _block_scan[blocks, SCAN_THREADS](values, out[:n], sums)
-    if blocks > 1:
-        offsets, _ = exclusive_scan(sums)
-        _add_block_offsets[blocks, SCAN_THREADS](out[:n], offsets)
-        total_of_blocks = offsets[blocks:blocks + 1]
+    sums = cuda.device_array(chunks, dtype=np.int64)
+    launch(_chunk_sums, chunks)(values, sums)
+    if chunks == 1:
+        chunk_offsets = cuda.to_device(np.zeros(2, dtype=np.int64))
+        chunk_offsets[1:2].copy_to_device(sums)
     else:
-        total_of_blocks = sums[:1]
-    out[n:n + 1].copy_to_device(total_of_blocks)
-    total = int(out[n:n + 1].copy_to_host()[0])
-    return out, total
+        chunk_offsets, _ = exclusive_scan(sums)
+    launch(_chunk_scan, chunks)(values, chunk_offsets, out)
+    return out, int(out[n:n + 1].copy_to_host()[0])
 
 
 @cuda.reduce
@@ -108,24 +108,20 @@ def min_of(a, b):
 
 
 @cuda.jit
-def gather_rows(source, index, out):
-    """out[q] = source[index[q]] for a 1D or 2D array. Launch: len(index)."""
+def gather(source, index, out):
+    """out[q] = source[index[q]] for a 1D array. Launch: len(index)."""
     q = cuda.grid(1)
-    if q >= index.shape[0]:
-        return
-    if source.ndim == 1:
+    if q < index.shape[0]:
         out[q] = source[index[q]]
-    else:
-        for a in range(source.shape[1]):
-            out[q, a] = source[index[q], a]
 
 
 @cuda.jit
-def scatter(values, index, out):
-    """out[index[q]] = values[q]. Launch: len(index)."""
+def gather_rows(source, index, out):
+    """out[q, :] = source[index[q], :] for a 2D array. Launch: len(index)."""
     q = cuda.grid(1)
     if q < index.shape[0]:
-        out[index[q]] = values[q]
+        for a in range(source.shape[1]):
+            out[q, a] = source[index[q], a]
 
 
 @cuda.jit
@@ -230,6 +226,17 @@ def cut_rows(position, start, index, radius2, out, base, limit, count):
     i = cuda.grid(1)
     if i < start.shape[0] - 1:
         count[i] = at.cut_row_at(position, start, index, i, radius2, out, base[i], limit)
+
+
+@cuda.jit
+def nan_flags(position, out):
+    """out[i] = 1 where row i of position (N, 3) holds a NaN, else 0. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        out[i] = 0
+        for a in range(3):
+            if math.isnan(position[i, a]):
+                out[i] = 1
 
 
 @cuda.jit

@@ -108,7 +108,8 @@ class DeviceState:
         """Keep the particles ``index`` (a device int64 array), in that order."""
         for name, a in self.arrays.items():
             out = cuda.device_array((index.shape[0],) + a.shape[1:], dtype=a.dtype)
-            k.launch(k.gather_rows, index.shape[0])(a, index, out)
+            kernel = k.gather if a.ndim == 1 else k.gather_rows
+            k.launch(kernel, index.shape[0])(a, index, out)
             self.arrays[name] = out
         self.neighbors = None
 
@@ -242,8 +243,12 @@ class CudaSolver:
     # ------------------------------------------------------------------- stages
     def update_neighbors(self, state: DeviceState, reorder: bool = True) -> int:
         """Make ``state.neighbors`` valid at the current positions (as
-        :meth:`fluid.Solver.update_neighbors`); returns the rebuilds (0 or 1)."""
+        :meth:`fluid.Solver.update_neighbors`: a state without a list first
+        gets the list of its ``build_position``); returns the rebuilds (0 or 1)."""
         n = state.size
+        if state.neighbors is None and n and not _any_nan(state.build_position):
+            state.neighbors = self._neighbor_list(state, self._bin(state, state.build_position),
+                                                  state.build_position)
         stale = state.neighbors is None
         if not stale:
             moved2 = _empty(n)
@@ -252,19 +257,20 @@ class CudaSolver:
             stale = 2.0 * moved >= self.settings.neighbor_skin * self.settings.spacing
         if not stale:
             return 0
-        grid = self._bin(state)
+        grid = self._bin(state, state.position)
         if reorder:
             state.take(grid["order"])
-            grid = self._bin(state)
-        state.neighbors = self._neighbor_list(state, grid)
+            grid = self._bin(state, state.position)
+        state.neighbors = self._neighbor_list(state, grid, state.position)
         state.arrays["build_position"] = _copy(state.position)
         return 1
 
-    def _bin(self, state: DeviceState) -> dict:
-        """The cell grid of :func:`fluid.neighbors.bin_particles`, on the device."""
+    def _bin(self, state: DeviceState, position) -> dict:
+        """The cell grid of :func:`fluid.neighbors.bin_particles` at ``position``
+        (N, 3), on the device."""
         n = state.size
         radius = self.reference.list_radius
-        lo, hi = _bounds(state.position)
+        lo, hi = _bounds(position)
         lo -= 1e-9
         hi += 1e-9
         size = radius / CELLS_PER_RADIUS
@@ -274,7 +280,7 @@ class CudaSolver:
         d_dims = cuda.to_device(dims)
         n_cells = int(np.prod(dims))
         cell = _empty(n, np.int64)
-        k.launch(k.cells, n)(state.position, origin, size, d_dims, cell)
+        k.launch(k.cells, n)(position, origin, size, d_dims, cell)
         count = _zeros(n_cells, np.int64)
         k.launch(k.count_cells, n)(cell, count)
         cell_start, _ = k.exclusive_scan(count)
@@ -285,7 +291,7 @@ class CudaSolver:
         d_coarse = cuda.to_device(coarse_dims)
         n_coarse = int(np.prod(coarse_dims))
         coarse = _empty(n, np.int64)
-        k.launch(k.cells, n)(state.position, origin, radius, d_coarse, coarse)
+        k.launch(k.cells, n)(position, origin, radius, d_coarse, coarse)
         wet = _zeros(n_coarse, np.bool_)
         k.launch(k.mark_wet, n)(coarse, state.kind, state.awake, self._table["water"], wet)
         near = _empty(n_coarse, np.bool_)
@@ -293,20 +299,21 @@ class CudaSolver:
         return {"origin": origin, "size": size, "dims": d_dims, "cell_start": cell_start,
                 "order": order, "coarse_dims": d_coarse, "water_near": near}
 
-    def _neighbor_list(self, state: DeviceState, grid: dict) -> DeviceList:
-        """The Verlet list of :func:`fluid.neighbors.neighbor_list`: a count
-        scan, its offsets, a fill scan; then the cut rows."""
+    def _neighbor_list(self, state: DeviceState, grid: dict, position) -> DeviceList:
+        """The Verlet list of :func:`fluid.neighbors.neighbor_list` at
+        ``position`` (N, 3): a count scan, its offsets, a fill scan; then the
+        cut rows."""
         n = state.size
         ref = self.reference
         need = _empty(n, np.bool_)
-        k.launch(k.rows_needed, n)(state.position, state.kind, state.awake, self._table["row"],
+        k.launch(k.rows_needed, n)(position, state.kind, state.awake, self._table["row"],
                                    grid["origin"], ref.list_radius, grid["coarse_dims"],
                                    grid["water_near"], need)
         count = _empty(n, np.int64)
         radius2 = ref.list_radius * ref.list_radius
 
         def scan(out, base, limit):
-            k.launch(k.scan_cells, n)(state.position, need, grid["origin"], grid["size"],
+            k.launch(k.scan_cells, n)(position, need, grid["origin"], grid["size"],
                                       grid["dims"], grid["cell_start"], grid["order"], radius2,
                                       CELLS_PER_RADIUS, out, base, limit, count)
 
@@ -316,19 +323,20 @@ class CudaSolver:
         scan(index, start, total + 1)
         rows = DeviceList(start, index)
         if ref.near_radius is not None:
-            rows.near = self._cut(state, rows, ref.near_radius)
+            rows.near = self._cut(position, rows, ref.near_radius)
         return rows
 
-    def _cut(self, state: DeviceState, rows: DeviceList, radius: float) -> DeviceList:
-        """The rows of ``rows`` closer than ``radius`` (m)."""
-        n = state.size
+    @staticmethod
+    def _cut(position, rows: DeviceList, radius: float) -> DeviceList:
+        """The rows of ``rows`` closer than ``radius`` (m) at ``position``."""
+        n = position.shape[0]
         count = _empty(n, np.int64)
         r2 = radius * radius
-        k.launch(k.cut_rows, n)(state.position, rows.start, rows.index, r2, _empty(0, np.int32),
+        k.launch(k.cut_rows, n)(position, rows.start, rows.index, r2, _empty(0, np.int32),
                                 _zeros(n, np.int64), 0, count)
         start, total = k.exclusive_scan(count)
         index = _empty(max(total, 1), np.int32)[:total]
-        k.launch(k.cut_rows, n)(state.position, rows.start, rows.index, r2, index, start,
+        k.launch(k.cut_rows, n)(position, rows.start, rows.index, r2, index, start,
                                 total + 1, count)
         return DeviceList(start, index)
 
@@ -439,7 +447,7 @@ class CudaSolver:
         m = particle.shape[0]
         x = _empty(m)
         if m:
-            k.launch(k.gather_rows, m)(state.pressure, particle, x)
+            k.launch(k.gather, m)(state.pressure, particle, x)
         inv = _empty(m)
         k.launch(k.inverse_or_one, m)(system["diag"], s.preconditioner == "jacobi", inv)
         it, res = self._pcg(system, b, inv, x)
@@ -550,6 +558,13 @@ def _bounds(position) -> tuple[np.ndarray, np.ndarray]:
         lo[a] = k.min_of(axis, init=np.inf)
         hi[a] = k.max_of(axis, init=-np.inf)
     return lo, hi
+
+
+def _any_nan(position) -> bool:
+    """Whether some entry of a device (N, 3) array is NaN."""
+    flags = _empty(position.shape[0], np.int8)
+    k.launch(k.nan_flags, position.shape[0])(position, flags)
+    return bool(k.max_of(flags))
 
 
 def _dot(a, b, scratch) -> float:

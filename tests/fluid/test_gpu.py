@@ -44,36 +44,31 @@ def block_3d():
     return fluid.concatenate([water, walls]), s, domain
 
 
-def by_tag(state, name):
-    """``state``'s array ``name`` in tag order."""
-    return getattr(state, name)[np.argsort(state.tag)]
-
-
-@pytest.mark.parametrize("scene,steps", [(column_2d, 20), (block_3d, 12)])
-def test_steps_match_the_cpu(scene, steps):
+@pytest.mark.parametrize("scene", [column_2d, block_3d])
+def test_twenty_steps_match_the_cpu(scene):
+    """20 steps of 0.01 s: the 2D column splits its later steps in two
+    (Courant), the 3D block loses particles over the rim."""
     state, settings, domain = scene()
     cpu = fluid.Solver(settings, domain)
     gpu = CudaSolver(settings, domain)
     host = state.copy()
     device = upload(state)
-    removed = 0
-    for _ in range(steps):
-        a = cpu.advance(host, 0.006)
-        b = gpu.advance(device, 0.006)
+    for _ in range(20):
+        a = cpu.advance(host, 0.01)
+        b = gpu.advance(device, 0.01)
         assert [s.iterations for s in b.steps] == [s.iterations for s in a.steps]
         assert [s.unknowns for s in b.steps] == [s.unknowns for s in a.steps]
-        removed += sum(s.removed for s in a.steps)
     out = download(device)
-    # the particles in the same order (the same re-sorts by cell), the same removed
+    assert host.removed == (0 if scene is column_2d else 3)
+    assert host.step == (31 if scene is column_2d else 20)
+    # the same particles in the same order (the same re-sorts by cell)
+    assert out.removed == host.removed and out.step == host.step
     assert np.array_equal(out.tag, host.tag)
-    assert out.removed == host.removed == removed
     scale = np.abs(host.position).max()
     assert np.abs(out.position - host.position).max() <= 1e-9 * scale
     assert np.abs(out.velocity - host.velocity).max() <= 1e-9 * np.abs(host.velocity).max()
     assert np.abs(out.pressure - host.pressure).max() <= 1e-9 * host.pressure.max()
     assert np.array_equal(out.free_surface, host.free_surface)
-    if scene is block_3d:
-        assert removed > 0, "the 3D scene is meant to exercise the removal"
 
 
 def test_neighbor_lists_match_the_cpu():
@@ -90,8 +85,8 @@ def test_neighbor_lists_match_the_cpu():
         assert np.array_equal(mine.index.copy_to_host(), theirs.index)
 
 
-def test_scan_over_several_blocks():
-    values = np.random.default_rng(1).integers(0, 9, 3 * kernels.SCAN_THREADS + 5)
+def test_scan_over_chunks_of_chunks():
+    values = np.random.default_rng(1).integers(0, 9, 3 * kernels.SCAN_CHUNK ** 2 + 5)
     offsets, total = kernels.exclusive_scan(cuda.to_device(values))
     assert total == values.sum()
     assert np.array_equal(offsets.copy_to_host(), np.concatenate([[0], np.cumsum(values)]))
