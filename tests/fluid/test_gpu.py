@@ -109,3 +109,23 @@ def test_what_it_does_not_run_is_named(setting, value):
         domain = fluid.tank_domain((0, 0, 0), (0.3, 0, 0), 0.3, s.lattice)
     with pytest.raises(UnsupportedOnDevice, match=f"{setting} = {value!r}"):
         CudaSolver(s, domain)
+
+
+def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
+    """benchmarks/gpu_check.py rehearsed at tiny sizes (its GPU tests are these)."""
+    import json
+    import sys
+    from pathlib import Path
+
+    monkeypatch.setenv("OUT", str(tmp_path))
+    monkeypatch.syspath_prepend(str(Path(__file__).parents[2] / "benchmarks"))
+    sys.modules.pop("gpu_check", None)
+    import gpu_check
+
+    gpu_check.main(["--sizes", "400", "--cpu-sizes", "400", "--front-size", "400",
+                    "--front-time", "0.02", "--steps", "1", "--warmup", "1", "--skip-tests"])
+    figures = json.loads((tmp_path / "gpu_check.json").read_text())
+    assert [(r["device"], r["preconditioner"]) for r in figures["dam_break"]] == [
+        ("cuda", "jacobi"), ("cpu", "deflation"), ("cpu", "jacobi")]
+    assert figures["front"]["difference"] <= figures["front"]["bound"]
+    assert "| cuda | jacobi |" in (tmp_path / "gpu_check.md").read_text()

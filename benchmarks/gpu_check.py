@@ -1,0 +1,260 @@
+"""The GPU machine's one prepared check: the GPU tests on the device, the 3D
+dam break's cost on the GPU and on the CPU of the same machine, and the
+GPU's dam-break front against the CPU's (docs/explanation/gpu.md).
+
+    python benchmarks/gpu_check.py [--sizes 250000 1000000 4000000 16000000]
+                                   [--cpu-sizes 250000 1000000] [--budget 450]
+
+Writes ``gpu_check.json`` and ``gpu_check.md`` (a table) under ``$OUT`` when
+it is set, else under ``benchmarks/results/``, after every part, so that a
+run stopped by its time limit keeps what it measured. Parts that would not
+end within ``--budget`` seconds are skipped and say so. Under Numba's CUDA
+simulator (``NUMBA_ENABLE_CUDASIM=1``, tests/fluid/test_gpu.py rehearses it
+so) it runs at tiny sizes; its figures then mean nothing.
+
+Not run yet, and reported as such: Case 4 with the fluid on the GPU (moving
+bodies are not on the device yet).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import sys
+import time
+
+# the check is for the device: without this the tests' conftest would pick the simulator
+os.environ.setdefault("NUMBA_ENABLE_CUDASIM", "0")
+
+import numpy as np  # noqa: E402
+from numba import config, cuda  # noqa: E402
+
+import fluid  # noqa: E402
+from fluid.gpu import CudaSolver  # noqa: E402
+from fluid.gpu.solver import download, upload  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+#: the dam break of benchmarks/fluid_step.py: a column 0.5 × 0.5 × 1.0 m in a
+#: tank 2.0 × 0.5 m with walls 1.2 m high
+COLUMN = (0.5, 0.5, 1.0)
+TANK = (2.0, 0.5, 1.2)
+#: what both paths run (the GPU step has no deflation yet)
+SETTINGS = dict(dimension=3, preconditioner="jacobi")
+
+
+def out_dir() -> str:
+    """Where the figures go: ``$OUT``, or benchmarks/results."""
+    path = os.environ.get("OUT") or os.path.join(HERE, "results")
+    os.makedirs(path, exist_ok=True)
+    return path
+
+
+def dam_break(spacing: float):
+    """(state, settings, domain) of the dam break at ``spacing`` (m)."""
+    s = fluid.Settings(spacing=spacing, **SETTINGS)
+    water = fluid.fill_box((0, 0, 0), COLUMN, s.lattice)
+    walls, domain = fluid.tank((0, 0, 0), (TANK[0], TANK[1], 0), TANK[2], s.lattice)
+    return fluid.concatenate([water, walls]), s, domain
+
+
+def dam_break_count(spacing: float) -> int:
+    """Particles of :func:`dam_break` at ``spacing``, counted without making them."""
+    lattice = fluid.Settings(spacing=spacing, **SETTINGS).lattice
+    return (fluid.fill_boxes_count([fluid.WaterBox((0, 0, 0), COLUMN)], lattice)
+            + fluid.tank_count((0, 0, 0), (TANK[0], TANK[1], 0), TANK[2], lattice))
+
+
+def spacing_for(target: int) -> float:
+    """The spacing (m) whose dam break has about ``target`` particles."""
+    lo, hi = 1e-3, 0.5
+    for _ in range(40):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if dam_break_count(mid) < target else (mid, hi)
+    return math.sqrt(lo * hi)
+
+
+def dt_for(spacing: float) -> float:
+    """The step (s) the dam-break benchmarks take: Courant 0.2 at √(2 g H)."""
+    return 0.2 * spacing / math.sqrt(2 * 9.81 * COLUMN[2])
+
+
+def device_memory_used() -> int:
+    """Bytes in use on the device (its total less its free memory; 0 under
+    the simulator, which has no memory of its own)."""
+    free, total = cuda.current_context().get_memory_info()
+    return int(total - free) if math.isfinite(total) else 0
+
+
+def time_steps(solver, state, dt: float, warmup: int, steps: int, on_device: bool) -> dict:
+    """Seconds per step (median), CG iterations and memory over ``steps``
+    steps after ``warmup`` steps."""
+    for _ in range(warmup):
+        solver.step(state, dt)
+    seconds, iterations, memory = [], [], []
+    for _ in range(steps):
+        started = time.perf_counter()
+        info = solver.step(state, dt)
+        if on_device:
+            cuda.synchronize()
+            memory.append(device_memory_used())
+        seconds.append(time.perf_counter() - started)
+        iterations.append(info.iterations)
+    fluid_count = int(np.count_nonzero((download(state) if on_device else state).kind
+                                       == fluid.Kind.FLUID))
+    median = float(np.median(seconds))
+    row = {"seconds_per_step": median, "cg_iterations": float(np.median(iterations)),
+           "fluid": fluid_count, "fluid_particle_steps_per_second": fluid_count / median,
+           "stages": {k: float(v) for k, v in info.seconds.items()}}
+    if on_device:
+        row["device_bytes"] = max(memory)
+    return row
+
+
+def measure(size: int, device: str, warmup: int, steps: int, preconditioner: str) -> dict:
+    """One dam break of about ``size`` particles on ``device`` ("cuda" or "cpu")."""
+    spacing = spacing_for(size)
+    state, s, domain = dam_break(spacing)
+    s = fluid.Settings(**{**s.__dict__, "preconditioner": preconditioner})
+    built = time.perf_counter()
+    if device == "cuda":
+        solver, run_state = CudaSolver(s, domain), upload(state)
+    else:
+        solver, run_state = fluid.Solver(s, domain), state
+    row = time_steps(solver, run_state, dt_for(spacing), warmup, steps, device == "cuda")
+    return {"device": device, "preconditioner": preconditioner, "particles": state.size,
+            "spacing": spacing, **row, "wall_seconds": time.perf_counter() - built}
+
+
+def front(state: fluid.ParticleState) -> float:
+    """The dam break's front: the largest x of the FLUID (m)."""
+    return float(state.position[state.kind == fluid.Kind.FLUID, 0].max())
+
+
+def fronts(size: int, model_time: float) -> dict:
+    """The front after ``model_time`` (s) on the GPU and on the CPU."""
+    spacing = spacing_for(size)
+    state, s, domain = dam_break(spacing)
+    dt = dt_for(spacing)
+    steps = max(1, round(model_time / dt))
+    cpu_state = state.copy()
+    cpu = fluid.Solver(s, domain)
+    gpu, device = CudaSolver(s, domain), upload(state)
+    for _ in range(steps):
+        cpu.advance(cpu_state, dt)
+        gpu.advance(device, dt)
+    on_gpu, on_cpu = front(download(device)), front(cpu_state)
+    return {"particles": state.size, "spacing": spacing, "model_time": steps * dt,
+            "front_gpu": on_gpu, "front_cpu": on_cpu,
+            "difference": abs(on_gpu - on_cpu) / on_cpu, "bound": 0.005}
+
+
+def run_tests() -> dict:
+    """The GPU tests on this machine's device (in this process: the kernels
+    they compile are the ones the benchmark then uses)."""
+    import pytest
+
+    class Count:
+        def __init__(self):
+            self.outcomes = {}
+
+        def pytest_runtest_logreport(self, report):
+            if report.when == "call" or report.outcome != "passed":
+                self.outcomes[report.nodeid] = report.outcome
+
+    count = Count()
+    code = pytest.main(["-q", "-p", "no:cacheprovider", os.path.join(HERE, os.pardir, "tests",
+                                                                    "fluid", "test_gpu.py")],
+                       plugins=[count])
+    return {"exit_code": int(code), "outcomes": count.outcomes}
+
+
+def table(results: dict) -> str:
+    """The figures as a Markdown table."""
+    lines = [f"GPU check, {results['date']}, {results['device']}", "",
+             "| path | preconditioner | particles | fluid | l0 (m) | s/step | CG it "
+             "| fluid particle-steps/s | device MB |", "|---" * 9 + "|"]
+    for r in results["dam_break"]:
+        mb = f"{r['device_bytes'] / 2**20:,.0f}" if "device_bytes" in r else ""
+        lines.append(f"| {r['device']} | {r['preconditioner']} | {r['particles']:,} "
+                     f"| {r['fluid']:,} | {r['spacing']:.4f} | {r['seconds_per_step']:.3f} "
+                     f"| {r['cg_iterations']:.0f} "
+                     f"| {r['fluid_particle_steps_per_second']:,.0f} | {mb} |")
+    f = results.get("front")
+    if f:
+        lines += ["", f"Front after {f['model_time']:.3f} s ({f['particles']:,} particles): "
+                  f"GPU {f['front_gpu']:.4f} m, CPU {f['front_cpu']:.4f} m, "
+                  f"difference {f['difference']:.2%} (bound {f['bound']:.1%})"]
+    tests = results.get("tests")
+    if tests:
+        passed = sum(o == "passed" for o in tests["outcomes"].values())
+        lines += ["", f"GPU tests on the device: {passed} of {len(tests['outcomes'])} passed "
+                  f"(pytest exit code {tests['exit_code']})"]
+    lines += ["", *[f"Skipped: {s}" for s in results["skipped"]]]
+    return "\n".join(lines) + "\n"
+
+
+def save(results: dict) -> None:
+    """The JSON and the table under :func:`out_dir`, now."""
+    path = out_dir()
+    with open(os.path.join(path, "gpu_check.json"), "w") as fh:
+        json.dump(results, fh, indent=1)
+    with open(os.path.join(path, "gpu_check.md"), "w") as fh:
+        fh.write(table(results))
+
+
+def main(argv=None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sizes", type=int, nargs="+",
+                        default=[250_000, 1_000_000, 4_000_000, 16_000_000])
+    parser.add_argument("--cpu-sizes", type=int, nargs="*", default=[250_000, 1_000_000])
+    parser.add_argument("--front-size", type=int, default=50_000)
+    parser.add_argument("--front-time", type=float, default=0.3, help="model seconds")
+    parser.add_argument("--steps", type=int, default=3, help="timed steps per size")
+    parser.add_argument("--warmup", type=int, default=2)
+    parser.add_argument("--budget", type=float, default=450.0, help="seconds in all")
+    parser.add_argument("--skip-tests", action="store_true")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    name = getattr(cuda.get_current_device(), "name", "the CUDA simulator")
+    results = {"date": time.strftime("%Y-%m-%d"), "simulated": bool(config.ENABLE_CUDASIM),
+               "device": name.decode() if isinstance(name, bytes) else str(name),
+               "cpu_cores": os.cpu_count(), "python": platform.python_version(),
+               "dam_break": [], "skipped": [
+                   "Case 4 with the fluid on the GPU: moving bodies are not on the device yet"]}
+
+    def left() -> float:
+        return args.budget - (time.perf_counter() - started)
+
+    if not args.skip_tests:
+        results["tests"] = run_tests()
+        save(results)
+    results["front"] = fronts(args.front_size, args.front_time)
+    save(results)
+    for device, sizes, preconditioners in (("cuda", args.sizes, ("jacobi",)),
+                                           ("cpu", args.cpu_sizes, ("deflation", "jacobi"))):
+        last = None
+        for size in sizes:
+            for preconditioner in preconditioners:
+                # a run costs about its steps and set-up in proportion to its size
+                guess = 0.0 if last is None else last["wall_seconds"] * size / last["particles"]
+                if guess > left():
+                    results["skipped"].append(f"{device} {preconditioner} at {size:,} particles: "
+                                              f"about {guess:.0f} s, {left():.0f} s left")
+                    continue
+                row = measure(size, device, args.warmup, args.steps, preconditioner)
+                results["dam_break"].append(row)
+                last = row
+                save(results)
+                print(f"{device} {preconditioner}: {row['particles']:,} particles, "
+                      f"{row['seconds_per_step']:.3f} s/step", flush=True)
+    results["seconds"] = time.perf_counter() - started
+    save(results)
+    print(table(results))
+    return results
+
+
+if __name__ == "__main__":
+    sys.exit(0 if main() else 1)
