@@ -4,16 +4,16 @@ Every formula here is a plain Python function of arrays, indices and numbers
 that computes one particle's share of a stage: its number density, its
 pressure gradient, its PPE row, its neighbours in the cell grid, its collision
 impulse. A kernel is then only the loop around a formula: a ``prange`` loop
-for the CPU (:mod:`fluid.operators`, :mod:`fluid.kernels`, :mod:`fluid.ppe`,
-:mod:`fluid.neighbors`), one thread per particle for the GPU
-(:mod:`fluid.gpu.kernels`). No formula is written twice, so that the GPU path
+for the CPU (``fluid.operators``, ``fluid.kernels``, ``fluid.ppe``,
+``fluid.neighbors``), one thread per particle for the GPU
+(``fluid.gpu.kernels``). No formula is written twice, so that the GPU path
 cannot drift from the CPU reference (docs/explanation/gpu.md).
 
 :func:`compiled` compiles the whole set with one Numba decorator and links
 the copies to each other: a formula that calls another calls that target's
-copy. :data:`CPU` is the set compiled by ``njit(inline="always")`` (the
+copy. ``CPU`` is the set compiled by ``njit(inline="always")`` (the
 kernels' loops inline them, as they would hand-written code); the GPU set is
-made by :mod:`fluid.gpu` with ``cuda.jit(device=True)``.
+made by ``fluid.gpu.kernels`` with ``cuda.jit(device=True)``.
 
 Conventions: ``position`` and ``velocity`` are (N, 3) (m, m/s); ``start``
 (N + 1,) and ``index`` are a CSR neighbour list (:class:`fluid.args.Rows`);
@@ -454,7 +454,7 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             row_product_at, correct_at, domain_code_at)
 
 
-def compiled(jit, name: str) -> types.ModuleType:
+def compiled(jit, name: str):
     """The formulas compiled by ``jit`` (a Numba decorator), as the attributes
     of a new module ``fluid.pointwise.<name>`` that kernels of that target call.
 

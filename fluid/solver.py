@@ -288,7 +288,7 @@ class Solver:
     # ----------------------------------------------------------------- stepping
     def substeps(self, state: ParticleState, dt: float) -> int:
         """Substeps needed so that u_max·Δt/l0 stays below the Courant cap
-        (:func:`courant_substeps` of the fastest particle that is not WALL)."""
+        (:func:`fluid.solver.courant_substeps` of the fastest particle that is not WALL)."""
         moving = state.kind != Kind.WALL
         speed = float(np.sqrt((state.velocity[moving] ** 2).sum(axis=1)).max()) \
             if moving.any() else 0.0

@@ -13,8 +13,8 @@ the CG scalars, the domain check's worst code), and the whole state when
 
 What it runs: fluid with wall particles, body particles held where they are
 (a fixed block of particles), the standard and mixed sources, Jacobi or no
-preconditioner. What it refuses, with a one-line error naming the setting:
-surface walls, dormancy, an inflow, deflation (docs/explanation/gpu.md).
+preconditioner; no inflow. What it refuses, with a one-line error naming the
+setting: surface walls, dormancy, deflation (docs/explanation/gpu.md).
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ class UnsupportedOnDevice(ValueError):
     """A setting or scene part the GPU step does not run yet (one line)."""
 
 
-def check_supported(settings: Settings, inflow=None) -> None:
+def check_supported(settings: Settings) -> None:
     """Raise :class:`UnsupportedOnDevice` naming the first setting the GPU
     step does not run."""
     for name, allowed in UNSUPPORTED.items():
@@ -54,9 +54,6 @@ def check_supported(settings: Settings, inflow=None) -> None:
             raise UnsupportedOnDevice(
                 f"device 'cuda' does not run {name} = {value!r} yet (it runs "
                 f"{' or '.join(repr(a) for a in allowed)}; docs/explanation/gpu.md)")
-    if inflow is not None:
-        raise UnsupportedOnDevice("device 'cuda' does not run an inflow yet "
-                                  "(docs/explanation/gpu.md)")
 
 
 @dataclass
@@ -79,9 +76,11 @@ class DeviceState:
     """A :class:`fluid.ParticleState` whose particle arrays live on the device.
 
     Attributes:
-        arrays: each of :data:`fluid.state.PARTICLE_ARRAYS` by name, as a
-            device array of the host array's shape and dtype.
-        time, step, next_tag, removed, boundary: as in ParticleState.
+        arrays: each of ``fluid.state.PARTICLE_ARRAYS`` by name, as a
+            device array of the host array's shape and dtype (also readable
+            as attributes: ``state.position``).
+        time: simulated time (s); ``step``, ``next_tag``, ``removed`` and
+            ``boundary`` as in :class:`fluid.ParticleState`.
         neighbors: the :class:`DeviceList` built at ``build_position``, or None.
     """
 
