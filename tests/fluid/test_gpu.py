@@ -28,11 +28,13 @@ SETTINGS = dict(preconditioner="jacobi", solver_tolerance=1e-12)
 
 
 def column_2d():
-    """A 2D column (15 fluid, 140 wall) slumping in a closed tank."""
+    """A 2D column (15 fluid, 140 wall) slumping in a closed tank against a
+    fixed block of 4 body particles."""
     s = fluid.Settings(spacing=0.05, dimension=2, **SETTINGS)
     water = fluid.fill_box((0, 0, 0), (0.15, 0, 0.25), s.lattice)
     walls, domain = fluid.tank((0, 0, 0), (0.3, 0, 0), 0.3, s.lattice)
-    return fluid.concatenate([water, walls]), s, domain
+    block = fluid.solid_box((0.25, 0, 0.05), (0.1, 0, 0.1), s.lattice, body_id=0)
+    return fluid.concatenate([water, walls, block]), s, domain
 
 
 def block_3d():
@@ -56,11 +58,15 @@ def test_twenty_steps_match_the_cpu(scene):
     for _ in range(20):
         a = cpu.advance(host, 0.01)
         b = gpu.advance(device, 0.01)
-        assert [s.iterations for s in b.steps] == [s.iterations for s in a.steps]
         assert [s.unknowns for s in b.steps] == [s.unknowns for s in a.steps]
+        # a device contracts a·b + c into one rounding (FMA) where the CPU
+        # rounds twice: CG may stop an iteration apart there
+        slack = 0 if kernels.SIMULATED else 1
+        for mine, theirs in zip(b.steps, a.steps):
+            assert abs(mine.iterations - theirs.iterations) <= slack
     out = download(device)
     assert host.removed == (0 if scene is column_2d else 3)
-    assert host.step == (31 if scene is column_2d else 20)
+    assert host.step == (28 if scene is column_2d else 20)
     # the same particles in the same order (the same re-sorts by cell)
     assert out.removed == host.removed and out.step == host.step
     assert np.array_equal(out.tag, host.tag)
@@ -69,6 +75,25 @@ def test_twenty_steps_match_the_cpu(scene):
     assert np.abs(out.velocity - host.velocity).max() <= 1e-9 * np.abs(host.velocity).max()
     assert np.abs(out.pressure - host.pressure).max() <= 1e-9 * host.pressure.max()
     assert np.array_equal(out.free_surface, host.free_surface)
+
+
+def test_a_downloaded_state_goes_on_as_if_never_stopped():
+    """Download and upload again (a checkpoint and its resume): the list is
+    rebuilt at the saved build positions, so the run goes on bit for bit."""
+    state, settings, domain = column_2d()
+    gpu = CudaSolver(settings, domain)
+    straight = upload(state)
+    for _ in range(6):
+        gpu.step(straight, 0.005)
+    halted = upload(state)
+    for _ in range(3):
+        gpu.step(halted, 0.005)
+    resumed = upload(download(halted))
+    for _ in range(3):
+        gpu.step(resumed, 0.005)
+    a, b = download(straight), download(resumed)
+    for name in ("position", "velocity", "pressure", "tag"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
 
 
 def test_neighbor_lists_match_the_cpu():
