@@ -35,6 +35,8 @@ from .kinds import P_FREE_SURFACE, P_IMPOSED, P_NONE, ROW_ALWAYS, ROW_NEVER, Kin
 
 #: the FLUID kind: the collision model's equal-mass partner
 FLUID_KIND = int(Kind.FLUID)
+#: the BODY kind: the particles a body's pressure force is summed over
+BODY_KIND = int(Kind.BODY)
 #: what :func:`domain_code_at` says of a particle
 OK, LEFT, LEAKED, NOT_FINITE = 0, 1, 2, 3
 
@@ -446,12 +448,117 @@ def domain_code_at(position, velocity, pressure, i, lo, hi, wall_top, closed, to
     return code
 
 
+def place_at(body_id, body_local, center, rotation, velocity, omega, i, position,
+             out_velocity):
+    """Body particle i (body ``body_id[i]`` ≥ 0) rigidly at its body's pose:
+    r = c + R r_local, u = v + ω × (r − c); ``center``, ``velocity``,
+    ``omega`` (B, 3), ``rotation`` (B, 3, 3)."""
+    b = body_id[i]
+    for a in range(3):
+        arm = 0.0
+        for c in range(3):
+            arm += rotation[b, a, c] * body_local[i, c]
+        position[i, a] = center[b, a] + arm
+    rx = position[i, 0] - center[b, 0]
+    ry = position[i, 1] - center[b, 1]
+    rz = position[i, 2] - center[b, 2]
+    out_velocity[i, 0] = velocity[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry
+    out_velocity[i, 1] = velocity[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz
+    out_velocity[i, 2] = velocity[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx
+
+
+def solve3(g00, g01, g02, g10, g11, g12, g20, g21, g22, s0, s1, s2):
+    """x of G x = s for a 3 × 3 G by its adjugate (0 where |det G| ≤ 1e-300)."""
+    c00 = g11 * g22 - g12 * g21
+    c01 = g12 * g20 - g10 * g22
+    c02 = g10 * g21 - g11 * g20
+    det = g00 * c00 + g01 * c01 + g02 * c02
+    if not abs(det) > 1e-300:
+        return 0.0, 0.0, 0.0
+    c10 = g02 * g21 - g01 * g22
+    c11 = g00 * g22 - g02 * g20
+    c12 = g01 * g20 - g00 * g21
+    c20 = g01 * g12 - g02 * g11
+    c21 = g02 * g10 - g00 * g12
+    c22 = g00 * g11 - g01 * g10
+    return ((c00 * s0 + c10 * s1 + c20 * s2) / det,
+            (c01 * s0 + c11 * s1 + c21 * s2) / det,
+            (c02 * s0 + c12 * s1 + c22 * s2) / det)
+
+
+def face_force_at(position, kind, pressure, start, index, use_kind, body_id, body_area, rotation,
+                  dry, i, re, half_pitch, dim):
+    """The pressure force on body surface particle i, world axes (3 values):
+    f = −p_face a in the body frame, face by face, with p_face = p_i + ½ pitch
+    ∂p/∂n from the matrix-corrected gradient of its ``use_kind`` neighbours
+    within r_e (see :mod:`fluid.boundaries.bodies`); a face that is ``dry``
+    ((B, 6) bool) is left out. ``body_area`` (N, 3) body-frame area vectors."""
+    s0 = s1 = s2 = 0.0
+    g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        if not use_kind[kind[j]]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if not 0.0 < r2 < re * re:
+            continue
+        w = weight_of(math.sqrt(r2), re) / r2
+        dp = w * (pressure[j] - pressure[i])
+        s0 += dp * dx
+        s1 += dp * dy
+        s2 += dp * dz
+        g00 += w * dx * dx
+        g01 += w * dx * dy
+        g02 += w * dx * dz
+        g10 += w * dy * dx
+        g11 += w * dy * dy
+        g12 += w * dy * dz
+        g20 += w * dz * dx
+        g21 += w * dz * dy
+        g22 += w * dz * dz
+    if dim == 2:
+        g11 += 1.0
+    gx, gy, gz = solve3(g00, g01, g02, g10, g11, g12, g20, g21, g22, s0, s1, s2)
+    b = body_id[i]
+    fx = fy = fz = 0.0
+    for a in range(3):
+        area = body_area[i, a]
+        if area == 0.0 or dry[b, 2 * a + (1 if area > 0 else 0)]:
+            continue
+        # the gradient's component along the face normal, in the body frame (Rᵀ ∇p)
+        normal = rotation[b, 0, a] * gx + rotation[b, 1, a] * gy + rotation[b, 2, a] * gz
+        f = -pressure[i] * area - half_pitch * abs(area) * normal
+        fx += rotation[b, 0, a] * f
+        fy += rotation[b, 1, a] * f
+        fz += rotation[b, 2, a] * f
+    return fx, fy, fz
+
+
+def feels_force_at(kind, body_id, body_area, needs_force, i):
+    """Whether particle i is a BODY particle on a face (a non-zero area
+    vector) of a body whose force is wanted (``needs_force`` (B,) bool)."""
+    if kind[i] != BODY_KIND or body_id[i] < 0:
+        return False
+    if body_area[i, 0] == 0.0 and body_area[i, 1] == 0.0 and body_area[i, 2] == 0.0:
+        return False
+    return needs_force[body_id[i]]
+
+
+def torque_at(position, center, b, i, fx, fy, fz):
+    """(r_i − c_b) × f, the torque of force f at particle i about body b's centre."""
+    ax = position[i, 0] - center[b, 0]
+    ay = position[i, 1] - center[b, 1]
+    az = position[i, 2] - center[b, 2]
+    return ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx
+
+
 #: every formula, as :func:`compiled` compiles them
 FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at, cut_row_at,
             displacement2_at, number_density_at, local_minimum_at, gradient_sums_at,
             scaled_gradient, laplacian_at, divergence_at, accelerate_at, move_at, collide_at,
             shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
-            row_product_at, correct_at, domain_code_at)
+            row_product_at, correct_at, domain_code_at, place_at, solve3, face_force_at,
+            feels_force_at, torque_at)
 
 
 def compiled(jit, name: str):

@@ -191,6 +191,31 @@ def courant_substeps(speed: float, dt: float, gravity: np.ndarray, settings: Set
     return max(1, math.ceil(speed * dt / limit - 1e-12))
 
 
+def advance_in_substeps(solver, state, dt: float, bodies: BodyFrames | None = None,
+                        stop=None) -> AdvanceInfo:
+    """:meth:`Solver.advance` for any solver that has ``substeps(state, dt)``,
+    ``step(state, dt, frames)`` and ``place_bodies(state, frames)`` (the CPU's
+    and the GPU's)."""
+    if not (math.isfinite(dt) and dt > 0):
+        raise ValueError(f"time step dt must be a finite number > 0 (got {dt!r})")
+    n = solver.substeps(state, dt)
+    moving = bodies is not None and bodies.moving()
+    steps = []
+    for k in range(n):
+        frames = bodies
+        if moving and k > 0:
+            frames = bodies.advanced(k * dt / n)
+            solver.place_bodies(state, frames)
+        steps.append(solver.step(state, dt / n, frames))
+        if k < n - 1 and stop is not None and stop():
+            break
+    b = 0 if bodies is None else bodies.count
+    m = len(steps)
+    force = sum((s.force for s in steps), np.zeros((b, 3))) / m
+    torque = sum((s.torque for s in steps), np.zeros((b, 3))) / m
+    return AdvanceInfo(steps, force, torque, dt if m == n else m * (dt / n))
+
+
 class _StageClock:
     """Adds the wall time of ``with clock(stage):`` blocks to a StepInfo's seconds."""
 
@@ -308,24 +333,9 @@ class Solver:
         every substep but the last, ends the advance early when it returns true
         (a stop request): ``AdvanceInfo.dt`` then says how far it went.
         """
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"time step dt must be a finite number > 0 (got {dt!r})")
-        n = self.substeps(state, dt)
-        moving = bodies is not None and bodies.moving()
-        steps = []
-        for k in range(n):
-            frames = bodies
-            if moving and k > 0:
-                frames = bodies.advanced(k * dt / n)
-                place_bodies(state, frames)
-            steps.append(self.step(state, dt / n, frames))
-            if k < n - 1 and stop is not None and stop():
-                break
-        b = 0 if bodies is None else bodies.count
-        m = len(steps)
-        force = sum((s.force for s in steps), np.zeros((b, 3))) / m
-        torque = sum((s.torque for s in steps), np.zeros((b, 3))) / m
-        return AdvanceInfo(steps, force, torque, dt if m == n else m * (dt / n))
+        return advance_in_substeps(self, state, dt, bodies, stop)
+
+    place_bodies = staticmethod(place_bodies)
 
     def step(self, state: ParticleState, dt: float,
              bodies: BodyFrames | None = None) -> StepInfo:

@@ -22,7 +22,7 @@ from numba import njit, prange
 
 from ..args import Rows
 from ..kinds import P_WETTED, ROW_NEAR_WATER, Kind
-from ..operators import offset, weight_of
+from ..pointwise import CPU as at
 from .base import Boundary, KindRole
 from .walls import DUMMY_ROLE
 
@@ -91,20 +91,9 @@ def _rotation_from_vector(phi: np.ndarray) -> np.ndarray:
 @njit(cache=True, parallel=True)
 def _place(body_id, body_local, center, rotation, velocity, omega, position, out_velocity):
     for i in prange(body_id.shape[0]):
-        b = body_id[i]
-        if b < 0:
-            continue
-        for a in range(3):
-            arm = 0.0
-            for c in range(3):
-                arm += rotation[b, a, c] * body_local[i, c]
-            position[i, a] = center[b, a] + arm
-        rx = position[i, 0] - center[b, 0]
-        ry = position[i, 1] - center[b, 1]
-        rz = position[i, 2] - center[b, 2]
-        out_velocity[i, 0] = velocity[b, 0] + omega[b, 1] * rz - omega[b, 2] * ry
-        out_velocity[i, 1] = velocity[b, 1] + omega[b, 2] * rx - omega[b, 0] * rz
-        out_velocity[i, 2] = velocity[b, 2] + omega[b, 0] * ry - omega[b, 1] * rx
+        if body_id[i] >= 0:
+            at.place_at(body_id, body_local, center, rotation, velocity, omega, i, position,
+                        out_velocity)
 
 
 def place_bodies(state, frames: BodyFrames) -> None:
@@ -138,45 +127,29 @@ class Surface(NamedTuple):
 
 
 @njit(cache=True, parallel=True)
-def _surface_forces(particles, rows, use_kind, surface, force):
-    """f_i = −p_i a_i − ½ pitch |a_i| ⊙ ∇p_i (body frame), for the surface's
-    ``targets``; the gradient sees the neighbours of a ``use_kind`` kind (those
-    that carry a pressure) into force (S, 3)."""
+def _surface_forces(particles, rows, use_kind, surface, center, force, torque):
+    """The force f_i (:func:`fluid.pointwise.face_force_at`) on each of the
+    surface's ``targets`` into force (S, 3), and its torque about its body's
+    centre (``center`` (B, 3), m) into torque (S, 3)."""
     position, kind, pressure = particles.position, particles.kind, particles.pressure
     start, index = rows.start, rows.index
     targets, body_id, body_area = surface.targets, surface.body_id, surface.body_area
-    re = surface.re
+    rotation, dry = surface.rotation, surface.dry
     for q in prange(targets.shape[0]):
         i = targets[q]
-        g = np.zeros((3, 3))
-        s = np.zeros(3)
-        for k in range(start[i], start[i + 1]):
-            j = index[k]
-            if not use_kind[kind[j]]:
-                continue
-            dx, dy, dz, r2 = offset(position, i, j)
-            if not 0.0 < r2 < re * re:
-                continue
-            w = weight_of(math.sqrt(r2), re) / r2
-            d = (dx, dy, dz)
-            for a in range(3):
-                s[a] += w * (pressure[j] - pressure[i]) * d[a]
-                for c in range(3):
-                    g[a, c] += w * d[a] * d[c]
-        if surface.dim == 2:
-            g[1, 1] += 1.0
-        grad = np.linalg.solve(g, s) if abs(np.linalg.det(g)) > 1e-300 else np.zeros(3)
-        rot = surface.rotation[body_id[i]]
-        grad_local = rot.T @ grad
-        f_local = np.zeros(3)
-        for a in range(3):
-            area = body_area[i, a]
-            if area == 0.0 or surface.dry[body_id[i], 2 * a + (1 if area > 0 else 0)]:
-                continue
-            f_local[a] = -pressure[i] * area - surface.half_pitch * abs(area) * grad_local[a]
-        f_world = rot @ f_local
-        for a in range(3):
-            force[q, a] = f_world[a]
+        fx, fy, fz = at.face_force_at(position, kind, pressure, start, index, use_kind, body_id,
+                                      body_area, rotation, dry, i, surface.re,
+                                      surface.half_pitch, surface.dim)
+        force[q, 0], force[q, 1], force[q, 2] = fx, fy, fz
+        torque[q, 0], torque[q, 1], torque[q, 2] = at.torque_at(position, center, body_id[i], i,
+                                                                fx, fy, fz)
+
+
+@njit(cache=True, parallel=True)
+def _force_surface(kind, body_id, body_area, needs_force, out):
+    """out[i]: particle i is on the surface of a body whose force is wanted."""
+    for i in prange(kind.shape[0]):
+        out[i] = at.feels_force_at(kind, body_id, body_area, needs_force, i)
 
 
 def body_wrenches(state, rows: Rows, frames: BodyFrames, spacing: float, radius: float,
@@ -202,20 +175,20 @@ def body_wrenches(state, rows: Rows, frames: BodyFrames, spacing: float, radius:
     torque = np.zeros((n_bodies, 3))
     if n_bodies == 0:
         return force, torque
-    surface = (state.kind == Kind.BODY) & np.any(state.body_area != 0.0, axis=1)
-    surface &= frames.needs_force[np.maximum(state.body_id, 0)]
+    surface = np.empty(state.size, dtype=np.bool_)
+    _force_surface(state.kind, state.body_id, state.body_area,
+                   np.ascontiguousarray(frames.needs_force, dtype=np.bool_), surface)
     targets = np.flatnonzero(surface)
     if targets.size == 0:
         return force, torque
     f = np.empty((targets.size, 3))
+    t = np.empty((targets.size, 3))
     dry = (np.zeros((n_bodies, 6), dtype=np.bool_) if frames.dry_faces is None
            else np.ascontiguousarray(frames.dry_faces, dtype=np.bool_))
     _surface_forces(state.particles(), rows, use_kind,
                     Surface(targets, state.body_id, state.body_area, frames.rotation, dry,
-                            radius, 0.5 * spacing, dimension), f)
+                            radius, 0.5 * spacing, dimension), frames.center, f, t)
     ids = state.body_id[targets]
-    arm = state.position[targets] - frames.center[ids]
-    t = np.cross(arm, f)
     for a in range(3):
         force[:, a] = np.bincount(ids, weights=f[:, a], minlength=n_bodies)
         torque[:, a] = np.bincount(ids, weights=t[:, a], minlength=n_bodies)

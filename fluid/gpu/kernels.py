@@ -479,6 +479,56 @@ def correct(position, velocity, kind, awake, grad_p, dt, density, flat):
 
 
 @cuda.jit
+def place(body_id, body_local, center, rotation, velocity, omega, position, out_velocity):
+    """Every body particle at its body's pose and rigid velocity. Launch: N."""
+    i = cuda.grid(1)
+    if i < body_id.shape[0] and body_id[i] >= 0:
+        at.place_at(body_id, body_local, center, rotation, velocity, omega, i, position,
+                    out_velocity)
+
+
+@cuda.jit
+def feels_force(kind, body_id, body_area, needs_force, out):
+    """out[i]: particle i is on a face of a body whose force is wanted. Launch: N."""
+    i = cuda.grid(1)
+    if i < kind.shape[0]:
+        out[i] = at.feels_force_at(kind, body_id, body_area, needs_force, i)
+
+
+@cuda.jit
+def surface_forces(position, kind, pressure, start, index, use_kind, body_id, body_area,
+                   rotation, dry, center, targets, re, half_pitch, dim, force, torque):
+    """The force on each surface particle and its torque about its body's
+    centre, each (S, 3). Launch: S."""
+    q = cuda.grid(1)
+    if q >= targets.shape[0]:
+        return
+    i = targets[q]
+    fx, fy, fz = at.face_force_at(position, kind, pressure, start, index, use_kind, body_id,
+                                  body_area, rotation, dry, i, re, half_pitch, dim)
+    force[q, 0], force[q, 1], force[q, 2] = fx, fy, fz
+    torque[q, 0], torque[q, 1], torque[q, 2] = at.torque_at(position, center, body_id[i], i,
+                                                            fx, fy, fz)
+
+
+@cuda.jit
+def body_sums(targets, body_id, force, torque, out):
+    """out[b, c]: Σ over body b's surface particles of force (c < 3) or
+    torque (c ≥ 3), in target order (the sums np.bincount makes on the CPU).
+    Launch: 6 B."""
+    t = cuda.grid(1)
+    if t >= out.shape[0] * 6:
+        return
+    b = t // 6
+    c = t % 6
+    acc = 0.0
+    for q in range(targets.shape[0]):
+        if body_id[targets[q]] == b:
+            acc += force[q, c] if c < 3 else torque[q, c - 3]
+    out[b, c] = acc
+
+
+@cuda.jit
 def domain_codes(position, velocity, pressure, kind, contained, lo, hi, wall_top, closed,
                  tolerance, dimension, status):
     """status[i]: OK, LEFT, LEAKED or NOT_FINITE (:func:`fluid.pointwise.domain_code_at`). Launch: N."""

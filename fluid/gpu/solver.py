@@ -11,9 +11,9 @@ the domain check and the Courant substeps — through the kernels of
 the CG scalars, the domain check's worst code), and the whole state when
 :meth:`CudaSolver.download` asks for it.
 
-What it runs: fluid with wall particles, body particles held where they are
-(a fixed block of particles), the standard and mixed sources, Jacobi or no
-preconditioner; no inflow. What it refuses, with a one-line error naming the
+What it runs: fluid with wall particles, bodies of particles (placed at the
+poses the caller gives, their pressure wrench summed on the device), the
+standard and mixed sources, Jacobi or no preconditioner; no inflow. What it refuses, with a one-line error naming the
 setting: surface walls, dormancy, deflation (docs/explanation/gpu.md).
 """
 
@@ -31,8 +31,9 @@ from .. import pointwise
 from ..geometry import Domain
 from ..kinds import ALL_KINDS
 from ..neighbors import CELLS_PER_RADIUS
+from ..boundaries import BodyFrames
 from ..settings import Settings
-from ..solver import AdvanceInfo, Solver, StepInfo, courant_substeps
+from ..solver import AdvanceInfo, Solver, StepInfo, advance_in_substeps, courant_substeps
 from ..state import PARTICLE_ARRAYS, ParticleState, SimulationError
 from . import kernels as k
 
@@ -200,17 +201,55 @@ class CudaSolver:
         speed = math.sqrt(k.max_of(speed2)) if state.size else 0.0
         return courant_substeps(speed, dt, self.reference._gravity, self.settings)
 
-    def advance(self, state: DeviceState, dt: float) -> AdvanceInfo:
-        """Advance by ``dt`` (s) in as many equal substeps as the Courant cap needs."""
-        if not (math.isfinite(dt) and dt > 0):
-            raise ValueError(f"time step dt must be a finite number > 0 (got {dt!r})")
-        n = self.substeps(state, dt)
-        steps = [self.step(state, dt / n) for _ in range(n)]
-        zero = np.zeros((0, 3))
-        return AdvanceInfo(steps, zero, zero, dt)
+    def advance(self, state: DeviceState, dt: float, bodies: BodyFrames | None = None,
+                stop=None) -> AdvanceInfo:
+        """Advance by ``dt`` (s) in as many equal substeps as the Courant cap
+        needs, moving bodies on between them (:meth:`fluid.Solver.advance`)."""
+        return advance_in_substeps(self, state, dt, bodies, stop)
 
-    def step(self, state: DeviceState, dt: float) -> StepInfo:
-        """One MPS step of length ``dt`` (s), in place on the device state.
+    def place_bodies(self, state: DeviceState, frames: BodyFrames) -> None:
+        """Every body particle at its body's pose (:func:`fluid.place_bodies`)."""
+        n = state.size
+        k.launch(k.place, n)(state.body_id, state.body_local, cuda.to_device(frames.center),
+                             cuda.to_device(frames.rotation), cuda.to_device(frames.velocity),
+                             cuda.to_device(frames.angular_velocity), state.position,
+                             state.velocity)
+
+    def wrenches(self, state: DeviceState, frames: BodyFrames) -> tuple[np.ndarray, np.ndarray]:
+        """(force, torque), each (B, 3), of the pressure on the bodies
+        (:func:`fluid.body_wrenches`): summed on the device, 6 B numbers back."""
+        b = frames.count
+        force, torque = np.zeros((b, 3)), np.zeros((b, 3))
+        n = state.size
+        if b == 0 or n == 0:
+            return force, torque
+        flags = _empty(n, np.bool_)
+        k.launch(k.feels_force, n)(state.kind, state.body_id, state.body_area,
+                                   cuda.to_device(np.ascontiguousarray(frames.needs_force,
+                                                                       dtype=np.bool_)), flags)
+        offsets, count = k.exclusive_scan(flags)
+        if count == 0:
+            return force, torque
+        targets = _empty(count, np.int64)
+        k.launch(k.kept_index, n)(flags, offsets, targets)
+        dry = (np.zeros((b, 6), dtype=np.bool_) if frames.dry_faces is None
+               else np.ascontiguousarray(frames.dry_faces, dtype=np.bool_))
+        near = state.neighbors.within()
+        f, t = _empty((count, 3)), _empty((count, 3))
+        k.launch(k.surface_forces, count)(
+            state.position, state.kind, state.pressure, near.start, near.index,
+            self._pressure_kinds, state.body_id, state.body_area, cuda.to_device(frames.rotation),
+            cuda.to_device(dry), cuda.to_device(frames.center), targets,
+            self.reference.weight_n.re, 0.5 * self.settings.spacing, self.settings.dimension,
+            f, t)
+        sums = _empty((b, 6))
+        k.launch(k.body_sums, 6 * b)(targets, state.body_id, f, t, sums)
+        both = sums.copy_to_host()
+        return both[:, :3].copy(), both[:, 3:].copy()
+
+    def step(self, state: DeviceState, dt: float, bodies: BodyFrames | None = None) -> StepInfo:
+        """One MPS step of length ``dt`` (s), in place on the device state;
+        with ``bodies``, their pressure wrench into the StepInfo.
 
         Raises:
             SimulationError: a NaN appeared or fluid passed through a closed wall.
@@ -231,6 +270,9 @@ class CudaSolver:
             info.unknowns = system["particle"].shape[0]
         with clock("solve"):
             self.solve(state, system, info)
+        with clock("bodies"):
+            if bodies is not None:
+                info.force, info.torque = self.wrenches(state, bodies)
         with clock("correction"):
             self.correct(state, dt)
         with clock("domain"):

@@ -77,6 +77,33 @@ def test_twenty_steps_match_the_cpu(scene):
     assert np.array_equal(out.free_surface, host.free_surface)
 
 
+def test_a_moving_block_feels_the_cpu_wrench():
+    """The 2D column's block driven into the water (sliding and turning):
+    placed on the device at each substep's pose, its wrench within 1e-9."""
+    state, settings, domain = column_2d()
+    cpu = fluid.Solver(settings, domain)
+    gpu = CudaSolver(settings, domain)
+    frames = fluid.BodyFrames.at_rest([(0.25, 0.0, 0.05)])
+    frames.velocity[0] = (-0.5, 0.0, 0.1)
+    frames.angular_velocity[0] = (0.0, 1.0, 0.0)
+    host = state.copy()
+    device = upload(state)
+    peak = 0.0
+    for _ in range(8):
+        fluid.place_bodies(host, frames)
+        gpu.place_bodies(device, frames)
+        a = cpu.advance(host, 0.01, frames)
+        b = gpu.advance(device, 0.01, frames)
+        scale = np.abs(a.force).max()
+        peak = max(peak, scale)
+        assert np.abs(b.force - a.force).max() <= 1e-9 * scale
+        assert np.abs(b.torque - a.torque).max() <= 1e-9 * max(np.abs(a.torque).max(), 1e-30)
+        frames = frames.advanced(0.01)
+    assert peak > 10.0, "the block is meant to be in the water (N/m)"
+    out = download(device)
+    assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
+
+
 def test_a_downloaded_state_goes_on_as_if_never_stopped():
     """Download and upload again (a checkpoint and its resume): the list is
     rebuilt at the saved build positions, so the run goes on bit for bit."""
