@@ -37,6 +37,8 @@ from .kinds import P_FREE_SURFACE, P_IMPOSED, P_NONE, ROW_ALWAYS, ROW_NEVER, Kin
 FLUID_KIND = int(Kind.FLUID)
 #: the BODY kind: the particles a body's pressure force is summed over
 BODY_KIND = int(Kind.BODY)
+#: the INFLOW kind: the buffer that becomes FLUID past the inflow plane
+INFLOW_KIND = int(Kind.INFLOW)
 #: what :func:`domain_code_at` says of a particle
 OK, LEFT, LEAKED, NOT_FINITE = 0, 1, 2, 3
 
@@ -49,7 +51,7 @@ def weight_of(r, re):
 
 
 def offset(position, i, j):
-    """r_ij = r_j − r_i as (dx, dy, dz) and |r_ij|², for rows i, j of position (N, 3)."""
+    """r_ij = r_j − r_i as (dx, dy, dz) and ‖r_ij‖², for rows i, j of position (N, 3)."""
     dx = position[j, 0] - position[i, 0]
     dy = position[j, 1] - position[i, 1]
     dz = position[j, 2] - position[i, 2]
@@ -81,7 +83,7 @@ def dilated_at(marked, dims, c):
 
 
 def needs_row_at(position, kind, awake, row_rule, i, origin, radius, coarse_dims, water_near):
-    """Whether particle i gets its own neighbour row (:mod:`fluid.neighbors`):
+    """Whether particle i gets its own neighbour row (``fluid.neighbors``):
     by its kind's ``row_rule`` ((K,) int8), FLUID always, DUMMY and INFLOW
     never, WALL/BODY where ``water_near`` ((C,) bool) marks its coarse cell of
     edge ``radius`` (m); a dormant particle never."""
@@ -140,7 +142,7 @@ def cut_row_at(position, start, index, i, radius2, out, base, limit):
 
 
 def displacement2_at(position, reference, i):
-    """|position_i − reference_i|² (m²)."""
+    """‖position_i − reference_i‖² (m²)."""
     dx = position[i, 0] - reference[i, 0]
     dy = position[i, 1] - reference[i, 1]
     dz = position[i, 2] - reference[i, 2]
@@ -148,7 +150,7 @@ def displacement2_at(position, reference, i):
 
 
 def number_density_at(position, start, index, i, re):
-    """n_i = Σ_j w(|r_ij|) over the listed neighbours of i."""
+    """n_i = Σ_j w(‖r_ij‖) over the listed neighbours of i."""
     s = 0.0
     for k in range(start[i], start[i + 1]):
         j = index[k]
@@ -174,8 +176,8 @@ def local_minimum_at(position, kind, start, index, use_kind, phi, i, re):
 
 def gradient_sums_at(position, kind, start, index, use_kind, phi, phi_min_i, i, re, wall_sum,
                      wall_moment):
-    """The unscaled sums of the MPS gradient at i: Σ (φ_j − φ̂_i) r_ij w_ij/|r_ij|²
-    (3 values, φ/m) and the moment matrix's Σ w_ij r_ij ⊗ r_ij/|r_ij|² (xx, xy,
+    """The unscaled sums of the MPS gradient at i: Σ (φ_j − φ̂_i) r_ij w_ij/‖r_ij‖²
+    (3 values, φ/m) and the moment matrix's Σ w_ij r_ij ⊗ r_ij/‖r_ij‖² (xx, xy,
     xz, yy, yz, zz), over the used neighbours within r_e, starting from the
     surface walls' shares ``wall_sum`` (N, 3) and ``wall_moment`` (N, 3, 3)
     where they have rows."""
@@ -209,7 +211,7 @@ def scaled_gradient(gx, gy, gz, cxx, cxy, cxz, cyy, cyz, czz, scale, dim, correc
     """The gradient (3 values) from the sums of :func:`gradient_sums_at`:
     times ``scale`` = d/n0, and with ``correction`` > 0 times the inverse
     moment matrix where its determinant exceeds ``correction`` (see
-    :func:`fluid.operators.gradient`)."""
+    ``fluid.operators.gradient``)."""
     gx *= scale
     gy *= scale
     gz *= scale
@@ -258,7 +260,7 @@ def laplacian_at(position, kind, start, index, use_kind, phi, i, re):
 
 
 def divergence_at(position, kind, start, index, use_kind, u, i, re):
-    """The unscaled MPS divergence of u (N, 3) at i: Σ (u_j − u_i)·r_ij w_ij/|r_ij|²."""
+    """The unscaled MPS divergence of u (N, 3) at i: Σ (u_j − u_i)·r_ij w_ij/‖r_ij‖²."""
     s = 0.0
     for k in range(start[i], start[i + 1]):
         j = index[k]
@@ -289,7 +291,7 @@ def move_at(position, velocity, i, dt):
 
 def collide_at(position, velocity, kind, start, index, i, d2, restitution):
     """The velocity of i after the collision model (MPS-Basic, see
-    :func:`fluid.kernels.collide`) with its listed neighbours closer than √d2 (m):
+    ``fluid.kernels.collide``) with its listed neighbours closer than √d2 (m):
     (vx, vy, vz)."""
     vx = velocity[i, 0]
     vy = velocity[i, 1]
@@ -351,7 +353,7 @@ def feels_water_at(position, start, index, kind, water, i, re_lap):
 
 def classify_at(position, kind, awake, start, index, n_star, pressure_role, water, i, surface_i,
                 beta_n0, re_n, re_lap, asymmetry_n0, sx, sy, sz):
-    """Particle i's role in the PPE (see :func:`fluid.kernels.classify`):
+    """Particle i's role in the PPE (see ``fluid.kernels.classify``):
     (unknown, on the free surface, imposes its known pressure). ``surface_i``
     is its surface flag of the last step (a dormant particle keeps it);
     (sx, sy, sz) the surface walls' share of the asymmetry sum."""
@@ -468,7 +470,7 @@ def place_at(body_id, body_local, center, rotation, velocity, omega, i, position
 
 
 def solve3(g00, g01, g02, g10, g11, g12, g20, g21, g22, s0, s1, s2):
-    """x of G x = s for a 3 × 3 G by its adjugate (0 where |det G| ≤ 1e-300)."""
+    """x of G x = s for a 3 × 3 G by its adjugate (0 where ``|det G| ≤ 1e-300``)."""
     c00 = g11 * g22 - g12 * g21
     c01 = g12 * g20 - g10 * g22
     c02 = g10 * g21 - g11 * g20
@@ -544,6 +546,17 @@ def feels_force_at(kind, body_id, body_area, needs_force, i):
     return needs_force[body_id[i]]
 
 
+def hydrostatic_at(position, i, density, gravity, top):
+    """ρ g (top − z_i), at least 0 (Pa): the pressure at particle i of water
+    whose surface is at ``top`` (m); ``gravity`` is ``|g_z|`` (m/s²)."""
+    return max(density * gravity * (top - position[i, 2]), 0.0)
+
+
+def crossed_at(kind, position, i, x):
+    """Whether particle i is an INFLOW particle at or past the plane x (m)."""
+    return kind[i] == INFLOW_KIND and position[i, 0] >= x
+
+
 def torque_at(position, center, b, i, fx, fy, fz):
     """(r_i − c_b) × f, the torque of force f at particle i about body b's centre."""
     ax = position[i, 0] - center[b, 0]
@@ -558,7 +571,7 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             scaled_gradient, laplacian_at, divergence_at, accelerate_at, move_at, collide_at,
             shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
             row_product_at, correct_at, domain_code_at, place_at, solve3, face_force_at,
-            feels_force_at, torque_at)
+            feels_force_at, torque_at, hydrostatic_at, crossed_at)
 
 
 def compiled(jit, name: str):

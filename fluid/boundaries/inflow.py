@@ -16,9 +16,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
 from ..kinds import P_IMPOSED, ROW_NEVER, Kind
 from ..lattice import Lattice
+from ..pointwise import CPU as at
+from ..pointwise import INFLOW_KIND
 from ..state import ParticleState, make_state
 from .base import Boundary, KindRole
 
@@ -86,9 +89,10 @@ class Inflow:
         """x (m) of the upstream-most slab position of the buffer."""
         return self.x - self.buffer_length(lattice) + 0.5 * lattice.spacing
 
-    def pressure(self, z: np.ndarray, density: float, gravity: float) -> np.ndarray:
-        """Hydrostatic pressure (Pa) at heights z (m); gravity is ``|g_z|`` (m/s²)."""
-        return np.maximum(density * gravity * (self.floor + self.depth - z), 0.0)
+    @property
+    def top(self) -> float:
+        """The supplied water's surface (m): ``floor + depth``."""
+        return self.floor + self.depth
 
 
 def initial_buffer(inflow: Inflow, lattice: Lattice) -> ParticleState:
@@ -132,25 +136,47 @@ class InflowBoundary(Boundary):
         self.newest(state)["last_x"] += dt * self.inflow.velocity
 
     def known_pressure(self, state: ParticleState, known: np.ndarray) -> None:
-        """The buffer's hydrostatic pressure."""
-        buf = np.flatnonzero(state.kind == Kind.INFLOW)
-        known[buf] = self.inflow.pressure(state.position[buf, 2], self.density, self.gravity)
+        """The buffer's hydrostatic pressure (:func:`fluid.pointwise.hydrostatic_at`)."""
+        _buffer_pressure(state.kind, state.position, self.density, self.gravity,
+                         self.inflow.top, known)
+
+    def due_slabs(self, state) -> list[ParticleState]:
+        """The slabs to add behind the newest one, which has moved on (its x
+        in ``state.boundary`` updated): one per spacing it moved."""
+        spacing = self.lattice.spacing
+        first = self.inflow.first_slab_x(self.lattice)
+        newest = self.newest(state)
+        slabs = []
+        while newest["last_x"] - spacing >= first - 1e-9 * spacing:
+            newest["last_x"] -= spacing
+            slabs.append(self.inflow.slab(newest["last_x"], self.lattice))
+        return slabs
 
     def end_step(self, state: ParticleState) -> tuple[int, int]:
         """Turn buffer particles past the plane into FLUID and add slabs behind
         the newest one as it moves on; returns (particles added, 0)."""
-        inflow = self.inflow
-        crossed = (state.kind == Kind.INFLOW) & (state.position[:, 0] >= inflow.x)
+        crossed = np.empty(state.size, dtype=np.bool_)
+        _crossed(state.kind, state.position, self.inflow.x, crossed)
         if crossed.any():
             state.kind[crossed] = Kind.FLUID
             state.neighbors = None  # a list's rows depend on the kinds
-        spacing = self.lattice.spacing
-        first = inflow.first_slab_x(self.lattice)
-        newest = self.newest(state)
         added = 0
-        while newest["last_x"] - spacing >= first - 1e-9 * spacing:
-            newest["last_x"] -= spacing
-            slab = inflow.slab(newest["last_x"], self.lattice)
+        for slab in self.due_slabs(state):
             state.append(slab)
             added += slab.size
         return added, 0
+
+
+@njit(cache=True, parallel=True)
+def _buffer_pressure(kind, position, density, gravity, top, known):
+    """known[i] = the hydrostatic pressure at every INFLOW particle i."""
+    for i in prange(kind.shape[0]):
+        if kind[i] == INFLOW_KIND:
+            known[i] = at.hydrostatic_at(position, i, density, gravity, top)
+
+
+@njit(cache=True, parallel=True)
+def _crossed(kind, position, x, out):
+    """out[i]: INFLOW particle i is at or past the plane x (m)."""
+    for i in prange(kind.shape[0]):
+        out[i] = at.crossed_at(kind, position, i, x)

@@ -529,6 +529,27 @@ def body_sums(targets, body_id, force, torque, out):
 
 
 @cuda.jit
+def buffer_pressure(kind, position, density, gravity, top, known):
+    """known[i]: the hydrostatic pressure at every INFLOW particle. Launch: N."""
+    i = cuda.grid(1)
+    if i < kind.shape[0] and kind[i] == pointwise.INFLOW_KIND:
+        known[i] = at.hydrostatic_at(position, i, density, gravity, top)
+
+
+@cuda.jit
+def cross_plane(kind, position, x, crossed):
+    """INFLOW particles at or past the plane x (m) become FLUID; crossed[i]
+    says which. Launch: N."""
+    i = cuda.grid(1)
+    if i >= kind.shape[0]:
+        return
+    crossed[i] = 0
+    if at.crossed_at(kind, position, i, x):
+        kind[i] = FLUID
+        crossed[i] = 1
+
+
+@cuda.jit
 def domain_codes(position, velocity, pressure, kind, contained, lo, hi, wall_top, closed,
                  tolerance, dimension, status):
     """status[i]: OK, LEFT, LEAKED or NOT_FINITE (:func:`fluid.pointwise.domain_code_at`). Launch: N."""

@@ -12,9 +12,11 @@ the CG scalars, the domain check's worst code), and the whole state when
 :meth:`CudaSolver.download` asks for it.
 
 What it runs: fluid with wall particles, bodies of particles (placed at the
-poses the caller gives, their pressure wrench summed on the device), the
-standard and mixed sources, Jacobi or no preconditioner; no inflow. What it refuses, with a one-line error naming the
-setting: surface walls, dormancy, deflation (docs/explanation/gpu.md).
+poses the caller gives, their pressure wrench summed on the device), an
+inflow plane (its slabs made on the host and appended), the standard and
+mixed sources, Jacobi or no preconditioner. What it refuses, with a
+one-line error naming the setting: surface walls, dormancy, deflation
+(docs/explanation/gpu.md).
 """
 
 from __future__ import annotations
@@ -104,6 +106,20 @@ class DeviceState:
             return arrays[name]
         raise AttributeError(name)
 
+    def append(self, other: ParticleState) -> None:
+        """Append the host particles ``other`` with fresh tags (as
+        :meth:`fluid.ParticleState.append`)."""
+        n, m = self.size, other.size
+        other = other.copy()
+        other.tag = np.arange(self.next_tag, self.next_tag + m, dtype=np.int64)
+        self.next_tag += m
+        for name, a in self.arrays.items():
+            out = cuda.device_array((n + m,) + a.shape[1:], dtype=a.dtype)
+            out[:n].copy_to_device(a)
+            out[n:].copy_to_device(np.ascontiguousarray(getattr(other, name), dtype=a.dtype))
+            self.arrays[name] = out
+        self.neighbors = None
+
     def take(self, index) -> None:
         """Keep the particles ``index`` (a device int64 array), in that order."""
         for name, a in self.arrays.items():
@@ -161,6 +177,7 @@ class CudaSolver:
     Args:
         settings: as for :class:`fluid.Solver` (see :func:`check_supported`).
         domain: where fluid may be.
+        inflow: an optional inflow plane (a :class:`fluid.Inflow`).
 
     Attributes:
         reference: the CPU :class:`fluid.Solver` of the same settings and
@@ -169,13 +186,15 @@ class CudaSolver:
             in anything but where the loops run.
     """
 
-    def __init__(self, settings: Settings, domain: Domain):
+    def __init__(self, settings: Settings, domain: Domain, inflow=None):
         check_supported(settings)
         if not cuda.is_available():
             raise UnsupportedOnDevice("device 'cuda': no CUDA GPU is available to numba-cuda")
         self.settings = settings
-        self.reference = Solver(settings, domain)
+        self.reference = Solver(settings, domain, inflow)
         ref = self.reference
+        #: the inflow part (its slabs and the newest slab's x are the CPU's), or None
+        self.inflow = ref.inflow
         self.faces = next(part.faces for part in ref.boundaries if part.name == "domain")
         kinds = ref.kinds
         self._table = {name: cuda.to_device(getattr(kinds, name))
@@ -275,6 +294,8 @@ class CudaSolver:
                 info.force, info.torque = self.wrenches(state, bodies)
         with clock("correction"):
             self.correct(state, dt)
+        with clock("inflow"):
+            info.added = self.feed(state)
         with clock("domain"):
             info.removed = self.check_domain(state)
         state.time += dt
@@ -412,6 +433,8 @@ class CudaSolver:
                                    near.start, near.index, d * d, s.restitution, new_v)
             k.launch(k.shift_velocity, n)(state.position, state.velocity, state.kind,
                                           state.awake, new_v, dt)
+        if self.inflow is not None:
+            self.inflow.after_move(state, dt)
         return n_k
 
     def free_surface(self, state: DeviceState) -> dict:
@@ -467,6 +490,9 @@ class CudaSolver:
         rhs = _empty(m)
         lap = ref.weight_lap
         known = _zeros(n)
+        if self.inflow is not None:
+            k.launch(k.buffer_pressure, n)(state.kind, state.position, s.density,
+                                           self.inflow.gravity, self.inflow.inflow.top, known)
         k.launch(k.fill_rows, m)(state.position, nl.start, nl.index, row, roles["imposed"],
                                  known, particle, lap.re, 2.0 * s.dimension / (lap.lam * lap.n0),
                                  s.density * s.compressibility / dt ** 2, rhs_source, buf_cols,
@@ -477,7 +503,7 @@ class CudaSolver:
         k.launch(k.compact, m)(buf_cols, base, indptr, cols)
         k.launch(k.compact, m)(buf_vals, base, indptr, vals)
         return {"indptr": indptr, "cols": cols, "vals": vals, "rhs": rhs, "diag": diag,
-                "particle": particle}
+                "particle": particle, "known": known}
 
     def solve(self, state: DeviceState, system: dict, info: StepInfo) -> None:
         """Jacobi-PCG (or plain CG) warm-started from the last pressure
@@ -494,7 +520,7 @@ class CudaSolver:
         it, res = self._pcg(system, b, inv, x)
         info.iterations, info.residual = it, res
         info.converged = res <= s.solver_tolerance
-        pressure = _zeros(state.size)
+        pressure = system["known"]
         if m:
             k.launch(k.set_pressure, m)(x, particle, s.clamp_negative_pressure, pressure)
         state.arrays["pressure"] = pressure
@@ -544,6 +570,23 @@ class CudaSolver:
                                          self._no_wall, self._no_moment, grad)
         k.launch(k.correct, n)(state.position, state.velocity, state.kind, state.awake, grad, dt,
                                s.density, s.dimension == 2)
+
+    def feed(self, state: DeviceState) -> int:
+        """The inflow's end of a step (:meth:`fluid.boundaries.inflow.InflowBoundary.end_step`):
+        the buffer past the plane becomes FLUID, new slabs come in behind;
+        returns the particles added."""
+        if self.inflow is None:
+            return 0
+        n = state.size
+        crossed = _empty(n, np.int8)
+        k.launch(k.cross_plane, n)(state.kind, state.position, self.inflow.inflow.x, crossed)
+        if n and k.max_of(crossed):
+            state.neighbors = None  # a list's rows depend on the kinds
+        added = 0
+        for slab in self.inflow.due_slabs(state):
+            state.append(slab)
+            added += slab.size
+        return added
 
     def check_domain(self, state: DeviceState) -> int:
         """Raise SimulationError on a NaN or a leak (as

@@ -104,6 +104,33 @@ def test_a_moving_block_feels_the_cpu_wrench():
     assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
 
 
+def test_an_inflow_feeds_the_same_water():
+    """A 2D bore fed by an inflow plane into an open channel: the buffer
+    crossing the plane, the slabs added behind it, its hydrostatic pressure."""
+    s = fluid.Settings(spacing=0.05, dimension=2, **SETTINGS)
+    inflow = fluid.Inflow(x=0.0, depth=0.1, velocity=1.0)
+    upstream = inflow.buffer_length(s.lattice)
+    walls, domain = fluid.tank((-upstream, 0, 0), (0.4, 0, 0), 0.2, s.lattice,
+                               open_ends=(True, True))
+    state = fluid.concatenate([fluid.initial_buffer(inflow, s.lattice), walls])
+    cpu = fluid.Solver(s, domain, inflow=inflow)
+    gpu = CudaSolver(s, domain, inflow=inflow)
+    host = state.copy()
+    device = upload(state)
+    added = 0
+    for _ in range(8):
+        a = cpu.advance(host, 0.01)
+        b = gpu.advance(device, 0.01)
+        assert [x.added for x in b.steps] == [x.added for x in a.steps]
+        added += sum(x.added for x in a.steps)
+    out = download(device)
+    assert added > 0 and host.count(fluid.Kind.FLUID) > 0
+    assert out.boundary == host.boundary
+    assert np.array_equal(out.tag, host.tag) and np.array_equal(out.kind, host.kind)
+    assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
+    assert np.abs(out.pressure - host.pressure).max() <= 1e-9 * host.pressure.max()
+
+
 def test_a_downloaded_state_goes_on_as_if_never_stopped():
     """Download and upload again (a checkpoint and its resume): the list is
     rebuilt at the saved build positions, so the run goes on bit for bit."""
@@ -181,3 +208,21 @@ def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
         ("cuda", "jacobi"), ("cpu", "deflation"), ("cpu", "jacobi")]
     assert figures["front"]["difference"] <= figures["front"]["bound"]
     assert "| cuda | jacobi |" in (tmp_path / "gpu_check.md").read_text()
+
+
+@pytest.mark.slow
+def test_every_kernel_compiles_for_a_device():
+    """benchmarks/gpu_compile.py: each kernel, at the argument types the
+    scenes launch it with, compiled to PTX for an H100 (compute capability
+    9.0) by libNVVM — what the simulator cannot check. Needs nvidia-nvvm and
+    nvidia-cuda-nvrtc (the ``cuda`` extra), not a GPU."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).parents[2] / "benchmarks" / "gpu_compile.py"
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
+    if run.returncode == 2:
+        pytest.skip(run.stdout.strip().splitlines()[-1])
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert "0 failed; not launched by the scenes: none" in run.stdout
