@@ -12,8 +12,12 @@ end within ``--budget`` seconds are skipped and say so. Under Numba's CUDA
 simulator (``NUMBA_ENABLE_CUDASIM=1``, tests/fluid/test_gpu.py rehearses it
 so) it runs at tiny sizes; its figures then mean nothing.
 
-Not run yet, and reported as such: Case 4 with the fluid on the GPU (moving
-bodies are not on the device yet).
+Case 4 runs with the fluid on the GPU (``numerics.device = "cuda"``) at the
+paper preset, and then at l0 = 0.05 m for as long as the budget allows,
+with what the GPU step runs (no dormancy, Jacobi-PCG) and MuJoCo (the GPU
+machines have no PyBullet: its wheel travels with the checkout); its
+displacements are to be compared with a CPU run of the same scene
+(``--case4-cpu`` runs that one, on a machine without a GPU too).
 """
 
 from __future__ import annotations
@@ -43,6 +47,9 @@ COLUMN = (0.5, 0.5, 1.0)
 TANK = (2.0, 0.5, 1.2)
 #: what both paths run (the GPU step has no deflation yet)
 SETTINGS = dict(dimension=3, preconditioner="jacobi")
+#: Case 4 as the GPU step runs it: its settings and an engine the GPU machines can have
+CASE4_ON_DEVICE = ("numerics.dormancy=false", 'numerics.preconditioner="jacobi"',
+                   'rigid.backend="mujoco"')
 
 
 def out_dir() -> str:
@@ -151,6 +158,45 @@ def fronts(size: int, model_time: float) -> dict:
             "difference": abs(on_gpu - on_cpu) / on_cpu, "bound": 0.005}
 
 
+def coupled(scene, budget: float) -> dict:
+    """Run a coupled scene for at most ``budget`` wall seconds: how far it
+    got, how fast, and each block's displacement (m) from its start."""
+    from cosim.simulation import Simulation
+
+    sim = Simulation(scene)
+    start = sim.frames.center.copy()
+    end = scene.info.end_time
+    started = time.perf_counter()
+    while sim.time < end - 1e-9 and time.perf_counter() - started < budget:
+        sim.step(min(scene.numerics.dt, end - sim.time))
+    wall = time.perf_counter() - started
+    moved = sim.frames.center - start
+    return {"scene": scene.info.name, "device": scene.settings.device,
+            "spacing": scene.settings.spacing, "particles": sim.state.size,
+            "model_time": sim.time, "end_time": end, "complete": sim.time >= end - 1e-9,
+            "wall_seconds": wall, "model_seconds_per_wall_minute": 60.0 * sim.time / wall,
+            "displacement": {b.name: moved[k].tolist() for k, b in enumerate(sim.blocks)}}
+
+
+def case4(device: str, spacing: float | None, scene_file: str | None, budget: float) -> dict:
+    """Case 4 at the paper preset (``spacing`` overrides l0) on ``device``, or
+    the scene of ``scene_file`` (the rehearsal's); a scene that cannot run
+    here (no MuJoCo) is reported, not raised."""
+    import cosim
+
+    changes = [f'numerics.device="{device}"']
+    if spacing:
+        changes.append(f"numerics.spacing={spacing}")
+    try:
+        if scene_file:
+            scene = cosim.override(cosim.load_scene(scene_file), changes)
+        else:
+            scene = cosim.case("case4", "paper", [*CASE4_ON_DEVICE, *changes])
+    except cosim.SceneError as err:
+        return {"not_run": str(err)}
+    return coupled(scene, budget)
+
+
 def run_tests() -> dict:
     """The GPU tests on this machine's device (in this process: the kernels
     they compile are the ones the benchmark then uses)."""
@@ -182,6 +228,15 @@ def table(results: dict) -> str:
                      f"| {r['fluid']:,} | {r['spacing']:.4f} | {r['seconds_per_step']:.3f} "
                      f"| {r['cg_iterations']:.0f} "
                      f"| {r['fluid_particle_steps_per_second']:,.0f} | {mb} |")
+    for c in results.get("case4", []):
+        if "not_run" in c:
+            lines += ["", f"Case 4 not run: {c['not_run']}"]
+            continue
+        moved = ", ".join(f"{n} {np.linalg.norm(d):.3f} m" for n, d in c["displacement"].items())
+        lines += ["", f"{c['scene']} on {c['device']} at l0 = {c['spacing']:g} m "
+                  f"({c['particles']:,} particles): {c['model_time']:.3f} of {c['end_time']:g} s "
+                  f"in {c['wall_seconds']:.0f} s ({c['model_seconds_per_wall_minute']:.3f} model "
+                  f"s per wall minute); displacements {moved}"]
     f = results.get("front")
     if f:
         lines += ["", f"Front after {f['model_time']:.3f} s ({f['particles']:,} particles): "
@@ -216,14 +271,26 @@ def main(argv=None) -> dict:
     parser.add_argument("--warmup", type=int, default=2)
     parser.add_argument("--budget", type=float, default=450.0, help="seconds in all")
     parser.add_argument("--skip-tests", action="store_true")
+    parser.add_argument("--case4-budget", type=float, default=150.0,
+                        help="wall seconds for Case 4 at the paper preset")
+    parser.add_argument("--fine-spacing", type=float, default=0.05,
+                        help="Case 4's finer l0 (m), run with what the budget leaves; 0: none")
+    parser.add_argument("--case4-cpu", action="store_true",
+                        help="only Case 4 on the CPU, the GPU run's reference (no budget)")
+    parser.add_argument("--case-scene", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.case4_cpu:
+        row = case4("cpu", None, args.case_scene, math.inf)
+        print(json.dumps(row, indent=1))
+        with open(os.path.join(out_dir(), "gpu_check_case4_cpu.json"), "w") as fh:
+            json.dump(row, fh, indent=1)
+        return row
     started = time.perf_counter()
     name = getattr(cuda.get_current_device(), "name", "the CUDA simulator")
     results = {"date": time.strftime("%Y-%m-%d"), "simulated": bool(config.ENABLE_CUDASIM),
                "device": name.decode() if isinstance(name, bytes) else str(name),
                "cpu_cores": os.cpu_count(), "python": platform.python_version(),
-               "dam_break": [], "skipped": [
-                   "Case 4 with the fluid on the GPU: moving bodies are not on the device yet"]}
+               "dam_break": [], "case4": [], "skipped": []}
 
     def left() -> float:
         return args.budget - (time.perf_counter() - started)
@@ -232,6 +299,8 @@ def main(argv=None) -> dict:
         results["tests"] = run_tests()
         save(results)
     results["front"] = fronts(args.front_size, args.front_time)
+    save(results)
+    results["case4"].append(case4("cuda", None, args.case_scene, min(args.case4_budget, left())))
     save(results)
     for device, sizes, preconditioners in (("cuda", args.sizes, ("jacobi",)),
                                            ("cpu", args.cpu_sizes, ("deflation", "jacobi"))):
@@ -250,6 +319,10 @@ def main(argv=None) -> dict:
                 save(results)
                 print(f"{device} {preconditioner}: {row['particles']:,} particles, "
                       f"{row['seconds_per_step']:.3f} s/step", flush=True)
+    if args.fine_spacing and left() > 30:
+        results["case4"].append(case4("cuda", args.fine_spacing, args.case_scene, left() - 20))
+    elif args.fine_spacing:
+        results["skipped"].append(f"Case 4 at l0 = {args.fine_spacing} m: {left():.0f} s left")
     results["seconds"] = time.perf_counter() - started
     save(results)
     print(table(results))

@@ -73,7 +73,9 @@ def make_inflow(scene: Scene) -> fluid.Inflow | None:
 
 
 def fluid_system(scene: Scene):
-    """(state, solver) of the scene's fluid, blocks and channel."""
+    """(state, solver) of the scene's fluid, blocks and channel; on
+    ``numerics.device = "cuda"`` the state lives on the GPU (the solver's
+    ``host`` brings it back)."""
     settings = scene.settings
     lattice = settings.lattice
     inflow = make_inflow(scene)
@@ -91,7 +93,8 @@ def fluid_system(scene: Scene):
     boxes = [(k, fluid.Box(tuple(block_center(scene, b)), tuple(block_size(scene, b))))
              for k, b in enumerate(scene.block) if is_surface(scene, b)]
     state = fluid.concatenate([p for p in [water, *parts, *channel, *bodies] if p.size])
-    return state, fluid.Solver(settings, domain, inflow=inflow, fixed_boxes=boxes)
+    solver = fluid.make_solver(settings, domain, inflow=inflow, fixed_boxes=boxes)
+    return solver.resident(state), solver
 
 
 def rigid_world(scene: Scene):

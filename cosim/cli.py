@@ -64,6 +64,11 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("scene")
     plan.add_argument("--preset", choices=sorted(PRESETS))
     plan.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    for sub_parser in (run, plan):
+        sub_parser.add_argument("--device", metavar="DEVICE",
+                                help="where the fluid runs, cpu or cuda: --set "
+                                "numerics.device=DEVICE (cuda: experimental, "
+                                "docs/explanation/gpu.md)")
     contacts = sub.add_parser("contacts", parents=[common], help="the contact stack at a saved time")
     contacts.add_argument("file")
     contacts.add_argument("--time", type=_time, required=True)
@@ -169,6 +174,7 @@ def _advice(args) -> str:
 def _run(args) -> int:
     from .output import open_run
     from .run import run
+    args.set = _device_as_set(args)
     if args.resume:
         if args.scene is not None:
             raise ValueError(f"--resume {args.resume} takes no scene ({args.scene}): the run "
@@ -205,10 +211,15 @@ def _run(args) -> int:
     return 130 if summary.interrupted else 0
 
 
+def _device_as_set(args) -> list[str]:
+    """``--set`` with ``--device D`` as ``numerics.device=D``."""
+    return args.set + ([f"numerics.device={args.device}"] if args.device else [])
+
+
 def _plan(args) -> int:
     from .estimate import InsufficientMemory, check_memory, estimate
     from .plan import light_body_warnings, make_plan
-    scene = resolve(args.scene, args.preset, args.set)
+    scene = resolve(args.scene, args.preset, _device_as_set(args))
     print(make_plan(scene).text())
     for line in light_body_warnings(scene):
         print(f"cosim: warning: {line}", file=sys.stderr)

@@ -55,9 +55,11 @@ class Estimate:
         available: memory the machine has available now (bytes).
         steps: coupled steps of ``numerics.dt``.
         substeps: Courant substeps per step expected from the scene's speeds.
-        wall: expected wall time (s) on this machine.
-        rate: seconds per particle-substep used for ``wall``.
+        wall: expected wall time (s) on this machine; None on a device no
+            run was recorded on.
+        rate: seconds per particle-substep used for ``wall`` (None with it).
         rate_source: where the rate comes from, in words.
+        device: the line naming the device the fluid runs on.
     """
 
     particles: tuple[int, int]
@@ -66,20 +68,26 @@ class Estimate:
     available: float
     steps: int
     substeps: int
-    wall: float
-    rate: float
+    wall: float | None
+    rate: float | None
     rate_source: str
+    device: str = "device: cpu"
 
     def lines(self) -> list[str]:
         """The estimate as the lines ``cosim plan`` prints."""
         (n0, n1), (f0, f1) = self.particles, self.fluid
-        return [f"particles ≈ {n0:,} at the start → {n1:,} at the end "
+        steps = f"{self.steps:,} steps × ≈ {self.substeps} Courant substep(s): wall time "
+        if self.wall is None:
+            steps += f"not estimated ({self.rate_source})"
+        else:
+            steps += (f"≈ {_duration(self.wall)} ({self.rate * 1e6:.2f} µs per "
+                      f"particle-substep, {self.rate_source})")
+        return [self.device,
+                f"particles ≈ {n0:,} at the start → {n1:,} at the end "
                 f"(fluid {f0:,} → {f1:,})",
                 f"memory ≈ {_gib(self.memory)} at the end, of {_gib(self.available)} "
                 "available",
-                f"{self.steps:,} steps × ≈ {self.substeps} Courant substep(s): wall time "
-                f"≈ {_duration(self.wall)} ({self.rate * 1e6:.2f} µs per particle-substep, "
-                f"{self.rate_source})"]
+                steps]
 
 
 def _gib(n: float) -> str:
@@ -162,15 +170,21 @@ def _read_rates() -> dict:
         return {}
 
 
-def record_rate(dimension: int, wall: float, work: float) -> None:
-    """Keep the rate of a finished run (wall s over particle-substeps) for the
-    plan's wall-time estimate. Best effort: a cache that cannot be written is
-    skipped."""
+def _rate_key(dimension: int, device: str) -> str:
+    """The rates file's key: the dimension on the CPU, ``cuda-<dimension>`` on a GPU."""
+    return str(dimension) if device == "cpu" else f"{device}-{dimension}"
+
+
+def record_rate(dimension: int, wall: float, work: float, device: str = "cpu") -> None:
+    """Keep the rate of a finished run (wall s over particle-substeps) on
+    ``device`` for the plan's wall-time estimate. Best effort: a cache that
+    cannot be written is skipped."""
     if work < MIN_RECORDED_WORK or wall <= 0:
         return
     data = _read_rates()
-    kept = data.get(str(dimension), [])[-(KEPT_RATES - 1):] + [wall / work]
-    data[str(dimension)] = kept
+    key = _rate_key(dimension, device)
+    kept = data.get(key, [])[-(KEPT_RATES - 1):] + [wall / work]
+    data[key] = kept
     path = rates_path()
     try:
         os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -182,14 +196,33 @@ def record_rate(dimension: int, wall: float, work: float) -> None:
         pass
 
 
-def machine_rate(dimension: int) -> tuple[float, str]:
-    """(seconds per particle-substep, where it comes from)."""
-    kept = _read_rates().get(str(dimension), [])
+def machine_rate(dimension: int, device: str = "cpu") -> tuple[float | None, str]:
+    """(seconds per particle-substep, where it comes from); on a GPU no
+    recorded run gives no rate (None): the GPU path has no measured rate yet
+    (docs/explanation/gpu.md)."""
+    kept = _read_rates().get(_rate_key(dimension, device), [])
     kept = [r for r in kept if isinstance(r, (int, float)) and r > 0]
     if kept:
         return statistics.median(kept), f"median of {len(kept)} earlier run(s) on this machine"
+    if device != "cpu":
+        return None, f"no {device} run recorded on this machine yet"
     return REFERENCE_RATE[dimension], "the package's reference rate on 2 cores; no run " \
                                       "recorded here yet"
+
+
+def device_line(device: str) -> str:
+    """What the fluid runs on, in one line: the CPU's cores, or the GPU's name
+    and free memory."""
+    if device == "cpu":
+        return f"device: cpu ({os.cpu_count()} cores)"
+    from numba import cuda
+    gpu = cuda.get_current_device()
+    name = getattr(gpu, "name", "the CUDA simulator")
+    name = name.decode() if isinstance(name, bytes) else str(name)
+    free, total = cuda.current_context().get_memory_info()
+    memory = (f", {_gib(free)} free of {_gib(total)}" if math.isfinite(total)
+              else " (no memory of its own)")
+    return f"device: cuda — {name}{memory}"
 
 
 def estimate(scene: Scene) -> Estimate:
@@ -197,10 +230,12 @@ def estimate(scene: Scene) -> Estimate:
     particles, fluid_counts = counts(scene)
     steps = math.ceil(scene.info.end_time / scene.numerics.dt - 1e-9)
     substeps = expected_substeps(scene)
-    rate, source = machine_rate(scene.dimension)
+    device = scene.settings.device
+    rate, source = machine_rate(scene.dimension, device)
     work = steps * substeps * 0.5 * (particles[0] + particles[1])
     return Estimate(particles, fluid_counts, memory_needed(scene.dimension, particles[1]),
-                    available_memory(), steps, substeps, work * rate, rate, source)
+                    available_memory(), steps, substeps, None if rate is None else work * rate,
+                    rate, source, device_line(device))
 
 
 def fitting_spacing(scene: Scene, memory: float) -> float | None:

@@ -345,7 +345,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
     work = 0.0
     try:
         if writer and sim.state is not None and not resumed:
-            writer.frame(0.0, sim.state, sim.block_corners(), sim.last_force)
+            writer.frame(0.0, sim.fluid_state(), sim.block_corners(), sim.last_force)
         while end - sim.time > eps:
             remaining = end - sim.time
             report = sim.step(dt if remaining > dt - eps else remaining,
@@ -359,7 +359,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
                 writer.reserve(_write_bytes(sim, ckpt, frame_due, checkpoint_due))
                 writer.step(sim.time, report.blocks, report.contacts, report.utilisation)
                 if frame_due:
-                    writer.frame(sim.time, sim.state, sim.block_corners(),
+                    writer.frame(sim.time, sim.fluid_state(), sim.block_corners(),
                                  sim.last_force)
                     next_frame = _next_time(sim.time, scene.output.every, eps)
                 if checkpoint_due:
@@ -385,7 +385,7 @@ def _loop(scene, path, backend, progress, callback, snapshot, identity) -> RunSu
                 writer.close(complete)
     wall = clock.perf_counter() - started
     if complete and sim.state is not None:
-        estimate.record_rate(scene.dimension, wall, work)
+        estimate.record_rate(scene.dimension, wall, work, scene.settings.device)
     return RunSummary(path, sim.time, sim.steps, 0 if sim.state is None else sim.state.size,
                       wall, sim.coupling_seconds, interrupted,
                       sim.particles_inside_blocks(), sim)

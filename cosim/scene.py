@@ -81,6 +81,19 @@ def _check_fixed_blocks(model: str, walls: str) -> None:
                          f'(got walls = "{walls}")')
 
 
+def _check_device(settings: fluid.Settings) -> None:
+    """``numerics.device = "cuda"``: numba-cuda installed, a GPU (or the
+    simulator) there, and only settings the GPU step runs."""
+    if settings.device != "cuda":
+        return
+    try:
+        from fluid.gpu import check_device, check_supported
+        check_supported(settings)
+        check_device()
+    except (ImportError, ValueError) as err:
+        raise SceneError(f"numerics.device: {err}") from None
+
+
 def validate(scene: Scene) -> None:
     """Raise SceneError naming the first problem of the scene."""
     if scene.info.dimension not in (2, 3):
@@ -97,6 +110,7 @@ def validate(scene: Scene) -> None:
         table = "fluid" if err.name in ("density", "viscosity", "gravity") else "numerics"
         raise SceneError(f"{table}.{err.name}: {err.problem}") from None
     _check_fixed_blocks(scene.numerics.fixed_blocks, settings.walls)
+    _check_device(settings)
     ch = scene.channel
     for name in ("length", "width", "height"):
         _positive(getattr(ch, name), f"channel.{name}")

@@ -152,7 +152,7 @@ class Simulation:
         is the step's."""
         started = time.perf_counter()
         if stage.moving_bodies:
-            fluid.place_bodies(self.state, self.frames)
+            self.solver.place_bodies(self.state, self.frames)
         step.seconds["coupling"] += time.perf_counter() - started
         info = self.solver.advance(self.state, step.dt, self.frames, stop=step.stop)
         step.dt = info.dt
@@ -213,7 +213,7 @@ class Simulation:
     def _add_uplift(self) -> None:
         """Dry faces feel the water pressure around their edges (cosim.uplift)."""
         f = self.frames
-        s = self.state
+        s = self.fluid_state()
         self.last_uplift[:] = 0.0
         wet = s.kind == Kind.FLUID
         position, pressure = s.position[wet], s.pressure[wet]
@@ -228,6 +228,11 @@ class Simulation:
                 self.last_uplift[k] += force
                 self.last_torque[k] += torque
 
+    def fluid_state(self) -> fluid.ParticleState | None:
+        """The fluid's particles as host arrays (brought back from the GPU on
+        ``numerics.device = "cuda"``), or None without fluid."""
+        return None if self.state is None else self.solver.host(self.state)
+
     # ---------------------------------------------------------- checkpoints
     def checkpoint(self) -> dict:
         """Everything the run needs to go on bit-identically (picklable)."""
@@ -235,7 +240,7 @@ class Simulation:
         return {
             "scene": self.scene, "time": self.time, "steps": self.steps,
             "coupling_seconds": self.coupling_seconds,
-            "fluid": None if self.state is None else self.state.copy(),
+            "fluid": None if self.state is None else self.fluid_state().copy(),
             "frames": (f.center.copy(), f.rotation.copy(), f.velocity.copy(),
                        f.angular_velocity.copy(), f.dry_faces.copy()),
             "orientation": self.orientation.copy(),
@@ -250,7 +255,7 @@ class Simulation:
         self.time, self.steps = snapshot["time"], snapshot["steps"]
         self.coupling_seconds = snapshot["coupling_seconds"]
         if snapshot["fluid"] is not None:
-            self.state = snapshot["fluid"].copy()
+            self.state = self.solver.resident(snapshot["fluid"].copy())
         f = self.frames
         (f.center[:], f.rotation[:], f.velocity[:], f.angular_velocity[:],
          f.dry_faces[:]) = snapshot["frames"]
@@ -286,7 +291,7 @@ class Simulation:
         """FLUID particles deeper than half a spacing inside any block."""
         if self.state is None:
             return 0
-        s = self.state
+        s = self.fluid_state()
         pos = s.position[s.kind == Kind.FLUID]
         count = 0
         margin = 0.5 * self.scene.settings.spacing

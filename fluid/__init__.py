@@ -13,13 +13,14 @@ from .geometry import (Domain, WaterBox, fill_box, fill_boxes, fill_boxes_count,
 from .kinds import Kind
 from .lattice import Lattice
 from .settings import SettingError, Settings
-from .solver import AdvanceInfo, PressureRoles, PressureSystem, Solver, StepInfo
+from .solver import AdvanceInfo, PressureRoles, PressureSystem, Solver, StepInfo, make_solver
 from .state import ParticleState, SimulationError, concatenate, make_state
 
 __all__ = [
     "AdvanceInfo", "BodyFrames", "Box", "Domain", "Inflow", "Kind", "Lattice", "ParticleState",
     "PressureRoles", "PressureSystem", "SettingError", "Settings", "SimulationError", "Solver",
     "StepInfo", "WaterBox", "body_wrenches", "concatenate", "fill_box", "fill_boxes",
-    "fill_boxes_count", "initial_buffer", "make_state", "place_bodies", "solid_box",
+    "fill_boxes_count", "initial_buffer", "make_solver", "make_state", "place_bodies",
+    "solid_box",
     "solid_box_count", "tank", "tank_count", "tank_domain",
 ]

@@ -14,6 +14,7 @@ from .lattice import Lattice
 PRESSURE_SOURCES = ("standard", "mixed")
 PRECONDITIONERS = ("deflation", "jacobi", "none")
 WALLS = ("particles", "surfaces")
+DEVICES = ("cpu", "cuda")
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,10 @@ class Settings:
             without particles, whose share of each sum comes from wall-weight
             tables, :mod:`fluid.boundaries.surfaces`, and so are the fixed
             boxes a :class:`fluid.Solver` is given; experimental).
+        device: ``"cpu"`` (:class:`fluid.Solver`, Numba's threads) or
+            ``"cuda"`` (``fluid.gpu.CudaSolver``: the step on a CUDA GPU,
+            experimental; docs/explanation/gpu.md); :func:`fluid.make_solver`
+            makes the one it names.
     """
 
     spacing: float = 0.1
@@ -105,6 +110,7 @@ class Settings:
     dormancy_speed: float = 0.5
     dormancy_after: float = 0.05
     walls: str = "particles"
+    device: str = "cpu"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity", tuple(float(g) for g in self.gravity))
@@ -195,6 +201,7 @@ def _validate(s: Settings) -> None:
     _require(s.preconditioner in PRECONDITIONERS, "preconditioner",
              f"must be one of {PRECONDITIONERS}", s.preconditioner)
     _require(s.walls in WALLS, "walls", f"must be one of {WALLS}", s.walls)
+    _require(s.device in DEVICES, "device", f"must be one of {DEVICES}", s.device)
     _finite_positive(s, "deflation_cell")
     _require(isinstance(s.dormancy, bool), "dormancy", "must be true or false", s.dormancy)
     _finite_positive(s, "dormancy_margin")

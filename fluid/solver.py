@@ -191,6 +191,20 @@ def courant_substeps(speed: float, dt: float, gravity: np.ndarray, settings: Set
     return max(1, math.ceil(speed * dt / limit - 1e-12))
 
 
+def make_solver(settings: Settings, domain: Domain, inflow: Inflow | None = None,
+                fixed_boxes=()):
+    """The solver of ``settings.device``: a :class:`Solver`, or on ``"cuda"`` a
+    ``fluid.gpu.CudaSolver`` (which takes no fixed boxes: it runs particle
+    walls only). Both take and give a state through ``resident`` and ``host``."""
+    if settings.device == "cuda":
+        from .gpu import CudaSolver
+        if fixed_boxes:
+            raise ValueError("fixed_boxes need walls = 'surfaces', which device 'cuda' does "
+                             "not run yet")
+        return CudaSolver(settings, domain, inflow)
+    return Solver(settings, domain, inflow, fixed_boxes)
+
+
 def advance_in_substeps(solver, state, dt: float, bodies: BodyFrames | None = None,
                         stop=None) -> AdvanceInfo:
     """:meth:`Solver.advance` for any solver that has ``substeps(state, dt)``,
@@ -251,6 +265,9 @@ class Solver:
 
     def __init__(self, settings: Settings, domain: Domain, inflow: Inflow | None = None,
                  fixed_boxes=()):
+        if settings.device != "cpu":
+            raise ValueError(f"settings.device = {settings.device!r}: fluid.Solver runs on the "
+                             "CPU; fluid.make_solver makes the solver of a device")
         blas_on_one_thread()
         if fixed_boxes and settings.walls != "surfaces":
             raise ValueError("fixed_boxes need walls = 'surfaces' (with particle walls a fixed "
@@ -336,6 +353,16 @@ class Solver:
         return advance_in_substeps(self, state, dt, bodies, stop)
 
     place_bodies = staticmethod(place_bodies)
+
+    @staticmethod
+    def host(state: ParticleState) -> ParticleState:
+        """The state as host arrays: ``state`` itself on the CPU."""
+        return state
+
+    @staticmethod
+    def resident(state: ParticleState) -> ParticleState:
+        """A host state made this solver's: ``state`` itself on the CPU."""
+        return state
 
     def step(self, state: ParticleState, dt: float,
              bodies: BodyFrames | None = None) -> StepInfo:

@@ -22,6 +22,7 @@ one-line error naming the setting: surface walls, dormancy, deflation
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -57,6 +58,13 @@ def check_supported(settings: Settings) -> None:
             raise UnsupportedOnDevice(
                 f"device 'cuda' does not run {name} = {value!r} yet (it runs "
                 f"{' or '.join(repr(a) for a in allowed)}; docs/explanation/gpu.md)")
+
+
+def check_device() -> None:
+    """Raise :class:`UnsupportedOnDevice` when numba-cuda sees no CUDA GPU
+    (nor its simulator)."""
+    if not cuda.is_available():
+        raise UnsupportedOnDevice("device 'cuda': numba-cuda finds no CUDA GPU on this machine")
 
 
 @dataclass
@@ -188,10 +196,9 @@ class CudaSolver:
 
     def __init__(self, settings: Settings, domain: Domain, inflow=None):
         check_supported(settings)
-        if not cuda.is_available():
-            raise UnsupportedOnDevice("device 'cuda': no CUDA GPU is available to numba-cuda")
+        check_device()
         self.settings = settings
-        self.reference = Solver(settings, domain, inflow)
+        self.reference = Solver(dataclasses.replace(settings, device="cpu"), domain, inflow)
         ref = self.reference
         #: the inflow part (its slabs and the newest slab's x are the CPU's), or None
         self.inflow = ref.inflow
@@ -210,6 +217,10 @@ class CudaSolver:
 
     upload = staticmethod(upload)
     download = staticmethod(download)
+    #: a host state made this solver's (:meth:`fluid.Solver.resident`): uploaded
+    resident = staticmethod(upload)
+    #: the state as host arrays (:meth:`fluid.Solver.host`): downloaded
+    host = staticmethod(download)
 
     # ----------------------------------------------------------------- stepping
     def substeps(self, state: DeviceState, dt: float) -> int:

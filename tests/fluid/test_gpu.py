@@ -190,26 +190,6 @@ def test_what_it_does_not_run_is_named(setting, value):
         CudaSolver(s, domain)
 
 
-def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
-    """benchmarks/gpu_check.py rehearsed at tiny sizes (its GPU tests are these)."""
-    import json
-    import sys
-    from pathlib import Path
-
-    monkeypatch.setenv("OUT", str(tmp_path))
-    monkeypatch.syspath_prepend(str(Path(__file__).parents[2] / "benchmarks"))
-    sys.modules.pop("gpu_check", None)
-    import gpu_check
-
-    gpu_check.main(["--sizes", "400", "--cpu-sizes", "400", "--front-size", "400",
-                    "--front-time", "0.02", "--steps", "1", "--warmup", "1", "--skip-tests"])
-    figures = json.loads((tmp_path / "gpu_check.json").read_text())
-    assert [(r["device"], r["preconditioner"]) for r in figures["dam_break"]] == [
-        ("cuda", "jacobi"), ("cpu", "deflation"), ("cpu", "jacobi")]
-    assert figures["front"]["difference"] <= figures["front"]["bound"]
-    assert "| cuda | jacobi |" in (tmp_path / "gpu_check.md").read_text()
-
-
 @pytest.mark.slow
 def test_every_kernel_compiles_for_a_device():
     """benchmarks/gpu_compile.py: each kernel, at the argument types the

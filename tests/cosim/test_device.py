@@ -1,0 +1,85 @@
+"""A coupled scene with ``numerics.device = "cuda"`` against the same on the
+CPU (docs/explanation/gpu.md): under Numba's CUDA simulator without a GPU
+(tests/conftest.py), on the device with NUMBA_ENABLE_CUDASIM=0."""
+
+import numpy as np
+import pytest
+
+cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed "
+                           "(pip install 'cosim-mps[cuda]')")
+if not cuda.is_available():
+    pytest.skip("no CUDA GPU, and the CUDA simulator is off (NUMBA_ENABLE_CUDASIM=0)",
+                allow_module_level=True)
+
+from cosim.output import open_run  # noqa: E402
+from cosim.run import run  # noqa: E402
+from cosim.scene import override, scene_from_dict  # noqa: E402
+
+
+def small_tank(device):
+    """A 2D scene of a few hundred particles: a block resting in water as
+    deep as it is tall (its top face dry: the uplift model reads the fluid
+    every step), on the reference rigid engine (the GPU machines have no
+    PyBullet)."""
+    return scene_from_dict({
+        "scene": {"name": "small", "dimension": 2, "end_time": 0.02},
+        "numerics": {"spacing": 0.05, "dt": 0.005, "preconditioner": "jacobi",
+                     "solver_tolerance": 1e-12, "device": device},
+        "channel": {"length": 0.6, "width": 1.0, "height": 0.4},
+        "water": [{"min": [0, 0, 0], "max": [0.6, 1.0, 0.15]}],
+        "block": [{"name": "b0", "size": [0.15, 1.0, 0.15], "center": [0.3, 0.0, 0.075],
+                   "density": 1100.0}],
+        "rigid": {"backend": "reference"},
+        "output": {"every": 0.01},
+    })
+
+
+def test_a_coupled_scene_runs_on_the_device_as_on_the_cpu(tmp_path):
+    """``numerics.device = "cuda"`` through cosim: the block's pose and the
+    run file's last frame as on the CPU; the checkpoint resumes on the device."""
+    runs = {}
+    for device in ("cpu", "cuda"):
+        summary = run(small_tank(device), out=str(tmp_path / f"{device}.h5"), progress=False)
+        runs[device] = (summary.simulation.records()["b0"], open_run(summary.path))
+    (cpu, cpu_file), (gpu, gpu_file) = runs["cpu"], runs["cuda"]
+    assert np.abs(gpu.position - cpu.position).max() <= 1e-9
+    assert np.abs(gpu.force - cpu.force).max() <= 1e-9 * np.abs(cpu.force).max()
+    last_cpu, last_gpu = cpu_file.frame(0.02), gpu_file.frame(0.02)
+    assert last_gpu.time == last_cpu.time == pytest.approx(0.02)
+    assert np.abs(last_gpu.position - last_cpu.position).max() <= 1e-9
+    longer = override(small_tank("cuda"), ["scene.end_time=0.03"])
+    resumed = run(longer, out=str(tmp_path / "cuda.h5"), progress=False, resume=True)
+    assert resumed.time == pytest.approx(0.03) and resumed.steps == 6
+
+
+def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
+    """benchmarks/gpu_check.py rehearsed at tiny sizes (its GPU tests are
+    tests/fluid/test_gpu.py; the small tank stands in for Case 4)."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from cosim.schema import to_toml
+
+    scene_file = tmp_path / "small.toml"
+    scene_file.write_text(to_toml(small_tank("cpu")))
+    monkeypatch.setenv("OUT", str(tmp_path))
+    monkeypatch.syspath_prepend(str(Path(__file__).parents[2] / "benchmarks"))
+    sys.modules.pop("gpu_check", None)
+    import gpu_check
+
+    gpu_check.main(["--sizes", "400", "--cpu-sizes", "400", "--front-size", "400",
+                    "--front-time", "0.02", "--steps", "1", "--warmup", "1", "--skip-tests",
+                    "--case-scene", str(scene_file), "--fine-spacing", "0"])
+    figures = json.loads((tmp_path / "gpu_check.json").read_text())
+    assert [(r["device"], r["preconditioner"]) for r in figures["dam_break"]] == [
+        ("cuda", "jacobi"), ("cpu", "deflation"), ("cpu", "jacobi")]
+    assert figures["front"]["difference"] <= figures["front"]["bound"]
+    (case,) = figures["case4"]
+    assert case["device"] == "cuda" and case["complete"] and "b0" in case["displacement"]
+    table = (tmp_path / "gpu_check.md").read_text()
+    assert "| cuda | jacobi |" in table and "small on cuda" in table
+    gpu_check.main(["--case4-cpu", "--case-scene", str(scene_file)])
+    reference = json.loads((tmp_path / "gpu_check_case4_cpu.json").read_text())
+    # the same scene on the CPU moves the block as the device did
+    assert np.allclose(reference["displacement"]["b0"], case["displacement"]["b0"], atol=1e-9)
