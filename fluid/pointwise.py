@@ -489,38 +489,20 @@ def solve3(g00, g01, g02, g10, g11, g12, g20, g21, g22, s0, s1, s2):
 
 
 def face_force_at(position, kind, pressure, start, index, use_kind, body_id, body_area, rotation,
-                  dry, i, re, half_pitch, dim):
+                  dry, i, re, half_pitch, dim, wall_sum, wall_moment):
     """The pressure force on body surface particle i, world axes (3 values):
     f = −p_face a in the body frame, face by face, with p_face = p_i + ½ pitch
     ∂p/∂n from the matrix-corrected gradient of its ``use_kind`` neighbours
-    within r_e (see :mod:`fluid.boundaries.bodies`); a face that is ``dry``
-    ((B, 6) bool) is left out. ``body_area`` (N, 3) body-frame area vectors."""
-    s0 = s1 = s2 = 0.0
-    g00 = g01 = g02 = g10 = g11 = g12 = g20 = g21 = g22 = 0.0
-    for k in range(start[i], start[i + 1]):
-        j = index[k]
-        if not use_kind[kind[j]]:
-            continue
-        dx, dy, dz, r2 = offset(position, i, j)
-        if not 0.0 < r2 < re * re:
-            continue
-        w = weight_of(math.sqrt(r2), re) / r2
-        dp = w * (pressure[j] - pressure[i])
-        s0 += dp * dx
-        s1 += dp * dy
-        s2 += dp * dz
-        g00 += w * dx * dx
-        g01 += w * dx * dy
-        g02 += w * dx * dz
-        g10 += w * dy * dx
-        g11 += w * dy * dy
-        g12 += w * dy * dz
-        g20 += w * dz * dx
-        g21 += w * dz * dy
-        g22 += w * dz * dz
+    within r_e (:func:`gradient_sums_at` about p_i, with the surface walls'
+    shares ``wall_sum``, ``wall_moment`` where they have rows; see
+    :mod:`fluid.boundaries.bodies`); a face that is ``dry`` ((B, 6) bool) is
+    left out. ``body_area`` (N, 3) body-frame area vectors."""
+    s0, s1, s2, gxx, gxy, gxz, gyy, gyz, gzz = gradient_sums_at(
+        position, kind, start, index, use_kind, pressure, pressure[i], i, re, wall_sum,
+        wall_moment)
     if dim == 2:
-        g11 += 1.0
-    gx, gy, gz = solve3(g00, g01, g02, g10, g11, g12, g20, g21, g22, s0, s1, s2)
+        gyy += 1.0
+    gx, gy, gz = solve3(gxx, gxy, gxz, gxy, gyy, gyz, gxz, gyz, gzz, s0, s1, s2)
     b = body_id[i]
     fx = fy = fz = 0.0
     for a in range(3):

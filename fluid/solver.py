@@ -230,11 +230,14 @@ def advance_in_substeps(solver, state, dt: float, bodies: BodyFrames | None = No
     return AdvanceInfo(steps, force, torque, dt if m == n else m * (dt / n))
 
 
-class _StageClock:
-    """Adds the wall time of ``with clock(stage):`` blocks to a StepInfo's seconds."""
+class StageClock:
+    """Adds the wall time of ``with clock(stage):`` blocks to a StepInfo's
+    seconds; ``sync``, where given, is called at the end of each block first
+    (a device's ``synchronize``, so that its queued work counts)."""
 
-    def __init__(self, seconds: dict):
+    def __init__(self, seconds: dict, sync=None):
         self.seconds = seconds
+        self.sync = sync
 
     @contextlib.contextmanager
     def __call__(self, stage: str):
@@ -242,6 +245,8 @@ class _StageClock:
         try:
             yield
         finally:
+            if self.sync is not None:
+                self.sync()
             self.seconds[stage] += time.perf_counter() - started
 
 
@@ -372,7 +377,7 @@ class Solver:
             SimulationError: a NaN appeared or fluid passed through a closed wall.
         """
         info = StepInfo(dt=dt, list_capacity=self.list_capacity)
-        clock = _StageClock(info.seconds)
+        clock = StageClock(info.seconds)
         with clock("dormancy"):
             info.woken = self.begin_step(state)
         with clock("neighbors"):

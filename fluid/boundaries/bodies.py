@@ -135,11 +135,12 @@ def _surface_forces(particles, rows, use_kind, surface, center, force, torque):
     start, index = rows.start, rows.index
     targets, body_id, body_area = surface.targets, surface.body_id, surface.body_area
     rotation, dry = surface.rotation, surface.dry
+    no_wall, no_moment = np.zeros((0, 3)), np.zeros((0, 3, 3))
     for q in prange(targets.shape[0]):
         i = targets[q]
         fx, fy, fz = at.face_force_at(position, kind, pressure, start, index, use_kind, body_id,
                                       body_area, rotation, dry, i, surface.re,
-                                      surface.half_pitch, surface.dim)
+                                      surface.half_pitch, surface.dim, no_wall, no_moment)
         force[q, 0], force[q, 1], force[q, 2] = fx, fy, fz
         torque[q, 0], torque[q, 1], torque[q, 2] = at.torque_at(position, center, body_id[i], i,
                                                                 fx, fy, fz)

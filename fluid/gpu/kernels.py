@@ -497,7 +497,8 @@ def feels_force(kind, body_id, body_area, needs_force, out):
 
 @cuda.jit
 def surface_forces(position, kind, pressure, start, index, use_kind, body_id, body_area,
-                   rotation, dry, center, targets, re, half_pitch, dim, force, torque):
+                   rotation, dry, center, targets, re, half_pitch, dim, no_wall, no_moment, force,
+                   torque):
     """The force on each surface particle and its torque about its body's
     centre, each (S, 3). Launch: S."""
     q = cuda.grid(1)
@@ -505,7 +506,8 @@ def surface_forces(position, kind, pressure, start, index, use_kind, body_id, bo
         return
     i = targets[q]
     fx, fy, fz = at.face_force_at(position, kind, pressure, start, index, use_kind, body_id,
-                                  body_area, rotation, dry, i, re, half_pitch, dim)
+                                  body_area, rotation, dry, i, re, half_pitch, dim, no_wall,
+                                  no_moment)
     force[q, 0], force[q, 1], force[q, 2] = fx, fy, fz
     torque[q, 0], torque[q, 1], torque[q, 2] = at.torque_at(position, center, body_id[i], i,
                                                             fx, fy, fz)

@@ -21,28 +21,27 @@ one-line error naming the setting: surface walls, dormancy, deflation
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 from numba import cuda
 
 from .. import pointwise
+from ..boundaries import BodyFrames
 from ..geometry import Domain
 from ..kinds import ALL_KINDS
 from ..neighbors import CELLS_PER_RADIUS
-from ..boundaries import BodyFrames
 from ..settings import Settings
-from ..solver import AdvanceInfo, Solver, StepInfo, advance_in_substeps, courant_substeps
+from ..solver import (AdvanceInfo, Solver, StageClock, StepInfo, advance_in_substeps,
+                      courant_substeps)
 from ..state import PARTICLE_ARRAYS, ParticleState, SimulationError
 from . import kernels as k
 
-#: the settings the GPU step does not run yet, and the values it runs
-UNSUPPORTED = {"walls": ("particles",), "dormancy": (False,),
-               "preconditioner": ("jacobi", "none")}
+#: the settings of which the GPU step runs only some values, and those values
+SUPPORTED = {"walls": ("particles",), "dormancy": (False,),
+             "preconditioner": ("jacobi", "none")}
 
 
 class UnsupportedOnDevice(ValueError):
@@ -52,7 +51,7 @@ class UnsupportedOnDevice(ValueError):
 def check_supported(settings: Settings) -> None:
     """Raise :class:`UnsupportedOnDevice` naming the first setting the GPU
     step does not run."""
-    for name, allowed in UNSUPPORTED.items():
+    for name, allowed in SUPPORTED.items():
         value = getattr(settings, name)
         if value not in allowed:
             raise UnsupportedOnDevice(
@@ -152,23 +151,6 @@ def download(device: DeviceState) -> ParticleState:
     return ParticleState(**arrays, time=device.time, step=device.step,
                          next_tag=device.next_tag, removed=device.removed,
                          boundary={name: dict(part) for name, part in device.boundary.items()})
-
-
-class _DeviceClock:
-    """Adds each ``with clock(stage):`` block's wall time, the device's work
-    included (it synchronises at the end), to a StepInfo's seconds."""
-
-    def __init__(self, seconds: dict):
-        self.seconds = seconds
-
-    @contextlib.contextmanager
-    def __call__(self, stage: str):
-        started = time.perf_counter()
-        try:
-            yield
-        finally:
-            cuda.synchronize()
-            self.seconds[stage] += time.perf_counter() - started
 
 
 def _empty(shape, dtype=np.float64):
@@ -271,7 +253,7 @@ class CudaSolver:
             self._pressure_kinds, state.body_id, state.body_area, cuda.to_device(frames.rotation),
             cuda.to_device(dry), cuda.to_device(frames.center), targets,
             self.reference.weight_n.re, 0.5 * self.settings.spacing, self.settings.dimension,
-            f, t)
+            self._no_wall, self._no_moment, f, t)
         sums = _empty((b, 6))
         k.launch(k.body_sums, 6 * b)(targets, state.body_id, f, t, sums)
         both = sums.copy_to_host()
@@ -285,7 +267,8 @@ class CudaSolver:
             SimulationError: a NaN appeared or fluid passed through a closed wall.
         """
         info = StepInfo(dt=dt)
-        clock = _DeviceClock(info.seconds)
+        # each stage's time includes the device's work: the clock synchronises
+        clock = StageClock(info.seconds, cuda.synchronize)
         with clock("neighbors"):
             info.rebuilt += self.update_neighbors(state, reorder=True)
         with clock("explicit"):
