@@ -9,7 +9,7 @@ Writes ``gpu_check.json`` and ``gpu_check.md`` (a table) under ``$OUT`` when
 it is set, else under ``benchmarks/results/``, after every part, so that a
 run stopped by its time limit keeps what it measured. Parts that would not
 end within ``--budget`` seconds are skipped and say so. Under Numba's CUDA
-simulator (``NUMBA_ENABLE_CUDASIM=1``, tests/fluid/test_gpu.py rehearses it
+simulator (``NUMBA_ENABLE_CUDASIM=1``, tests/cosim/test_device.py rehearses it
 so) it runs at tiny sizes; its figures then mean nothing.
 
 Case 4 runs with the fluid on the GPU (``numerics.device = "cuda"``) at the

@@ -430,7 +430,8 @@ def inverse_or_one(diag, jacobi, out):
 
 @cuda.jit
 def set_pressure(x, particle, clamp, pressure):
-    """The solved unknowns into pressure (zero elsewhere was set before), clamped at 0. Launch: M."""
+    """The solved unknowns into pressure (its other entries hold the known
+    pressures), negatives clamped at 0. Launch: M."""
     q = cuda.grid(1)
     if q < particle.shape[0]:
         value = x[q]
@@ -554,7 +555,8 @@ def cross_plane(kind, position, x, crossed):
 @cuda.jit
 def domain_codes(position, velocity, pressure, kind, contained, lo, hi, wall_top, closed,
                  tolerance, dimension, status):
-    """status[i]: OK, LEFT, LEAKED or NOT_FINITE (:func:`fluid.pointwise.domain_code_at`). Launch: N."""
+    """status[i]: OK, LEFT, LEAKED or NOT_FINITE
+    (:func:`fluid.pointwise.domain_code_at`). Launch: N."""
     i = cuda.grid(1)
     if i >= position.shape[0]:
         return
