@@ -158,24 +158,72 @@ def fronts(size: int, model_time: float) -> dict:
             "difference": abs(on_gpu - on_cpu) / on_cpu, "bound": 0.005}
 
 
+#: the CPU run of Case 4 as the GPU runs it (``--case4-cpu``), kept with the
+#: checkout so that the GPU machine compares with it
+CASE4_REFERENCE = os.path.join(HERE, "reference", "case4_cpu.json")
+#: model seconds between the displacements a coupled run keeps
+HISTORY_EVERY = 0.05
+
+
+def same_scene(scene) -> str:
+    """The hash of ``scene`` on the CPU: a GPU run's and its CPU reference's agree."""
+    from cosim import override
+    from cosim.schema import scene_hash
+
+    return scene_hash(override(scene, ['numerics.device="cpu"']))
+
+
 def coupled(scene, budget: float) -> dict:
     """Run a coupled scene for at most ``budget`` wall seconds: how far it
-    got, how fast, and each block's displacement (m) from its start."""
+    got, how fast, and each block's displacement (m) from its start, also
+    every HISTORY_EVERY model seconds and at the end time."""
     from cosim.simulation import Simulation
 
     sim = Simulation(scene)
     start = sim.frames.center.copy()
     end = scene.info.end_time
+    history = []
+
+    def moved() -> dict:
+        return {b.name: (sim.frames.center[k] - start[k]).tolist()
+                for k, b in enumerate(sim.blocks)}
+
     started = time.perf_counter()
     while sim.time < end - 1e-9 and time.perf_counter() - started < budget:
         sim.step(min(scene.numerics.dt, end - sim.time))
+        if sim.time >= HISTORY_EVERY * (len(history) + 1) - 1e-9:
+            history.append({"time": sim.time, "displacement": moved()})
     wall = time.perf_counter() - started
-    moved = sim.frames.center - start
-    return {"scene": scene.info.name, "device": scene.settings.device,
-            "spacing": scene.settings.spacing, "particles": sim.state.size,
-            "model_time": sim.time, "end_time": end, "complete": sim.time >= end - 1e-9,
-            "wall_seconds": wall, "model_seconds_per_wall_minute": 60.0 * sim.time / wall,
-            "displacement": {b.name: moved[k].tolist() for k, b in enumerate(sim.blocks)}}
+    if sim.time >= end - 1e-9 and (not history or history[-1]["time"] < sim.time):
+        history.append({"time": sim.time, "displacement": moved()})
+    return {"scene": scene.info.name, "scene_hash": same_scene(scene),
+            "device": scene.settings.device, "spacing": scene.settings.spacing,
+            "particles": sim.state.size, "model_time": sim.time, "end_time": end,
+            "complete": sim.time >= end - 1e-9, "wall_seconds": wall,
+            "model_seconds_per_wall_minute": 60.0 * sim.time / wall,
+            "displacement": moved(), "history": history}
+
+
+def against_reference(run: dict, path: str = CASE4_REFERENCE) -> dict | None:
+    """The GPU run's displacements against its CPU reference at the latest
+    model time both kept: the largest difference (m) and the largest
+    displacement; None without a reference of the same scene."""
+    if "history" not in run or not os.path.exists(path):
+        return None
+    with open(path) as fh:
+        reference = json.load(fh)
+    if reference.get("scene_hash") != run["scene_hash"]:
+        return None
+    times = {round(h["time"], 9): h for h in reference["history"]}
+    common = [h for h in run["history"] if round(h["time"], 9) in times]
+    if not common:
+        return None
+    mine = common[-1]
+    theirs = times[round(mine["time"], 9)]
+    diff = max(float(np.linalg.norm(np.subtract(d, theirs["displacement"][n])))
+               for n, d in mine["displacement"].items())
+    largest = max(float(np.linalg.norm(d)) for d in theirs["displacement"].values())
+    return {"time": mine["time"], "largest_difference": diff, "largest_displacement": largest}
 
 
 def case4(device: str, spacing: float | None, scene_file: str | None, budget: float) -> dict:
@@ -194,7 +242,9 @@ def case4(device: str, spacing: float | None, scene_file: str | None, budget: fl
             scene = cosim.case("case4", "paper", [*CASE4_ON_DEVICE, *changes])
     except cosim.SceneError as err:
         return {"not_run": str(err)}
-    return coupled(scene, budget)
+    row = coupled(scene, budget)
+    row["against_cpu"] = against_reference(row) if device == "cuda" else None
+    return row
 
 
 def run_tests() -> dict:
@@ -237,6 +287,11 @@ def table(results: dict) -> str:
                   f"({c['particles']:,} particles): {c['model_time']:.3f} of {c['end_time']:g} s "
                   f"in {c['wall_seconds']:.0f} s ({c['model_seconds_per_wall_minute']:.3f} model "
                   f"s per wall minute); displacements {moved}"]
+        versus = c.get("against_cpu")
+        if versus:
+            lines.append(f"against the CPU run at t = {versus['time']:.3f} s: displacements "
+                         f"{versus['largest_difference']:.4f} m apart at the most (largest "
+                         f"displacement {versus['largest_displacement']:.4f} m)")
     f = results.get("front")
     if f:
         lines += ["", f"Front after {f['model_time']:.3f} s ({f['particles']:,} particles): "
@@ -276,13 +331,17 @@ def main(argv=None) -> dict:
     parser.add_argument("--fine-spacing", type=float, default=0.05,
                         help="Case 4's finer l0 (m), run with what the budget leaves; 0: none")
     parser.add_argument("--case4-cpu", action="store_true",
-                        help="only Case 4 on the CPU, the GPU run's reference (no budget)")
+                        help="only Case 4 on the CPU, the GPU run's reference, into "
+                        "benchmarks/reference/case4_cpu.json (--case4-budget: its wall seconds)")
     parser.add_argument("--case-scene", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.case4_cpu:
-        row = case4("cpu", None, args.case_scene, math.inf)
-        print(json.dumps(row, indent=1))
-        with open(os.path.join(out_dir(), "gpu_check_case4_cpu.json"), "w") as fh:
+        row = case4("cpu", None, args.case_scene, args.case4_budget)
+        print(json.dumps({k: v for k, v in row.items() if k != "history"}, indent=1))
+        path = (os.path.join(out_dir(), "gpu_check_case4_cpu.json") if args.case_scene
+                else CASE4_REFERENCE)
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with open(path, "w") as fh:
             json.dump(row, fh, indent=1)
         return row
     started = time.perf_counter()

@@ -80,6 +80,7 @@ def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
     table = (tmp_path / "gpu_check.md").read_text()
     assert "| cuda | jacobi |" in table and "small on cuda" in table
     gpu_check.main(["--case4-cpu", "--case-scene", str(scene_file)])
-    reference = json.loads((tmp_path / "gpu_check_case4_cpu.json").read_text())
+    reference = tmp_path / "gpu_check_case4_cpu.json"
     # the same scene on the CPU moves the block as the device did
-    assert np.allclose(reference["displacement"]["b0"], case["displacement"]["b0"], atol=1e-9)
+    versus = gpu_check.against_reference(case, str(reference))
+    assert versus["time"] == pytest.approx(0.02) and versus["largest_difference"] <= 1e-9
