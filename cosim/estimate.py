@@ -71,7 +71,7 @@ class Estimate:
     wall: float | None
     rate: float | None
     rate_source: str
-    device: str = "device: cpu"
+    device: str
 
     def lines(self) -> list[str]:
         """The estimate as the lines ``cosim plan`` prints."""
