@@ -14,7 +14,7 @@ so) it runs at tiny sizes; its figures then mean nothing.
 
 Case 4 runs with the fluid on the GPU (``numerics.device = "cuda"``) at the
 paper preset, and then at l0 = 0.05 m for as long as the budget allows,
-with what the GPU step runs (no dormancy, Jacobi-PCG) and MuJoCo (the GPU
+with what the GPU step runs (Jacobi-PCG) and MuJoCo (the GPU
 machines have no PyBullet: its wheel travels with the checkout); its
 displacements are to be compared with a CPU run of the same scene
 (``--case4-cpu`` runs that one, on a machine without a GPU too).
@@ -48,8 +48,7 @@ TANK = (2.0, 0.5, 1.2)
 #: what both paths run (the GPU step has no deflation yet)
 SETTINGS = dict(dimension=3, preconditioner="jacobi")
 #: Case 4 as the GPU step runs it: its settings and an engine the GPU machines can have
-CASE4_ON_DEVICE = ("numerics.dormancy=false", 'numerics.preconditioner="jacobi"',
-                   'rigid.backend="mujoco"')
+CASE4_ON_DEVICE = ('numerics.preconditioner="jacobi"', 'rigid.backend="mujoco"')
 
 
 def out_dir() -> str:

@@ -66,6 +66,12 @@ def record(path: str) -> None:
             s = fluid.Settings(**{**settings.__dict__, "pressure_source": source,
                                   "preconditioner": "none"})
             CudaSolver(s, domain).step(upload(state), 0.005)
+    state, settings, domain = test_gpu.column_2d()
+    s = fluid.Settings(**{**settings.__dict__, "dormancy": True, "dormancy_margin": 2.0,
+                          "dormancy_after": 0.02})
+    gpu, device = CudaSolver(s, domain), upload(state)
+    for _ in range(4):
+        gpu.advance(device, 0.01)
     s = fluid.Settings(spacing=0.05, dimension=2, preconditioner="jacobi")
     inflow = fluid.Inflow(x=0.0, depth=0.1, velocity=1.0)
     up = inflow.buffer_length(s.lattice)

@@ -539,6 +539,32 @@ def crossed_at(kind, position, i, x):
     return kind[i] == INFLOW_KIND and position[i, 0] >= x
 
 
+def disturbs_at(velocity, kind, awake, disturbs, i, speed2):
+    """Whether particle i disturbs dormant water: an awake FLUID particle
+    faster than √speed2 (m/s), or of a kind that always ``disturbs``."""
+    k = kind[i]
+    if disturbs[k]:
+        return True
+    return k == FLUID_KIND and awake[i] and (velocity[i, 0] ** 2 + velocity[i, 1] ** 2
+                                             + velocity[i, 2] ** 2) > speed2
+
+
+def settle_at(velocity, kind, awake, sleeps, wake, first, i):
+    """Particle i of a kind that ``sleeps`` wakes where ``wake`` (a disturbance
+    is near its cell); on the ``first`` call it otherwise falls asleep, at
+    rest. Returns whether it changed."""
+    k = kind[i]
+    if not sleeps[k] or (awake[i] and not first):
+        return False
+    if wake == awake[i]:
+        return False
+    awake[i] = wake
+    if not wake:
+        for a in range(3):
+            velocity[i, a] = 0.0
+    return True
+
+
 def torque_at(position, center, b, i, fx, fy, fz):
     """(r_i − c_b) × f, the torque of force f at particle i about body b's centre."""
     ax = position[i, 0] - center[b, 0]
@@ -553,7 +579,7 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             scaled_gradient, laplacian_at, divergence_at, accelerate_at, move_at, collide_at,
             shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
             row_product_at, correct_at, domain_code_at, place_at, solve3, face_force_at,
-            feels_force_at, torque_at, hydrostatic_at, crossed_at)
+            feels_force_at, torque_at, hydrostatic_at, crossed_at, disturbs_at, settle_at)
 
 
 def compiled(jit, name: str):

@@ -23,48 +23,34 @@ part keeps whether the regions have been chosen in ``state.boundary["dormancy"]`
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
-from ..kinds import Kind
 from ..neighbors import bounds, cell_index, dilate
+from ..pointwise import CPU as at
 from ..settings import Settings
 from ..state import ParticleState
 from .base import Boundary
 
-FLUID = np.int8(Kind.FLUID)
-
-
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _disturbed_cells(cell, velocity, kind, awake, disturbs, n_cells, speed):
-    """(C,) bool: the cells holding an awake FLUID particle faster than
-    ``speed`` (m/s) or a particle of a kind that always ``disturbs`` ((K,) bool)."""
+    """(C,) bool: the cells holding a disturbance (:func:`fluid.pointwise.disturbs_at`)."""
     source = np.zeros(n_cells, dtype=np.bool_)
     s2 = speed * speed
-    for i in range(cell.shape[0]):
-        k = kind[i]
-        if disturbs[k] or (k == FLUID and awake[i] and (velocity[i, 0] ** 2 + velocity[i, 1] ** 2
-                                                        + velocity[i, 2] ** 2) > s2):
+    for i in prange(cell.shape[0]):
+        if at.disturbs_at(velocity, kind, awake, disturbs, i, s2):
             source[cell[i]] = True
     return source
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def _settle(cell, velocity, kind, awake, sleeps, near, first):
     """Wake the particles in ``near`` cells; on the ``first`` call, put the
-    others of the kinds that ``sleeps`` ((K,) bool) to sleep at rest. Returns
-    how many changed."""
+    others of the kinds that ``sleeps`` ((K,) bool) to sleep at rest
+    (:func:`fluid.pointwise.settle_at`). Returns how many changed."""
     changed = 0
-    for i in range(cell.shape[0]):
-        k = kind[i]
-        if not sleeps[k] or (awake[i] and not first):
-            continue
-        wake = near[cell[i]]
-        if wake != awake[i]:
+    for i in prange(cell.shape[0]):
+        if at.settle_at(velocity, kind, awake, sleeps, near[cell[i]], first, i):
             changed += 1
-            awake[i] = wake
-            if not wake:
-                for a in range(3):
-                    velocity[i, a] = 0.0
     return changed
 
 
@@ -116,16 +102,25 @@ class Dormancy(Boundary):
         self.after = settings.dormancy_after
         self.table = table
 
-    def begin_step(self, state: ParticleState) -> int:
-        """Choose the dormant regions once (at ``dormancy_after``), then wake
-        what a disturbance comes near; returns the particles that changed."""
+    def due(self, state) -> bool | None:
+        """None while the dormant regions are not yet to be chosen; else
+        whether this step chooses them (True, once, at ``dormancy_after``) or
+        only wakes what a disturbance comes near (False)."""
         mine = self.own(state, {"started": False})  # whether the regions are chosen
         # not before one whole step: the sleepers keep the pressure it gave them
         start = (not mine["started"] and state.step >= 1
                  and state.time >= self.after - 1e-12)
         if not (start or mine["started"]):
-            return 0
+            return None
         mine["started"] = True
+        return start
+
+    def begin_step(self, state: ParticleState) -> int:
+        """Choose the dormant regions once (at ``dormancy_after``), then wake
+        what a disturbance comes near; returns the particles that changed."""
+        start = self.due(state)
+        if start is None:
+            return 0
         return update_dormancy(state, self.table, self.margin, self.speed, start)
 
     def known_pressure(self, state: ParticleState, known: np.ndarray) -> None:

@@ -249,10 +249,11 @@ def displacement2(position, reference, out):
 
 # ------------------------------------------------------------------ the step
 @cuda.jit
-def number_density(position, start, index, re, out):
-    """out[i] = n_i. Launch: N."""
+def number_density(position, start, index, re, awake, keep_asleep, out):
+    """out[i] = n_i; with ``keep_asleep`` a dormant particle keeps its own
+    (the frozen n* of :meth:`fluid.Solver.free_surface`). Launch: N."""
     i = cuda.grid(1)
-    if i < position.shape[0]:
+    if i < position.shape[0] and (awake[i] or not keep_asleep):
         out[i] = at.number_density_at(position, start, index, i, re)
 
 
@@ -529,6 +530,32 @@ def body_sums(targets, body_id, force, torque, out):
         if body_id[targets[q]] == b:
             acc += force[q, c] if c < 3 else torque[q, c - 3]
     out[b, c] = acc
+
+
+@cuda.jit
+def mark_disturbed(cell, velocity, kind, awake, disturbs, speed2, source):
+    """source[c] = True for the cells holding a disturbance. Launch: N."""
+    i = cuda.grid(1)
+    if i < cell.shape[0] and at.disturbs_at(velocity, kind, awake, disturbs, i, speed2):
+        source[cell[i]] = True
+
+
+@cuda.jit
+def settle(cell, velocity, kind, awake, sleeps, near, first, changed):
+    """Wake (or on the ``first`` call put to sleep) each particle by its
+    cell's ``near``; changed[i] says whether it did. Launch: N."""
+    i = cuda.grid(1)
+    if i < cell.shape[0]:
+        changed[i] = 1 if at.settle_at(velocity, kind, awake, sleeps, near[cell[i]], first,
+                                       i) else 0
+
+
+@cuda.jit
+def frozen_pressure(awake, pressure, known):
+    """known[i] = pressure[i] at each dormant particle. Launch: N."""
+    i = cuda.grid(1)
+    if i < awake.shape[0] and not awake[i]:
+        known[i] = pressure[i]
 
 
 @cuda.jit

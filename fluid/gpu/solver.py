@@ -13,10 +13,10 @@ the CG scalars, the domain check's worst code), and the whole state when
 
 What it runs: fluid with wall particles, bodies of particles (placed at the
 poses the caller gives, their pressure wrench summed on the device), an
-inflow plane (its slabs made on the host and appended), the standard and
-mixed sources, Jacobi or no preconditioner. What it refuses, with a
-one-line error naming the setting: surface walls, dormancy, deflation
-(docs/explanation/gpu.md).
+inflow plane (its slabs made on the host and appended), dormant regions,
+the standard and mixed sources, Jacobi or no preconditioner. What it
+refuses, with a one-line error naming the setting: surface walls,
+deflation (docs/explanation/gpu.md).
 """
 
 from __future__ import annotations
@@ -40,8 +40,7 @@ from ..state import PARTICLE_ARRAYS, ParticleState, SimulationError
 from . import kernels as k
 
 #: the settings of which the GPU step runs only some values, and those values
-SUPPORTED = {"walls": ("particles",), "dormancy": (False,),
-             "preconditioner": ("jacobi", "none")}
+SUPPORTED = {"walls": ("particles",), "preconditioner": ("jacobi", "none")}
 
 
 class UnsupportedOnDevice(ValueError):
@@ -187,7 +186,10 @@ class CudaSolver:
         self.faces = next(part.faces for part in ref.boundaries if part.name == "domain")
         kinds = ref.kinds
         self._table = {name: cuda.to_device(getattr(kinds, name))
-                       for name in ("row", "pressure", "water", "moves", "contained")}
+                       for name in ("row", "pressure", "water", "moves", "contained", "sleeps",
+                                    "disturbs")}
+        #: the dormancy part (when the regions are chosen is the CPU's), or None
+        self.dormancy = next((p for p in ref.boundaries if p.name == "dormancy"), None)
         self._pressure_kinds = cuda.to_device(ref.pressure_kinds)
         self._all_kinds = cuda.to_device(ALL_KINDS)
         self._gravity = cuda.to_device(ref._gravity)
@@ -269,6 +271,8 @@ class CudaSolver:
         info = StepInfo(dt=dt)
         # each stage's time includes the device's work: the clock synchronises
         clock = StageClock(info.seconds, cuda.synchronize)
+        with clock("dormancy"):
+            info.woken = self.begin_step(state)
         with clock("neighbors"):
             info.rebuilt += self.update_neighbors(state, reorder=True)
         with clock("explicit"):
@@ -297,6 +301,37 @@ class CudaSolver:
         return info
 
     # ------------------------------------------------------------------- stages
+    def begin_step(self, state: DeviceState) -> int:
+        """Dormancy's start of a step (:meth:`fluid.boundaries.Dormancy.begin_step`):
+        the regions chosen once, then what a disturbance comes near woken;
+        returns the particles that changed."""
+        start = None if self.dormancy is None else self.dormancy.due(state)
+        n = state.size
+        if start is None or n == 0:
+            return 0
+        if not start and k.exclusive_scan(state.awake)[1] == n:
+            return 0
+        margin = self.dormancy.margin
+        origin, top = _bounds(state.position)
+        dims = np.floor((top - origin) / margin).astype(np.int64) + 1
+        d_dims = cuda.to_device(dims)
+        n_cells = int(np.prod(dims))
+        cell = _empty(n, np.int64)
+        k.launch(k.cells, n)(state.position, cuda.to_device(origin), margin, d_dims, cell)
+        source = _zeros(n_cells, np.bool_)
+        speed = self.dormancy.speed
+        k.launch(k.mark_disturbed, n)(cell, state.velocity, state.kind, state.awake,
+                                      self._table["disturbs"], speed * speed, source)
+        near = _empty(n_cells, np.bool_)
+        k.launch(k.dilate, n_cells)(source, d_dims, near)
+        changed = _empty(n, np.int64)
+        k.launch(k.settle, n)(cell, state.velocity, state.kind, state.awake,
+                              self._table["sleeps"], near, start, changed)
+        count = k.exclusive_scan(changed)[1]
+        if count:
+            state.neighbors = None
+        return count
+
     def update_neighbors(self, state: DeviceState, reorder: bool = True) -> int:
         """Make ``state.neighbors`` valid at the current positions (as
         :meth:`fluid.Solver.update_neighbors`: a state without a list first
@@ -408,7 +443,7 @@ class CudaSolver:
         if s.pressure_source == "mixed":
             n_k = _empty(n)
             k.launch(k.number_density, n)(state.position, near.start, near.index,
-                                          ref.weight_n.re, n_k)
+                                          ref.weight_n.re, state.awake, False, n_k)
         viscous = s.viscosity > 0
         lap_u = _empty((n, 3) if viscous else (0, 3))
         if viscous:
@@ -439,7 +474,7 @@ class CudaSolver:
         nl = state.neighbors
         near = nl.within()
         k.launch(k.number_density, n)(state.position, near.start, near.index, ref.weight_n.re,
-                                      state.number_density)
+                                      state.awake, True, state.number_density)
         roles = {"unknown": _empty(n, np.bool_), "imposed": _empty(n, np.bool_)}
         test = ref.surface_test
         k.launch(k.classify, n)(state.position, state.kind, state.awake, nl.start, nl.index,
@@ -487,6 +522,8 @@ class CudaSolver:
         if self.inflow is not None:
             k.launch(k.buffer_pressure, n)(state.kind, state.position, s.density,
                                            self.inflow.gravity, self.inflow.inflow.top, known)
+        if self.dormancy is not None:
+            k.launch(k.frozen_pressure, n)(state.awake, state.pressure, known)
         k.launch(k.fill_rows, m)(state.position, nl.start, nl.index, row, roles["imposed"],
                                  known, particle, lap.re, 2.0 * s.dimension / (lap.lam * lap.n0),
                                  s.density * s.compressibility / dt ** 2, rhs_source, buf_cols,

@@ -77,6 +77,29 @@ def test_twenty_steps_match_the_cpu(scene):
     assert np.array_equal(out.free_surface, host.free_surface)
 
 
+def test_dormant_water_sleeps_and_wakes_as_on_the_cpu():
+    """The 2D column with dormancy (a margin of 2 l0, chosen after 0.02 s):
+    the same particles fall asleep and wake, their pressure frozen."""
+    state, settings, domain = column_2d()
+    s = fluid.Settings(**{**settings.__dict__, "dormancy": True, "dormancy_margin": 2.0,
+                          "dormancy_after": 0.02})
+    cpu = fluid.Solver(s, domain)
+    gpu = CudaSolver(s, domain)
+    host = state.copy()
+    device = upload(state)
+    woken = []
+    for _ in range(8):
+        a = cpu.advance(host, 0.01)
+        b = gpu.advance(device, 0.01)
+        assert [x.woken for x in b.steps] == [x.woken for x in a.steps]
+        woken += [x.woken for x in a.steps]
+    out = download(device)
+    assert max(woken) > 0 and not host.awake.all(), "some water is meant to sleep"
+    assert np.array_equal(out.awake, host.awake)
+    assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
+    assert np.abs(out.pressure - host.pressure).max() <= 1e-9 * host.pressure.max()
+
+
 def test_a_moving_block_feels_the_cpu_wrench():
     """The 2D column's block driven into the water (sliding and turning):
     placed on the device at each substep's pose, its wrench within 1e-9."""
@@ -179,7 +202,7 @@ def test_non_finite_velocity_stops_the_run():
         CudaSolver(settings, domain).check_domain(device)
 
 
-@pytest.mark.parametrize("setting,value", [("walls", "surfaces"), ("dormancy", True),
+@pytest.mark.parametrize("setting,value", [("walls", "surfaces"),
                                            ("preconditioner", "deflation")])
 def test_what_it_does_not_run_is_named(setting, value):
     state, settings, domain = column_2d()
