@@ -8,7 +8,11 @@ import pytest
 cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed "
                            "(pip install 'cosim-mps[cuda]')")
 if not cuda.is_available():
-    pytest.skip("no CUDA GPU, and the CUDA simulator is off (NUMBA_ENABLE_CUDASIM=0)",
+    # the path needs a device or its simulator; NUMBA_ENABLE_CUDASIM=0 on a machine
+    # without a GPU asks for the device that is not there (tests/conftest.py
+    # chooses the simulator unless told otherwise)
+    pytest.skip("NUMBA_ENABLE_CUDASIM=0 asks for a CUDA GPU and this machine has none "
+                "(unset it to run these under the simulator)",
                 allow_module_level=True)
 
 from cosim.output import open_run  # noqa: E402

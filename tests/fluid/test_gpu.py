@@ -15,7 +15,11 @@ import fluid
 cuda = pytest.importorskip("numba.cuda", reason="numba-cuda is not installed "
                            "(pip install 'cosim-mps[cuda]')")
 if not cuda.is_available():
-    pytest.skip("no CUDA GPU, and the CUDA simulator is off (NUMBA_ENABLE_CUDASIM=0)",
+    # the path needs a device or its simulator; NUMBA_ENABLE_CUDASIM=0 on a machine
+    # without a GPU asks for the device that is not there (tests/conftest.py
+    # chooses the simulator unless told otherwise)
+    pytest.skip("NUMBA_ENABLE_CUDASIM=0 asks for a CUDA GPU and this machine has none "
+                "(unset it to run these under the simulator)",
                 allow_module_level=True)
 
 from fluid.gpu import CudaSolver, UnsupportedOnDevice  # noqa: E402
@@ -226,6 +230,8 @@ def test_every_kernel_compiles_for_a_device():
     script = Path(__file__).parents[2] / "benchmarks" / "gpu_compile.py"
     run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True)
     if run.returncode == 2:
-        pytest.skip(run.stdout.strip().splitlines()[-1])
+        # libNVVM is an optional extra ('.[cuda]', 300 MB): without it there is
+        # no device compiler to check with; the script says which part is missing
+        pytest.skip("no device compiler here: " + run.stdout.strip().splitlines()[-1])
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert "0 failed; not launched by the scenes: none" in run.stdout
