@@ -62,6 +62,7 @@ def record(path: str) -> None:
         for _ in range(2):
             gpu.place_bodies(device, frames)
             gpu.advance(device, 0.01, frames)
+        gpu.fluid_in_box(device, (-1.0, -1.0, -1.0), (1.0, 1.0, 1.0))
         for source in ("standard",):
             s = fluid.Settings(**{**settings.__dict__, "pressure_source": source,
                                   "preconditioner": "none"})

@@ -32,7 +32,7 @@ from .plan import (DryFaceUplift, FluidAdvance, LightBodyWarning, Plan, RigidAdv
                    light_body_warnings, make_plan)
 from .schema import Scene
 from .scene import validate
-from .uplift import face_uplift
+from .uplift import block_reach, face_uplift
 from .world import block_center, block_size, block_spec, face_index
 
 
@@ -211,19 +211,24 @@ class Simulation:
                     f.dry_faces[k, face_index(f.rotation[k], normal)] = True
 
     def _add_uplift(self) -> None:
-        """Dry faces feel the water pressure around their edges (cosim.uplift)."""
+        """Dry faces feel the water pressure around their edges (cosim.uplift),
+        read from the fluid within the block's reach only (on a GPU, only that
+        fluid crosses to the host)."""
         f = self.frames
-        s = self.fluid_state()
         self.last_uplift[:] = 0.0
-        wet = s.kind == Kind.FLUID
-        position, pressure = s.position[wet], s.pressure[wet]
         gravity = np.asarray(self.scene.fluid.gravity)
+        spacing = self.scene.settings.spacing
         for k in self.dynamic:
+            if not f.dry_faces[k].any():
+                continue
+            reach = block_reach(self.sizes[k], spacing)
+            position, pressure = self.solver.fluid_in_box(self.state, f.center[k] - reach,
+                                                          f.center[k] + reach)
             for face in np.flatnonzero(f.dry_faces[k]):
                 force, torque = face_uplift(f.center[k], f.rotation[k], self.sizes[k], face,
                                             position, pressure, gravity,
-                                            self.scene.fluid.density,
-                                            self.scene.settings.spacing, self.scene.dimension)
+                                            self.scene.fluid.density, spacing,
+                                            self.scene.dimension)
                 self.last_force[k] += force
                 self.last_uplift[k] += force
                 self.last_torque[k] += torque

@@ -25,6 +25,8 @@ band's pressure over the whole face nor a slope extrapolated from the band
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 #: how far from the face plane (in l0) a fluid particle counts
@@ -74,6 +76,15 @@ def face_uplift(centre: np.ndarray, rotation: np.ndarray, size: np.ndarray, face
         second = size[a] ** 3 * size[other] / 12.0  # ∫ u² dA over the face
         torque -= slope * second * np.cross(rotation[:, a], rotation @ normal)
     return force, torque
+
+
+def block_reach(size: np.ndarray, spacing: float) -> float:
+    """The distance (m) from a block's centre beyond which no fluid particle
+    counts for any of its faces: half its diagonal (``size`` (3,) m) and the
+    farthest a counted particle lies past a face's outline (PLANE_REACH across
+    the face, OUTLINE_REACH along both its edges)."""
+    beyond = math.sqrt(PLANE_REACH ** 2 + 2 * OUTLINE_REACH ** 2)
+    return 0.5 * float(np.linalg.norm(size)) + beyond * spacing
 
 
 def face_geometry(size: np.ndarray, face: int):

@@ -126,3 +126,11 @@ def correct(particles, grad_p, dt, density, targets):
     position, velocity = particles.position, particles.velocity
     for q in prange(targets.shape[0]):
         at.correct_at(position, velocity, grad_p, targets[q], dt, density)
+
+
+@njit(cache=True, parallel=True)
+def fluid_in_box(position, kind, lo, hi, out):
+    """out (N,) bool: which particles are FLUID inside the box ``lo`` … ``hi``
+    ((3,) each, m)."""
+    for i in prange(position.shape[0]):
+        out[i] = at.fluid_in_box_at(position, kind, i, lo, hi)

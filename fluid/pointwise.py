@@ -528,6 +528,17 @@ def feels_force_at(kind, body_id, body_area, needs_force, i):
     return needs_force[body_id[i]]
 
 
+def fluid_in_box_at(position, kind, i, lo, hi):
+    """Whether particle i is FLUID inside the axis-aligned box ``lo`` … ``hi``
+    ((3,) each, m, faces included)."""
+    if kind[i] != FLUID_KIND:
+        return False
+    for a in range(3):
+        if position[i, a] < lo[a] or position[i, a] > hi[a]:
+            return False
+    return True
+
+
 def hydrostatic_at(position, i, density, gravity, top):
     """ρ g (top − z_i), at least 0 (Pa): the pressure at particle i of water
     whose surface is at ``top`` (m); ``gravity`` is ``|g_z|`` (m/s²)."""
@@ -579,7 +590,7 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             scaled_gradient, laplacian_at, divergence_at, accelerate_at, move_at, collide_at,
             shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
             row_product_at, correct_at, domain_code_at, place_at, solve3, face_force_at,
-            feels_force_at, torque_at, hydrostatic_at, crossed_at, disturbs_at, settle_at)
+            feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at, settle_at)
 
 
 def compiled(jit, name: str):

@@ -369,6 +369,17 @@ class Solver:
         """A host state made this solver's: ``state`` itself on the CPU."""
         return state
 
+    @staticmethod
+    def fluid_in_box(state: ParticleState, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+        """The positions (M, 3) (m) and pressures (M,) (Pa), as host arrays in
+        particle order, of the FLUID particles inside the axis-aligned box
+        ``lo`` … ``hi`` ((3,) each, m): what a reader of the fluid near one
+        place needs, without the whole state (on a GPU only these cross)."""
+        inside = np.empty(state.size, dtype=np.bool_)
+        kernels.fluid_in_box(state.position, state.kind, np.asarray(lo, dtype=np.float64),
+                             np.asarray(hi, dtype=np.float64), inside)
+        return state.position[inside], state.pressure[inside]
+
     def step(self, state: ParticleState, dt: float,
              bodies: BodyFrames | None = None) -> StepInfo:
         """One MPS step of length ``dt`` (s), in place on ``state``.

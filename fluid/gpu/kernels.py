@@ -516,6 +516,14 @@ def surface_forces(position, kind, pressure, start, index, use_kind, body_id, bo
 
 
 @cuda.jit
+def fluid_in_box(position, kind, lo, hi, out):
+    """out[i]: particle i is FLUID inside the box lo … hi. Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0]:
+        out[i] = at.fluid_in_box_at(position, kind, i, lo, hi)
+
+
+@cuda.jit
 def body_sums(targets, body_id, force, torque, out):
     """out[b, c]: Σ over body b's surface particles of force (c < 3) or
     torque (c ≥ 3), in target order (the sums np.bincount makes on the CPU).

@@ -206,6 +206,26 @@ class CudaSolver:
     #: the state as host arrays (:meth:`fluid.Solver.host`): downloaded
     host = staticmethod(download)
 
+    @staticmethod
+    def fluid_in_box(state: DeviceState, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+        """(positions (M, 3), pressures (M,)) of the FLUID inside the box
+        (:meth:`fluid.Solver.fluid_in_box`): picked on the device, only they
+        cross to the host."""
+        n = state.size
+        flags = _empty(n, np.bool_)
+        k.launch(k.fluid_in_box, n)(state.position, state.kind,
+                                    cuda.to_device(np.asarray(lo, dtype=np.float64)),
+                                    cuda.to_device(np.asarray(hi, dtype=np.float64)), flags)
+        offsets, count = k.exclusive_scan(flags)
+        if count == 0:
+            return np.zeros((0, 3)), np.zeros(0)
+        index = _empty(count, np.int64)
+        k.launch(k.kept_index, n)(flags, offsets, index)
+        position, pressure = _empty((count, 3)), _empty(count)
+        k.launch(k.gather_rows, count)(state.position, index, position)
+        k.launch(k.gather, count)(state.pressure, index, pressure)
+        return position.copy_to_host(), pressure.copy_to_host()
+
     # ----------------------------------------------------------------- stepping
     def substeps(self, state: DeviceState, dt: float) -> int:
         """Substeps needed so that u_max·Δt/l0 stays below the Courant cap

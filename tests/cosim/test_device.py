@@ -56,6 +56,31 @@ def test_a_coupled_scene_runs_on_the_device_as_on_the_cpu(tmp_path):
     assert resumed.time == pytest.approx(0.03) and resumed.steps == 6
 
 
+def test_the_particles_stay_on_the_device_between_frames(monkeypatch):
+    """Steps of a coupled scene whose block's top face is dry every step (the
+    uplift reads the fluid beside it) bring no whole state back to the host;
+    the uplift's fluid is that near the block and its wrench is the CPU's."""
+    from cosim.simulation import Simulation
+    from fluid.gpu import solver as gpu_solver
+
+    cpu, gpu = Simulation(small_tank("cpu")), Simulation(small_tank("cuda"))
+    downloads = []
+    real = gpu_solver.download
+    monkeypatch.setattr(gpu_solver, "download",
+                        lambda state: downloads.append(state.step) or real(state))
+    monkeypatch.setattr(gpu_solver.CudaSolver, "host",
+                        staticmethod(lambda state: gpu_solver.download(state)))
+    for _ in range(3):
+        cpu.step()
+        gpu.step()
+    assert downloads == []
+    assert cpu.frames.dry_faces[0].any() and np.abs(cpu.last_uplift[0]).max() > 0
+    assert np.abs(gpu.last_uplift - cpu.last_uplift).max() <= 1e-9 * np.abs(
+        cpu.last_uplift).max()
+    gpu.fluid_state()
+    assert downloads == [3]
+
+
 def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
     """benchmarks/gpu_check.py rehearsed at tiny sizes (its GPU tests are
     tests/fluid/test_gpu.py; the small tank stands in for Case 4)."""

@@ -124,3 +124,36 @@ def test_water_at_one_edge_gives_a_pressure_falling_to_the_dry_edges(dimension):
         assert force[2] == pytest.approx(-mean * area, rel=0.02)
         assert moment == pytest.approx(first, rel=0.10)
     assert abs(torque[0]) < 1e-6 and abs(torque[2]) < 1e-6
+
+
+def test_the_fluid_past_the_block_reach_counts_for_no_face():
+    """Fluid filling a cube around a turned block: every face's uplift from
+    the fluid within ``block_reach`` of its centre is the uplift from all of
+    it, bit for bit (the coupling reads only that fluid)."""
+    from fluid import Kind
+    from fluid.solver import Solver
+    from fluid.state import make_state
+
+    from cosim.uplift import block_reach
+
+    rng = np.random.default_rng(3)
+    centre = np.array([0.2, -0.1, 0.6])
+    pos = centre + rng.uniform(-2.5, 2.5, size=(60000, 3))
+    p = rng.uniform(0.0, 2e4, size=len(pos))
+    kind = np.full(len(pos), Kind.FLUID, dtype=np.int8)
+    kind[::7] = Kind.WALL
+    state = make_state(pos, kind)
+    state.pressure[:] = p
+    fluid = state.kind == Kind.FLUID
+    angle = 0.4
+    turn = np.array([[np.cos(angle), -np.sin(angle), 0.0], [np.sin(angle), np.cos(angle), 0.0],
+                     [0.0, 0.0, 1.0]]) @ np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.3), -np.sin(0.3)],
+                                                   [0.0, np.sin(0.3), np.cos(0.3)]])
+    reach = block_reach(SIZE, 4 * L0)
+    near_pos, near_p = Solver.fluid_in_box(state, centre - reach, centre + reach)
+    assert 0 < len(near_p) < fluid.sum()
+    for face in range(6):
+        every = face_uplift(centre, turn, SIZE, face, pos[fluid], p[fluid], GRAVITY, RHO,
+                            4 * L0, 3)
+        near = face_uplift(centre, turn, SIZE, face, near_pos, near_p, GRAVITY, RHO, 4 * L0, 3)
+        assert np.any(every[0]) and all(np.array_equal(a, b) for a, b in zip(every, near))
