@@ -108,6 +108,14 @@ def min_of(a, b):
 
 
 @cuda.jit
+def zero(out):
+    """out[q] = 0 for a 1D array. Launch: len(out)."""
+    q = cuda.grid(1)
+    if q < out.shape[0]:
+        out[q] = 0
+
+
+@cuda.jit
 def gather(source, index, out):
     """out[q] = source[index[q]] for a 1D array. Launch: len(index)."""
     q = cuda.grid(1)

@@ -157,7 +157,12 @@ def _empty(shape, dtype=np.float64):
 
 
 def _zeros(shape, dtype=np.float64):
-    return cuda.to_device(np.zeros(shape, dtype=dtype))
+    """A device array of zeros, filled on the device (nothing crosses)."""
+    shape = tuple(int(d) for d in np.atleast_1d(shape))
+    out = cuda.device_array(math.prod(shape), dtype=dtype)
+    if out.size:
+        k.launch(k.zero, out.size)(out)
+    return out.reshape(shape)
 
 
 class CudaSolver:
@@ -584,7 +589,7 @@ class CudaSolver:
         bnorm = math.sqrt(_dot(b, b, _empty(m))) if m else 0.0
         if m == 0 or bnorm == 0.0:
             if m:
-                x.copy_to_device(np.zeros(m))
+                k.launch(k.zero, m)(x)
             return 0, 0.0
         q, r, z, p, t1, t2 = (_empty(m) for _ in range(6))
         indptr, cols, vals = system["indptr"], system["cols"], system["vals"]
