@@ -37,6 +37,7 @@ import math
 import os
 import re
 import shutil
+from time import monotonic as clock
 from xml.sax.saxutils import quoteattr
 
 import h5py
@@ -117,6 +118,13 @@ CONTACT_MARGINS = (Field("utilisation", (), "f8", "|F_t| / (μs N)", since="marg
 #: cosim.checkpoint)
 CHECKPOINT_HASHES = "checkpoint_sha256"
 
+#: a writer keeps the per-step rows in memory and writes them together once
+#: this many steps are pending or this much wall time (s) has passed since
+#: the last write, and always before a frame, a checkpoint's acceptance and
+#: the close: HDF5 rewrites a dataset's whole chunk at each flush, which per
+#: step cost more than a small step itself (docs/results/performance.md)
+PENDING_STEPS = 64
+PENDING_SECONDS = 5.0
 #: bytes kept free beyond what a write needs (HDF5's metadata, chunk allocation)
 SPACE_MARGIN = 256 * 1024
 #: bytes per particle of a frame before compression (FRAME_FIELDS)
@@ -160,12 +168,6 @@ def _turn(h5_path: str, exclusive: bool):
         yield
     finally:
         os.close(fd)
-
-
-def _append(group, name, row):
-    data = group[name]
-    data.resize(data.shape[0] + 1, axis=0)
-    data[-1] = row
 
 
 def _extend(data, rows) -> None:
@@ -224,6 +226,9 @@ class RunWriter:
         self.path = str(path)
         self.body_names = list(body_names)
         self._xdmf: list[XdmfFrame] = []
+        #: steps not yet written: (time, records, contacts, utilisation) each
+        self._pending: list[tuple] = []
+        self._written_at = clock()
         self._start(scene, identity, resume_at)
 
     @_as_os_error
@@ -294,6 +299,7 @@ class RunWriter:
     @_writing
     def accept_checkpoints(self, hashes: list[str]) -> None:
         """Keep ``hashes`` (SHA-256, hex) as the checkpoints this run may resume from."""
+        self._write_pending()
         self.checkpoints = list(hashes)
         self.file.attrs[CHECKPOINT_HASHES] = json.dumps(self.checkpoints)
         self.file.flush()
@@ -315,6 +321,7 @@ class RunWriter:
             corners: (B, 8, 3) each block's box corners (m), hexahedron order.
             force: (B, 3) each block's fluid force (N).
         """
+        self._write_pending()
         key = f"{int(self._xdmf[-1].key) + 1 if self._xdmf else 0:06d}"
         g = self.file["frames"].create_group(key)
         g.attrs["time"] = time
@@ -331,32 +338,50 @@ class RunWriter:
         write_xdmf(xdmf_path(self.path), os.path.basename(self.path), self._xdmf,
                    self.body_names)
 
+    def step(self, time: float, records: dict, contacts: list, utilisation: list) -> None:
+        """Keep one step's block records and contacts, with each contact's
+        friction utilisation (its slip state is its slip speed above
+        rigid.SLIP_SPEED), for the next write (:data:`PENDING_STEPS`)."""
+        self._pending.append((time, records, list(contacts), list(utilisation)))
+        if (len(self._pending) >= PENDING_STEPS
+                or clock() - self._written_at >= PENDING_SECONDS):
+            self.write_pending()
+
     @_as_os_error
     @_writing
-    def step(self, time: float, records: dict, contacts: list, utilisation: list) -> None:
-        """Write one step's block records and contacts, with each contact's
-        friction utilisation (its slip state is its slip speed above
-        rigid.SLIP_SPEED)."""
-        for name, r in records.items():
+    def write_pending(self) -> None:
+        """Write the steps kept so far, and flush."""
+        self._write_pending()
+
+    def _write_pending(self) -> None:
+        """:meth:`write_pending` inside a turn already held: each dataset
+        grows once by all the pending rows."""
+        self._written_at = clock()
+        if not self._pending:
+            return
+        pending, self._pending = self._pending, []
+        times = np.array([p[0] for p in pending])
+        for name in self.body_names:
             g = self.file["bodies"][name]
-            _append(g, "time", time)
+            _extend(g["time"], times)
             for field in BODY_FIELDS[1:]:
-                _append(g, field.name, getattr(r, field.name))
+                _extend(g[field.name], np.array([getattr(p[1][name], field.name)
+                                                 for p in pending]))
         c = self.file["contacts"]
-        _append(c, "time", time)
-        start = c["offset"][-1]
-        _append(c, "offset", start + len(contacts))
+        start = int(c["offset"][-1])
+        counts = np.array([len(p[2]) for p in pending], dtype=np.int64)
+        _extend(c["time"], times)
+        _extend(c["offset"], start + np.cumsum(counts))
+        contacts = [k for p in pending for k in p[2]]
         if contacts:
-            n = start + len(contacts)
             columns = {f.name: [getattr(k, f.name) for k in contacts] for f in CONTACT_FIELDS}
-            columns["utilisation"] = utilisation
+            columns["utilisation"] = [u for p in pending for u in p[3]]
             columns["slipping"] = [k.slip_speed > SLIP_SPEED for k in contacts]
             for field in CONTACT_FIELDS + CONTACT_MARGINS:
                 values = columns[field.name]
                 if field.dtype == f"S{NAME_BYTES}":
                     values = [v.encode() for v in values]
-                c[field.name].resize(n, axis=0)
-                c[field.name][start:n] = values
+                _extend(c[field.name], np.asarray(values, dtype=field.dtype))
         self.file.flush()
 
     @_as_os_error
@@ -364,6 +389,7 @@ class RunWriter:
     def close(self, complete: bool) -> None:
         """Mark the run complete (or not) and close the file."""
         if self.file:
+            self._write_pending()
             self.file.attrs["complete"] = complete
             self.file.close()
             self.file = None

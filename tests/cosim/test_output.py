@@ -113,3 +113,40 @@ def test_a_run_is_readable_while_it_runs(tmp_path):
     finally:
         proc.kill()
         proc.wait(timeout=60)
+
+
+def test_the_steps_kept_in_memory_are_written_whole_and_in_order(tmp_path, monkeypatch):
+    """The writer keeps step rows in memory (cosim.output.PENDING_STEPS): a run
+    whose rows are written three steps at a time holds the same histories and
+    contacts as one whose rows are written every step, and a checkpoint is
+    accepted only once every step before it is in the file."""
+    import cosim.output as output
+
+    scene = cosim.override(tank_with_block(0.5, 0.25, end_time=0.05),
+                           ["output.checkpoint_every=0.02"])
+    accepted = []
+    real = output.RunWriter.accept_checkpoints.__wrapped__.__wrapped__
+
+    def accept(writer, hashes):
+        real(writer, hashes)
+        accepted.append((len(writer._pending), writer.file["bodies"]["b0"]["time"][-1]))
+
+    monkeypatch.setattr(output.RunWriter, "accept_checkpoints",
+                        output._as_os_error(output._writing(accept)))
+    files = {}
+    for every in (1, 3):
+        monkeypatch.setattr(output, "PENDING_STEPS", every)
+        files[every] = cosim.run(scene, out=str(tmp_path / f"{every}.h5"), progress=False).path
+    assert cosim.open_run(files[1]).body("b0").time.size == 25
+    with h5py.File(files[1], "r", locking=False) as one, \
+            h5py.File(files[3], "r", locking=False) as three:
+        tables = [f"bodies/b0/{f.name}" for f in BODY_FIELDS] + [
+            f"contacts/{f.name}" for f in CONTACT_FIELDS + CONTACT_MARGINS] + [
+            "contacts/time", "contacts/offset"]
+        for table in tables:
+            a, b = one[table][()], three[table][()]
+            assert a.shape == b.shape and a.shape[0] > 0, table
+            assert np.array_equal(a, b, equal_nan=a.dtype.kind == "f"), table
+    # checkpoints at 0.02 and 0.04 s and at the end, every step before each written
+    assert all(pending == 0 for pending, _ in accepted)
+    assert sorted({round(float(t), 3) for _, t in accepted}) == [0.02, 0.04, 0.05]
