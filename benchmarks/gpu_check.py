@@ -38,6 +38,7 @@ from numba import config, cuda  # noqa: E402
 
 import fluid  # noqa: E402
 from fluid.gpu import CudaSolver  # noqa: E402
+from fluid.gpu.memory import DeviceBytes  # noqa: E402
 from fluid.gpu.solver import download, upload  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -125,11 +126,14 @@ def measure(size: int, device: str, warmup: int, steps: int, preconditioner: str
     state, s, domain = dam_break(spacing)
     s = fluid.Settings(**{**s.__dict__, "preconditioner": preconditioner})
     built = time.perf_counter()
+    with DeviceBytes() as counted:
+        if device == "cuda":
+            solver, run_state = CudaSolver(s, domain), upload(state)
+        else:
+            solver, run_state = fluid.Solver(s, domain), state
+        row = time_steps(solver, run_state, dt_for(spacing), warmup, steps, device == "cuda")
     if device == "cuda":
-        solver, run_state = CudaSolver(s, domain), upload(state)
-    else:
-        solver, run_state = fluid.Solver(s, domain), state
-    row = time_steps(solver, run_state, dt_for(spacing), warmup, steps, device == "cuda")
+        row["counted_peak_bytes"] = counted.peak
     return {"device": device, "preconditioner": preconditioner, "particles": state.size,
             "spacing": spacing, **row, "wall_seconds": time.perf_counter() - built}
 
@@ -270,13 +274,16 @@ def table(results: dict) -> str:
     """The figures as a Markdown table."""
     lines = [f"GPU check, {results['date']}, {results['device']}", "",
              "| path | preconditioner | particles | fluid | l0 (m) | s/step | CG it "
-             "| fluid particle-steps/s | device MB |", "|---" * 9 + "|"]
+             "| fluid particle-steps/s | device MB in use | counted peak MB |",
+             "|---" * 10 + "|"]
     for r in results["dam_break"]:
         mb = f"{r['device_bytes'] / 2**20:,.0f}" if "device_bytes" in r else ""
+        peak = (f"{r['counted_peak_bytes'] / 2**20:,.0f}" if "counted_peak_bytes" in r
+                else "")
         lines.append(f"| {r['device']} | {r['preconditioner']} | {r['particles']:,} "
                      f"| {r['fluid']:,} | {r['spacing']:.4f} | {r['seconds_per_step']:.3f} "
                      f"| {r['cg_iterations']:.0f} "
-                     f"| {r['fluid_particle_steps_per_second']:,.0f} | {mb} |")
+                     f"| {r['fluid_particle_steps_per_second']:,.0f} | {mb} | {peak} |")
     for c in results.get("case4", []):
         if "not_run" in c:
             lines += ["", f"Case 4 not run: {c['not_run']}"]

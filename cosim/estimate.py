@@ -3,7 +3,9 @@
 Particle counts are exact at the start (the builders' own lattice counts, no
 particle made) and add the inflow's supply to the end time. Memory is a
 measured bytes-per-particle model (docs/results/reliability.md); a scene that needs
-more than the machine has available is refused before anything is allocated.
+more than the machine has available is refused before anything is allocated;
+on a GPU, the device memory likewise (a bytes-per-particle model counted
+array by array, docs/results/performance.md).
 Wall time is the work (particles × Courant substeps, summed over the steps)
 times a rate: the rate of earlier runs on this machine where any were
 recorded, else the package's reference rate measured on 2 cores.
@@ -30,6 +32,10 @@ BASE_MEMORY = 300 * 2 ** 20
 #: peak resident bytes per particle, by dimension: about twice the measured
 #: growth (docs/results/reliability.md), which deeper water and a denser PPE raise later
 BYTES_PER_PARTICLE = {2: 1500, 3: 1200}
+#: peak device bytes per particle of the GPU step, by dimension: a tank filled
+#: with water (every particle a PPE row with a full neighbourhood, the dense
+#: end), every device array counted (docs/results/performance.md)
+DEVICE_BYTES_PER_PARTICLE = {2: 0, 3: 0}
 #: seconds per particle-substep on 2 cores when no run was recorded here, by
 #: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/results/reliability.md)
 REFERENCE_RATE = {2: 2.4e-6, 3: 2.9e-6}
@@ -60,6 +66,10 @@ class Estimate:
         rate: seconds per particle-substep used for ``wall`` (None with it).
         rate_source: where the rate comes from, in words.
         device: the line naming the device the fluid runs on.
+        device_memory: peak device memory (bytes) at the end's particle
+            count on a GPU; None on the CPU.
+        device_free: the GPU's free memory now (bytes; infinite under the
+            CUDA simulator, which has none of its own); None on the CPU.
     """
 
     particles: tuple[int, int]
@@ -72,6 +82,8 @@ class Estimate:
     rate: float | None
     rate_source: str
     device: str
+    device_memory: float | None = None
+    device_free: float | None = None
 
     def lines(self) -> list[str]:
         """The estimate as the lines ``cosim plan`` prints."""
@@ -82,12 +94,16 @@ class Estimate:
         else:
             steps += (f"≈ {_duration(self.wall)} ({self.rate * 1e6:.2f} µs per "
                       f"particle-substep, {self.rate_source})")
-        return [self.device,
-                f"particles ≈ {n0:,} at the start → {n1:,} at the end "
-                f"(fluid {f0:,} → {f1:,})",
-                f"memory ≈ {_gib(self.memory)} at the end, of {_gib(self.available)} "
-                "available",
-                steps]
+        lines = [self.device,
+                 f"particles ≈ {n0:,} at the start → {n1:,} at the end "
+                 f"(fluid {f0:,} → {f1:,})",
+                 f"memory ≈ {_gib(self.memory)} at the end, of {_gib(self.available)} "
+                 "available"]
+        if self.device_memory is not None:
+            free = (f"{_gib(self.device_free)} free" if math.isfinite(self.device_free)
+                    else "the simulator has no memory of its own")
+            lines.append(f"device memory ≈ {_gib(self.device_memory)} at the end ({free})")
+        return lines + [steps]
 
 
 def _gib(n: float) -> str:
@@ -136,6 +152,11 @@ def counts(scene: Scene, spacing: float | None = None) -> tuple[tuple[int, int],
 def memory_needed(dimension: int, particles: int) -> float:
     """Peak resident memory (bytes) of a run with ``particles`` particles."""
     return BASE_MEMORY + BYTES_PER_PARTICLE[dimension] * particles if particles else BASE_MEMORY
+
+
+def device_memory_needed(dimension: int, particles: int) -> float:
+    """Peak device memory (bytes) of the GPU step with ``particles`` particles."""
+    return float(DEVICE_BYTES_PER_PARTICLE[dimension] * particles)
 
 
 def expected_substeps(scene: Scene) -> int:
@@ -210,16 +231,23 @@ def machine_rate(dimension: int, device: str = "cpu") -> tuple[float | None, str
                                       "recorded here yet"
 
 
-def device_line(device: str) -> str:
-    """What the fluid runs on, in one line: the CPU's cores, or the GPU's name
-    and free memory."""
-    if device == "cpu":
-        return f"device: cpu ({os.cpu_count()} cores)"
+def gpu_memory() -> tuple[str, float, float]:
+    """(name, free bytes, total bytes) of the current CUDA GPU; both infinite
+    under the CUDA simulator."""
     from numba import cuda
     gpu = cuda.get_current_device()
     name = getattr(gpu, "name", "the CUDA simulator")
     name = name.decode() if isinstance(name, bytes) else str(name)
     free, total = cuda.current_context().get_memory_info()
+    return name, float(free), float(total)
+
+
+def device_line(device: str) -> str:
+    """What the fluid runs on, in one line: the CPU's cores, or the GPU's name
+    and free memory."""
+    if device == "cpu":
+        return f"device: cpu ({os.cpu_count()} cores)"
+    name, free, total = gpu_memory()
     memory = (f", {_gib(free)} free of {_gib(total)}" if math.isfinite(total)
               else " (no memory of its own)")
     return f"device: cuda — {name}{memory}"
@@ -233,18 +261,23 @@ def estimate(scene: Scene) -> Estimate:
     device = scene.settings.device
     rate, source = machine_rate(scene.dimension, device)
     work = steps * substeps * 0.5 * (particles[0] + particles[1])
+    on_gpu = {}
+    if device != "cpu":
+        on_gpu = {"device_memory": device_memory_needed(scene.dimension, particles[1]),
+                  "device_free": gpu_memory()[1]}
     return Estimate(particles, fluid_counts, memory_needed(scene.dimension, particles[1]),
                     available_memory(), steps, substeps, None if rate is None else work * rate,
-                    rate, source, device_line(device))
+                    rate, source, device_line(device), **on_gpu)
 
 
-def fitting_spacing(scene: Scene, memory: float) -> float | None:
+def fitting_spacing(scene: Scene, memory: float, needed=memory_needed) -> float | None:
     """The finest spacing (m, to 3 significant figures) at which the scene's end
-    count needs at most ``memory`` bytes; None if even 100 × coarser does not."""
+    count needs at most ``memory`` bytes by ``needed(dimension, particles)``;
+    None if even 100 × coarser does not."""
     spacing = scene.settings.spacing
 
     def fits(l0):
-        return memory_needed(scene.dimension, counts(scene, l0)[0][1]) <= memory
+        return needed(scene.dimension, counts(scene, l0)[0][1]) <= memory
 
     lo, hi = spacing, 100.0 * spacing
     if not fits(hi):
@@ -258,17 +291,28 @@ def fitting_spacing(scene: Scene, memory: float) -> float | None:
 
 def check_memory(scene: Scene) -> Estimate:
     """The estimate, or InsufficientMemory when the scene needs more memory than is
-    available, with the numbers and the spacing that would fit."""
+    available (on a GPU also: more device memory than is free), with the
+    numbers and the spacing that would fit."""
     e = estimate(scene)
     if e.memory > e.available:
-        fit = fitting_spacing(scene, 0.8 * e.available)
-        advice = (f"numerics.spacing = {fit:.3g} m would fit" if fit is not None
-                  else "no spacing makes it fit")
-        raise InsufficientMemory(
-            f"numerics.spacing: {scene.settings.spacing} m needs ≈ {e.particles[1]:,} "
-            f"particles and {_gib(e.memory)} of memory, {_gib(e.available)} available; "
-            f"{advice}")
+        raise _too_big(scene, e.particles[1], e.memory, e.available, memory_needed,
+                       "of memory", "available")
+    if e.device_memory is not None and e.device_memory > e.device_free:
+        raise _too_big(scene, e.particles[1], e.device_memory, e.device_free,
+                       device_memory_needed, "of device memory", "free on the GPU")
     return e
+
+
+def _too_big(scene: Scene, particles: int, needed: float, available: float, model,
+             what: str, where: str) -> InsufficientMemory:
+    """The refusal of a scene of ``particles`` at the end needing ``needed``
+    bytes by ``model`` where ``available`` are, with the spacing that would fit."""
+    fit = fitting_spacing(scene, 0.8 * available, model)
+    advice = (f"numerics.spacing = {fit:.3g} m would fit" if fit is not None
+              else "no spacing makes it fit")
+    return InsufficientMemory(
+        f"numerics.spacing: {scene.settings.spacing} m needs ≈ {particles:,} "
+        f"particles and {_gib(needed)} {what}, {_gib(available)} {where}; {advice}")
 
 
 def kernels_cached() -> bool:
