@@ -32,10 +32,11 @@ BASE_MEMORY = 300 * 2 ** 20
 #: peak resident bytes per particle, by dimension: about twice the measured
 #: growth (docs/results/reliability.md), which deeper water and a denser PPE raise later
 BYTES_PER_PARTICLE = {2: 1500, 3: 1200}
-#: peak device bytes per particle of the GPU step, by dimension: a tank filled
-#: with water (every particle a PPE row with a full neighbourhood, the dense
-#: end), every device array counted (docs/results/performance.md)
-DEVICE_BYTES_PER_PARTICLE = {2: 0, 3: 0}
+#: peak device bytes per particle of the GPU step, by dimension: the peak of a
+#: step counted array by array, taken where every particle is a PPE row with
+#: a full neighbourhood (2D ≈ 1,300, 3D ≈ 1,480), and about 15 % over it
+#: (docs/results/performance.md)
+DEVICE_BYTES_PER_PARTICLE = {2: 1500, 3: 1700}
 #: seconds per particle-substep on 2 cores when no run was recorded here, by
 #: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/results/reliability.md)
 REFERENCE_RATE = {2: 2.4e-6, 3: 2.9e-6}

@@ -17,7 +17,6 @@ if not cuda.is_available():
 
 from cosim.output import open_run  # noqa: E402
 from cosim.run import run  # noqa: E402
-from cosim import case as cosim_case  # noqa: E402
 from cosim.scene import override, scene_from_dict  # noqa: E402
 
 
@@ -89,21 +88,26 @@ def test_plan_estimates_the_device_memory_and_refuses_what_does_not_fit(capsys, 
     scene the GPU cannot hold."""
     from cosim import estimate
     from cosim.cli import main
+    from cosim.schema import to_toml
 
     monkeypatch.setenv("COSIM_CACHE_DIR", str(tmp_path))
-    assert main(["plan", "case4", "--preset", "quick", "--device", "cuda"]) == 0
+    argv = ["plan", "case4", "--preset", "quick", "--device", "cuda", "--set",
+            'numerics.preconditioner="jacobi"']
+    assert main(argv) == 0
     out = capsys.readouterr().out
     expected = estimate.DEVICE_BYTES_PER_PARTICLE[3] * 80_688 / 2 ** 30
     assert (f"device memory ≈ {expected:.2f} GiB at the end (the simulator has no memory "
             "of its own)") in out
-    monkeypatch.setattr(estimate, "gpu_memory", lambda: ("a small GPU", 2 ** 26, 2 ** 27))
-    assert main(["plan", "case4", "--preset", "quick", "--device", "cuda"]) == 2
+    scene_file = tmp_path / "small.toml"
+    scene_file.write_text(to_toml(small_tank("cuda")))
+    needed = estimate.estimate(small_tank("cuda")).device_memory
+    monkeypatch.setattr(estimate, "gpu_memory", lambda: ("a small GPU", 0.8 * needed, 2 ** 30))
+    assert main(["plan", str(scene_file)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "of device memory, 0.06 GiB free on the GPU" in err[0]
+    assert len(err) == 1 and "of device memory" in err[0] and "free on the GPU" in err[0]
     fit = float(err[0].split("numerics.spacing = ")[1].split(" m")[0])
-    fitted = override(cosim_case("case4", "quick"), [f"numerics.spacing={fit}",
-                                                     'numerics.device="cuda"'])
-    assert estimate.estimate(fitted).device_memory <= 0.8 * 2 ** 26
+    end_count = estimate.counts(small_tank("cuda"), fit)[0][1]
+    assert fit > 0.05 and estimate.device_memory_needed(2, end_count) <= 0.64 * needed
 
 
 def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):

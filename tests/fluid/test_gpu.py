@@ -198,6 +198,54 @@ def test_scan_over_chunks_of_chunks():
     assert np.array_equal(offsets.copy_to_host(), np.concatenate([[0], np.cumsum(values)]))
 
 
+def test_the_device_arrays_alive_are_counted():
+    """fluid.gpu.memory.DeviceBytes counts each array made inside it until
+    its memory goes, a view keeping it; the allocators are given back."""
+    import gc
+
+    from numba import cuda
+
+    from fluid.gpu.memory import DeviceBytes
+
+    made = cuda.device_array
+    with DeviceBytes() as counted:
+        a = cuda.device_array(1000)
+        b = cuda.to_device(np.zeros(500, dtype=np.int32))
+        view = a[:10]
+        del a
+        gc.collect()
+        assert counted.live == counted.peak == 8000 + 2000
+        del view, b
+        gc.collect()
+        assert counted.live == 0 and counted.peak == 10000
+        counted.restart_peak()
+        assert counted.peak == 0
+    assert cuda.device_array is made
+
+
+def test_a_step_holds_no_more_device_memory_than_the_plan_says(tmp_path, monkeypatch):
+    """benchmarks/gpu_memory.py at a tiny size: the peak of a step, every
+    device array counted, is within the plan's device bytes per particle
+    (cosim.estimate.DEVICE_BYTES_PER_PARTICLE), in 2D and 3D."""
+    import json
+    import sys
+    from pathlib import Path
+
+    from cosim.estimate import DEVICE_BYTES_PER_PARTICLE
+
+    monkeypatch.setenv("OUT", str(tmp_path))
+    monkeypatch.syspath_prepend(str(Path(__file__).parents[2] / "benchmarks"))
+    sys.modules.pop("gpu_memory", None)
+    import gpu_memory
+
+    for dimension in (2, 3):
+        assert gpu_memory.main(["--dimension", str(dimension), "--sizes", "300",
+                                "--steps", "1"]) == 0
+        (row,) = json.loads((tmp_path / f"gpu_memory_{dimension}d.json").read_text())
+        assert row["state_bytes"] < row["held_bytes"] < row["peak_bytes"]
+        assert row["peak_bytes_per_particle"] < DEVICE_BYTES_PER_PARTICLE[dimension]
+
+
 def test_non_finite_velocity_stops_the_run():
     state, settings, domain = column_2d()
     state.velocity[3, 0] = np.nan

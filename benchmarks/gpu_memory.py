@@ -1,0 +1,107 @@
+"""The device memory a GPU step holds, counted array by array (no GPU needed).
+
+Runs a closed tank filled with water to 90 % of its height (most particles
+fluid rows with full neighbourhoods: the dense end of what a scene holds) at
+each size on the GPU path (under Numba's CUDA simulator unless
+NUMBA_ENABLE_CUDASIM=0 is set and a GPU is there) with every device array
+counted (fluid.gpu.memory.DeviceBytes), and prints per size: particles,
+neighbour-list entries per particle, PPE unknowns per particle, the state,
+what a step leaves held and the peak within a step, in bytes per particle.
+Writes ``gpu_memory_<d>d.json`` under ``$OUT`` (else benchmarks/results).
+
+    python benchmarks/gpu_memory.py [--dimension 3] [--sizes 2000 8000] [--steps 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+os.environ.setdefault("NUMBA_ENABLE_CUDASIM", "1")
+
+import math  # noqa: E402
+
+from gpu_check import out_dir  # noqa: E402
+
+import fluid  # noqa: E402
+from fluid.gpu import CudaSolver  # noqa: E402
+from fluid.gpu.memory import DeviceBytes  # noqa: E402
+from fluid.gpu.solver import upload  # noqa: E402
+
+
+#: the tank (m, 1 m wide in 3D) and the water's share of its height
+TANK, FILLED = 1.0, 0.9
+
+
+def full_tank(dimension: int, spacing: float):
+    """(state, settings, domain) of the tank filled to FILLED at ``spacing`` (m)."""
+    s = fluid.Settings(spacing=spacing, dimension=dimension, preconditioner="jacobi")
+    width = TANK if dimension == 3 else 0.0
+    water = fluid.fill_box((0, 0, 0), (TANK, width, FILLED * TANK), s.lattice)
+    walls, domain = fluid.tank((0, 0, 0), (TANK, width, 0), TANK, s.lattice)
+    return fluid.concatenate([water, walls]), s, domain
+
+
+def spacing_for(dimension: int, target: int) -> float:
+    """The spacing (m) whose full tank has about ``target`` particles."""
+    lo, hi = 1e-3, 0.2
+    for _ in range(30):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if full_tank(dimension, mid)[0].size < target else (mid, hi)
+    return math.sqrt(lo * hi)
+
+
+def list_entries(state) -> int:
+    """Entries of the state's neighbour lists (the full list and its cut)."""
+    rows = state.neighbors
+    return int(rows.index.shape[0] + (rows.near.index.shape[0] if rows.near is not None else 0))
+
+
+def measure(dimension: int, size: int, steps: int) -> dict:
+    """The full tank of about ``size`` particles: its device bytes over ``steps`` steps."""
+    spacing = spacing_for(dimension, size)
+    state, settings, domain = full_tank(dimension, spacing)
+    solver = CudaSolver(settings, domain)
+    with DeviceBytes() as counted:
+        device = upload(state)
+        resident = counted.live
+        peaks, unknowns = [], []
+        for _ in range(steps):
+            counted.restart_peak()
+            info = solver.step(device, 0.1 * spacing)
+            peaks.append(counted.peak)
+            unknowns.append(info.unknowns)
+        held = counted.live
+    n = device.size
+    return {"dimension": dimension, "particles": n, "spacing": spacing,
+            "entries_per_particle": list_entries(device) / n, "unknowns": unknowns[-1], "state_bytes": resident, "held_bytes": held,
+            "peak_bytes": max(peaks), "peak_bytes_per_particle": max(peaks) / n,
+            "held_bytes_per_particle": held / n}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--dimension", type=int, choices=(2, 3), default=3)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[2000, 8000])
+    parser.add_argument("--steps", type=int, default=2)
+    args = parser.parse_args(argv)
+    rows = []
+    print("| dimension | particles | list entries per particle | unknowns per particle "
+          "| state B/particle | held after a step B/particle | peak in a step B/particle |")
+    print("|---|---|---|---|---|---|---|")
+    for size in args.sizes:
+        r = measure(args.dimension, size, args.steps)
+        rows.append(r)
+        print(f"| {args.dimension}D | {r['particles']:,} | {r['entries_per_particle']:.1f} "
+              f"| {r['unknowns'] / r['particles']:.2f} "
+              f"| {r['state_bytes'] / r['particles']:.0f} | {r['held_bytes_per_particle']:.0f} "
+              f"| {r['peak_bytes_per_particle']:.0f} |", flush=True)
+    with open(os.path.join(out_dir(), f"gpu_memory_{args.dimension}d.json"), "w") as fh:
+        json.dump(rows, fh, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
