@@ -33,10 +33,9 @@ BASE_MEMORY = 300 * 2 ** 20
 #: growth (docs/results/reliability.md), which deeper water and a denser PPE raise later
 BYTES_PER_PARTICLE = {2: 1500, 3: 1200}
 #: peak device bytes per particle of the GPU step, by dimension: the peak of a
-#: step counted array by array, taken where every particle is a PPE row with
-#: a full neighbourhood (2D ≈ 1,300, 3D ≈ 1,480), and about 15 % over it
-#: (docs/results/performance.md)
-DEVICE_BYTES_PER_PARTICLE = {2: 1500, 3: 1700}
+#: step counted array by array, extrapolated to every particle a PPE row
+#: (2D ≈ 1,290, 3D ≈ 1,570), and about 15 % over it (docs/results/performance.md)
+DEVICE_BYTES_PER_PARTICLE = {2: 1500, 3: 1800}
 #: seconds per particle-substep on 2 cores when no run was recorded here, by
 #: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/results/reliability.md)
 REFERENCE_RATE = {2: 2.4e-6, 3: 2.9e-6}

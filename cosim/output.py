@@ -341,7 +341,7 @@ class RunWriter:
     def step(self, time: float, records: dict, contacts: list, utilisation: list) -> None:
         """Keep one step's block records and contacts, with each contact's
         friction utilisation (its slip state is its slip speed above
-        rigid.SLIP_SPEED), for the next write (:data:`PENDING_STEPS`)."""
+        rigid.SLIP_SPEED), for the next write (``PENDING_STEPS``)."""
         self._pending.append((time, records, list(contacts), list(utilisation)))
         if (len(self._pending) >= PENDING_STEPS
                 or clock() - self._written_at >= PENDING_SECONDS):
