@@ -76,7 +76,8 @@ def measure(dimension: int, size: int, steps: int) -> dict:
         held = counted.live
     n = device.size
     return {"dimension": dimension, "particles": n, "spacing": spacing,
-            "entries_per_particle": list_entries(device) / n, "unknowns": unknowns[-1], "state_bytes": resident, "held_bytes": held,
+            "entries_per_particle": list_entries(device) / n, "unknowns": unknowns[-1],
+            "state_bytes": resident, "held_bytes": held,
             "peak_bytes": max(peaks), "peak_bytes_per_particle": max(peaks) / n,
             "held_bytes_per_particle": held / n}
 
