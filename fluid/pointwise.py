@@ -590,7 +590,8 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             scaled_gradient, laplacian_at, divergence_at, accelerate_at, move_at, collide_at,
             shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
             row_product_at, correct_at, domain_code_at, place_at, solve3, face_force_at,
-            feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at, settle_at)
+            feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at,
+            settle_at)
 
 
 def compiled(jit, name: str):

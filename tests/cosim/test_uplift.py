@@ -145,10 +145,10 @@ def test_the_fluid_past_the_block_reach_counts_for_no_face():
     state = make_state(pos, kind)
     state.pressure[:] = p
     fluid = state.kind == Kind.FLUID
-    angle = 0.4
-    turn = np.array([[np.cos(angle), -np.sin(angle), 0.0], [np.sin(angle), np.cos(angle), 0.0],
-                     [0.0, 0.0, 1.0]]) @ np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.3), -np.sin(0.3)],
-                                                   [0.0, np.sin(0.3), np.cos(0.3)]])
+    a, b = 0.4, 0.3
+    yaw = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    roll = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(b), -np.sin(b)], [0.0, np.sin(b), np.cos(b)]])
+    turn = yaw @ roll
     reach = block_reach(SIZE, 4 * L0)
     near_pos, near_p = Solver.fluid_in_box(state, centre - reach, centre + reach)
     assert 0 < len(near_p) < fluid.sum()
