@@ -224,26 +224,31 @@ def test_the_device_arrays_alive_are_counted():
 
 
 def test_a_step_holds_no_more_device_memory_than_the_plan_says(tmp_path, monkeypatch):
-    """benchmarks/gpu_memory.py at a tiny size: the peak of a step, every
-    device array counted, is within the plan's device bytes per particle
-    (cosim.estimate.DEVICE_BYTES_PER_PARTICLE), in 2D and 3D."""
+    """The peak of a step, every device array counted, is within the plan's
+    device bytes per particle (cosim.estimate.DEVICE_BYTES_PER_PARTICLE):
+    benchmarks/gpu_memory.py's tank in 2D at its smallest, the 3D scene here."""
     import json
     import sys
     from pathlib import Path
 
     from cosim.estimate import DEVICE_BYTES_PER_PARTICLE
+    from fluid.gpu.memory import DeviceBytes
 
     monkeypatch.setenv("OUT", str(tmp_path))
     monkeypatch.syspath_prepend(str(Path(__file__).parents[2] / "benchmarks"))
     sys.modules.pop("gpu_memory", None)
     import gpu_memory
 
-    for dimension in (2, 3):
-        assert gpu_memory.main(["--dimension", str(dimension), "--sizes", "300",
-                                "--steps", "1"]) == 0
-        (row,) = json.loads((tmp_path / f"gpu_memory_{dimension}d.json").read_text())
-        assert row["state_bytes"] < row["held_bytes"] < row["peak_bytes"]
-        assert row["peak_bytes_per_particle"] < DEVICE_BYTES_PER_PARTICLE[dimension]
+    assert gpu_memory.main(["--dimension", "2", "--sizes", "300", "--steps", "1"]) == 0
+    (row,) = json.loads((tmp_path / "gpu_memory_2d.json").read_text())
+    assert row["state_bytes"] < row["held_bytes"] < row["peak_bytes"]
+    assert row["peak_bytes_per_particle"] < DEVICE_BYTES_PER_PARTICLE[2]
+    state, settings, domain = block_3d()
+    with DeviceBytes() as counted:
+        device = upload(state)
+        resident = counted.live
+        CudaSolver(settings, domain).step(device, 0.005)
+    assert resident < counted.peak < DEVICE_BYTES_PER_PARTICLE[3] * state.size
 
 
 def test_non_finite_velocity_stops_the_run():
