@@ -74,12 +74,16 @@ def dam_break_count(spacing: float) -> int:
             + fluid.tank_count((0, 0, 0), (TANK[0], TANK[1], 0), TANK[2], lattice))
 
 
-def spacing_for(target: int) -> float:
-    """The spacing (m) whose dam break has about ``target`` particles."""
-    lo, hi = 1e-3, 0.5
-    for _ in range(40):
+def spacing_for(target: int, count=dam_break_count, coarsest: float = 0.5,
+                iterations: int = 40) -> float:
+    """The spacing (m, at most ``coarsest``) at which ``count(spacing)``
+    particles (the dam break's by default) are about ``target``, by
+    ``iterations`` bisections (where the count jumps past ``target``, which
+    side is taken depends on them)."""
+    lo, hi = 1e-3, coarsest
+    for _ in range(iterations):
         mid = math.sqrt(lo * hi)
-        lo, hi = (lo, mid) if dam_break_count(mid) < target else (mid, hi)
+        lo, hi = (lo, mid) if count(mid) < target else (mid, hi)
     return math.sqrt(lo * hi)
 
 

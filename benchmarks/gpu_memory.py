@@ -21,9 +21,7 @@ import sys
 
 os.environ.setdefault("NUMBA_ENABLE_CUDASIM", "1")
 
-import math  # noqa: E402
-
-from gpu_check import out_dir  # noqa: E402
+from gpu_check import out_dir, spacing_for  # noqa: E402
 
 import fluid  # noqa: E402
 from fluid.gpu import CudaSolver  # noqa: E402
@@ -44,13 +42,13 @@ def full_tank(dimension: int, spacing: float):
     return fluid.concatenate([water, walls]), s, domain
 
 
-def spacing_for(dimension: int, target: int) -> float:
-    """The spacing (m) whose full tank has about ``target`` particles."""
-    lo, hi = 1e-3, 0.2
-    for _ in range(30):
-        mid = math.sqrt(lo * hi)
-        lo, hi = (lo, mid) if full_tank(dimension, mid)[0].size < target else (mid, hi)
-    return math.sqrt(lo * hi)
+def full_tank_count(dimension: int, spacing: float) -> int:
+    """Particles of :func:`full_tank`, counted without making them."""
+    lattice = fluid.Settings(spacing=spacing, dimension=dimension).lattice
+    width = TANK if dimension == 3 else 0.0
+    return (fluid.fill_boxes_count([fluid.WaterBox((0, 0, 0), (TANK, width, FILLED * TANK))],
+                                   lattice)
+            + fluid.tank_count((0, 0, 0), (TANK, width, 0), TANK, lattice))
 
 
 def list_entries(state) -> int:
@@ -61,7 +59,8 @@ def list_entries(state) -> int:
 
 def measure(dimension: int, size: int, steps: int) -> dict:
     """The full tank of about ``size`` particles: its device bytes over ``steps`` steps."""
-    spacing = spacing_for(dimension, size)
+    spacing = spacing_for(size, lambda l0: full_tank_count(dimension, l0), coarsest=0.2,
+                          iterations=30)
     state, settings, domain = full_tank(dimension, spacing)
     solver = CudaSolver(settings, domain)
     with DeviceBytes() as counted:
