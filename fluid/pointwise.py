@@ -584,6 +584,257 @@ def torque_at(position, center, b, i, fx, fy, fz):
     return ay * fz - az * fy, az * fx - ax * fz, ax * fy - ay * fx
 
 
+# ------------------------------------------------------ walls without particles
+# The surface walls' sums at a particle (fluid.boundaries.surfaces) from the
+# tables of fluid.wall_weight, and what they add to each stage. WORLD slots of
+# a particle's sums row: Σ w (0); Σ w r/‖r‖ (1–3); Σ w r/‖r‖² (4–6, 1/l0);
+# Σ w r ⊗ r/‖r‖² (7–15, row-major); Σ w r (16–18, l0).
+def wall_cell(s, low, step, n):
+    """Grid cell and fraction of a signed distance (whole spacings nearer when
+    it lies behind the grid's start)."""
+    if s < low:
+        s += math.ceil(low - s)
+    x = (s - low) / step
+    if x > n - 1.0 - 1e-9:
+        x = n - 1.0 - 1e-9
+    if x < 0.0:
+        x = 0.0
+    k = int(math.floor(x))
+    return k, x - k
+
+
+def wall_lookup(planes, s, v1, v2, v3, grid, radius, out):
+    """Multilinear table value at signed distances s[:planes] into out[:K] (K
+    the tables' width); zero when any plane is out of reach."""
+    width = v1.shape[1]
+    for c in range(width):
+        out[c] = 0.0
+    for p in range(planes):
+        if s[p] >= radius:
+            return
+    low = grid[0]
+    if planes == 1:
+        i, f = wall_cell(s[0], low, grid[1], v1.shape[0])
+        for c in range(width):
+            out[c] = (1.0 - f) * v1[i, c] + f * v1[i + 1, c]
+    elif planes == 2:
+        n = v2.shape[0]
+        i, fi = wall_cell(s[0], low, grid[2], n)
+        j, fj = wall_cell(s[1], low, grid[2], n)
+        for c in range(width):
+            out[c] = ((1 - fi) * (1 - fj) * v2[i, j, c] + fi * (1 - fj) * v2[i + 1, j, c]
+                      + (1 - fi) * fj * v2[i, j + 1, c] + fi * fj * v2[i + 1, j + 1, c])
+    else:
+        n = v3.shape[0]
+        i, fi = wall_cell(s[0], low, grid[3], n)
+        j, fj = wall_cell(s[1], low, grid[3], n)
+        k, fk = wall_cell(s[2], low, grid[3], n)
+        for a in range(2):
+            wa = fi if a else 1.0 - fi
+            for b in range(2):
+                wb = fj if b else 1.0 - fj
+                for e in range(2):
+                    share = wa * wb * (fk if e else 1.0 - fk)
+                    for c in range(width):
+                        out[c] += share * v3[i + a, j + b, k + e, c]
+
+
+def wall_add_world(table, sign, axes, signs, world, d, out, i):
+    """Add ``sign`` × a table value (table axes: the planes' normals, then the
+    world axes along them) to row i of the world sums ``out`` (N, 19)."""
+    out[i, 0] += sign * table[0]
+    for k in range(d):
+        a = world[axes[k]]
+        out[i, 1 + a] += sign * signs[k] * table[1 + k]
+        out[i, 4 + a] += sign * signs[k] * table[1 + d + k]
+        out[i, 16 + a] += sign * signs[k] * table[1 + 2 * d + d * d + k]
+        for m in range(d):
+            b = world[axes[m]]
+            out[i, 7 + 3 * a + b] += sign * signs[k] * signs[m] * table[1 + 2 * d + k * d + m]
+
+
+def wall_axis_order(normal_axes, count, d, axes):
+    """Table axes → world axis slots: the normals first, then the rest in order."""
+    for k in range(count):
+        axes[k] = normal_axes[k]
+    k = count
+    for a in range(d):
+        normal = False
+        for q in range(count):
+            if normal_axes[q] == a:
+                normal = True
+        if not normal:
+            axes[k] = a
+            k += 1
+
+
+def wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out,
+                 table, s, normal, signs, axes, near, thin, shifted, slot):
+    """Particle i's sums from the channel's faces (their union, by
+    inclusion–exclusion over the faces within reach) and the boxes (each an
+    intersection of half-spaces) into row i of ``out`` (N, 19), which it
+    zeroes first; world slot a of a d-dimensional table is world axis
+    ``world[a]``. The rest are scratch arrays: ``table`` (≥ the tables'
+    width), ``near`` (≥ the faces), the others (3,)."""
+    d = world.shape[0]
+    nf = faces.shape[0]
+    for c in range(out.shape[1]):
+        out[i, c] = 0.0
+    for a in range(3):
+        slot[a] = -1
+    for a in range(d):
+        slot[world[a]] = a
+    count = 0
+    for f in range(nf):
+        axis = int(faces[f, 0])
+        if slot[axis] < 0:
+            continue
+        dist = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
+        if dist < radius:
+            near[count] = f
+            count += 1
+    for subset in range(1, 1 << count):
+        planes = 0
+        clash = False
+        for b in range(count):
+            if subset >> b & 1:
+                f = near[b]
+                axis = int(faces[f, 0])
+                for q in range(planes):
+                    if normal[q] == slot[axis]:
+                        clash = True
+                s[planes] = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
+                normal[planes] = slot[axis]
+                signs[planes] = faces[f, 2]
+                planes += 1
+        if clash:
+            continue
+        for q in range(planes, d):
+            signs[q] = 1.0
+        wall_lookup(planes, s, v1, v2, v3, grid, radius, table)
+        wall_axis_order(normal, planes, d, axes)
+        wall_add_world(table, 1.0 if planes % 2 else -1.0, axes, signs, world, d, out, i)
+    for b in range(boxes.shape[0]):
+        planes = 0
+        for q in range(3):
+            thin[q] = 0.0
+        reach = True
+        for a in range(d):
+            axis = world[a]
+            lo = (boxes[b, axis] - 0.5 * boxes[b, 3 + axis] - position[i, axis]) / spacing
+            hi = (position[i, axis] - boxes[b, axis] - 0.5 * boxes[b, 3 + axis]) / spacing
+            if lo >= radius or hi >= radius:
+                reach = False
+                break
+            cut_lo = lo > -(radius + 0.5)
+            cut_hi = hi > -(radius + 0.5)
+            if cut_lo or cut_hi:
+                normal[planes] = a
+                if cut_lo:
+                    s[planes] = lo
+                    signs[planes] = 1.0
+                    thin[planes] = math.floor(boxes[b, 3 + axis] / spacing + 0.5) if cut_hi \
+                        else 0.0
+                else:
+                    s[planes] = hi
+                    signs[planes] = -1.0
+                planes += 1
+        if not reach or planes == 0:
+            continue
+        for q in range(planes, d):
+            signs[q] = 1.0
+        wall_axis_order(normal, planes, d, axes)
+        for combo in range(1 << planes):
+            sign = 1.0
+            skip = False
+            for q in range(planes):
+                shifted[q] = s[q]
+                if combo >> q & 1:
+                    if thin[q] == 0.0:
+                        skip = True
+                    shifted[q] = s[q] + thin[q]
+                    sign = -sign
+            if skip:
+                continue
+            wall_lookup(planes, shifted, v1, v2, v3, grid, radius, table)
+            wall_add_world(table, sign, axes, signs, world, d, out, i)
+
+
+def wall_gradient_at(sums, i, p_i, p_min_i, spacing, density, gravity):
+    """The surface walls' share of particle i's gradient sums, Σ_w (p_w − p̂_i)
+    r w/‖r‖² (Pa/m, 3 values), from its row of ``sums`` (N, 19): the wall's
+    sites at p_w = p_i + ρ g·r_iw (a Neumann wall, the particle's pressure
+    extended hydrostatically), so Σ_w (p_i − p̂_i) r w/‖r‖² + ρ (Σ_w w r ⊗ r/‖r‖²) g."""
+    lift = p_i - p_min_i
+    g0, g1, g2 = gravity[0], gravity[1], gravity[2]
+    x = lift * sums[i, 4] / spacing + (density * sums[i, 7] * g0 + density * sums[i, 8] * g1
+                                       + density * sums[i, 9] * g2)
+    y = lift * sums[i, 5] / spacing + (density * sums[i, 10] * g0 + density * sums[i, 11] * g1
+                                       + density * sums[i, 12] * g2)
+    z = lift * sums[i, 6] / spacing + (density * sums[i, 13] * g0 + density * sums[i, 14] * g1
+                                       + density * sums[i, 15] * g2)
+    return x, y, z
+
+
+def wall_divergence_at(sums, i, velocity):
+    """Σ_w (0 − u_i)·r w/‖r‖² of a wall at rest, from particle i's row of
+    ``sums`` (N, 19): −u_i·(Σ_w w r/‖r‖²) (1/l0 times m/s)."""
+    # x + z first, as the CPU's vectorised sum added them before this was a
+    # formula: the documented runs with surface walls stay bit for bit
+    return -((velocity[i, 0] * sums[i, 4] + velocity[i, 2] * sums[i, 6])
+             + velocity[i, 1] * sums[i, 5])
+
+
+def add_wall_viscous_at(sums, i, velocity, scale, lap_u):
+    """Add the share of a wall at rest, Σ_w (0 − u_i) w (times ``scale``, the
+    Laplacian's 2d/(λ n0)), from particle i's row of ``sums`` (N, 19) at the
+    Laplacian's radius, to its row of ``lap_u`` (N, 3) — non-slip, as wall
+    particles are."""
+    factor = scale * sums[i, 0]
+    for a in range(3):
+        lap_u[i, a] -= factor * velocity[i, a]
+
+
+def wall_lever_at(sums, i, spacing, gravity):
+    """g·Σ_w w r_iw (m³/s² per l0's weight) from particle i's row of ``sums``
+    (N, 19): times ρ, what the wall's hydrostatic sites, p_w − p_i = ρ g·r_iw,
+    add to Σ_w (p_w − p_i) w of its Laplacian."""
+    return (sums[i, 16] * spacing * gravity[0] + sums[i, 17] * spacing * gravity[1]
+            + sums[i, 18] * spacing * gravity[2])
+
+
+def guard_faces_at(position, velocity, i, faces, guard, restitution):
+    """Reverse (times the restitution) particle i's velocity into a face
+    (``faces`` (F, 3): axis, position, side) where it is within ``guard`` (m)."""
+    for f in range(faces.shape[0]):
+        axis = int(faces[f, 0])
+        side = faces[f, 2]
+        gap = side * (faces[f, 1] - position[i, axis])
+        into = side * velocity[i, axis]
+        if gap < guard and into > 0.0:
+            velocity[i, axis] -= (1.0 + restitution) * into * side
+
+
+def guard_boxes_at(position, velocity, i, boxes, axes, guard, restitution):
+    """Reverse (times the restitution) particle i's velocity into a box
+    (``boxes`` (B, 6): centre, size), across its nearest face, where it is
+    within ``guard`` (m) of it or inside it."""
+    for b in range(boxes.shape[0]):
+        best = -1
+        gap = -1e300
+        for a in axes:
+            outside = abs(position[i, a] - boxes[b, a]) - 0.5 * boxes[b, 3 + a]
+            if outside > gap:
+                gap = outside
+                best = a
+        if gap >= guard:
+            continue
+        side = 1.0 if position[i, best] >= boxes[b, best] else -1.0
+        into = -side * velocity[i, best]
+        if into > 0.0:
+            velocity[i, best] += (1.0 + restitution) * into * side
+
+
 #: every formula, as :func:`compiled` compiles them
 FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at, cut_row_at,
             displacement2_at, number_density_at, local_minimum_at, gradient_sums_at,
@@ -591,7 +842,9 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
             row_product_at, correct_at, domain_code_at, place_at, solve3, face_force_at,
             feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at,
-            settle_at)
+            settle_at, wall_cell, wall_lookup, wall_add_world, wall_axis_order, wall_sums_at,
+            wall_gradient_at, wall_divergence_at, add_wall_viscous_at, wall_lever_at,
+            guard_faces_at, guard_boxes_at)
 
 
 def compiled(jit, name: str):

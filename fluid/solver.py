@@ -50,7 +50,8 @@ from .args import make_weight
 from .boundaries import (FLUID_ROLE, BodyFrames, BodyParticles, Boundary, DomainFaces, Dormancy,
                          Inflow, InflowBoundary, SurfaceWallPart, WallParticles, kind_table,
                          place_bodies)
-from .boundaries.surfaces import ASYMMETRY, DENSITY, GRADIENT, LEVER, MOMENT
+from .boundaries.surfaces import (ASYMMETRY, DENSITY, MOMENT, add_wall_divergence, add_wall_lever,
+                                  add_wall_viscous, wall_gradient)
 from .geometry import Domain
 from .kinds import ALL_KINDS, Kind
 from .neighbors import bin_particles, max_displacement, neighbor_list
@@ -497,10 +498,9 @@ class Solver:
             laplacian(particles, nl.rows, ALL_KINDS, state.velocity, self.weight_lap, fluid,
                       lap_u)
             if walls is not None:
-                # the wall at rest, as wall particles are: Σ_w (0 − u_i) w
                 lap = self.weight_lap
-                scale = 2.0 * s.dimension / (lap.lam * lap.n0)
-                lap_u[fluid] -= scale * walls[1][fluid, DENSITY, None] * state.velocity[fluid]
+                add_wall_viscous(walls[1], state.velocity, fluid,
+                                 2.0 * s.dimension / (lap.lam * lap.n0), lap_u)
         kernels.add_gravity_and_viscosity(state.velocity, lap_u, s.kinematic_viscosity,
                                           self._gravity, dt, fluid)
         kernels.move_fluid(particles, self.kinds.moves, dt)
@@ -574,10 +574,8 @@ class Solver:
             divergence(state.particles(), nl.within().rows, ALL_KINDS, state.velocity,
                        self.weight_n, rows, div)
             if self._walls is not None:
-                # the wall at rest: Σ_w (0 − u_i)·r w/‖r‖², in 1/l0
-                g_wall = self._walls[0][rows, GRADIENT]
-                div[rows] -= (s.dimension / n0 / s.spacing
-                              * np.einsum("ij,ij->i", state.velocity[rows], g_wall))
+                add_wall_divergence(self._walls[0], state.velocity, rows,
+                                    s.dimension / n0 / s.spacing, div)
             source = (-(1.0 - gamma) * s.density / dt * div
                       + gamma * s.density / dt ** 2 * (n_k - n0) / n0)
         lap = self.weight_lap
@@ -588,8 +586,8 @@ class Solver:
         if self._walls is not None:
             # the wall sites' pressure, hydrostatic from the particle's
             # (p_w = p_i + ρ g·r_iw), leaves a known Σ_w (p_w − p_i) w_iw
-            lever = self._walls[1][roles.unknown, LEVER] * s.spacing
-            rhs = rhs + poisson.coef * s.density * (lever @ self._gravity)
+            add_wall_lever(self._walls[1], np.flatnonzero(roles.unknown), s.spacing,
+                           self._gravity, poisson.coef * s.density, rhs)
         matrix, b, diag, unknowns = assemble(state.position, nl.rows, roles.unknown,
                                              Known(roles.imposed, known), poisson, rhs)
         return PressureSystem(matrix, b, diag, unknowns, known, roles.imposed)
@@ -628,11 +626,11 @@ class Solver:
         local_minimum(particles, near, self.pressure_kinds, state.pressure, self.weight_n, p_min)
         wall = NO_WALL
         if self._walls is not None:
-            # p_w = p_i + ρ g·r_iw at the wall's sites: Σ_w (p_w − p̂_i) r w/‖r‖²
             sums = self._walls[0]
-            moment = sums[:, MOMENT].reshape(-1, 3, 3)
-            wall = ((state.pressure - p_min)[:, None] * sums[:, GRADIENT] / s.spacing
-                    + s.density * moment @ self._gravity, np.ascontiguousarray(moment))
+            wall_sum = np.empty_like(state.position)
+            wall_gradient(sums, state.pressure, p_min, s.spacing, s.density, self._gravity,
+                          wall_sum)
+            wall = (wall_sum, np.ascontiguousarray(sums[:, MOMENT].reshape(-1, 3, 3)))
         gradient(particles, near, self.pressure_kinds, state.pressure, p_min, self.weight_n, fluid,
                  grad_p, float(s.gradient_correction), *wall)
         kernels.correct(particles, grad_p, dt, s.density, fluid)

@@ -32,6 +32,7 @@ from numba import njit, prange
 
 from ..geometry import Domain
 from ..kinds import Kind
+from ..pointwise import CPU as at
 from ..wall_weight import width, wall_table
 from .base import Boundary
 
@@ -124,6 +125,15 @@ class SurfaceWalls:
         self.box_array = np.array([[*b.center, *b.size] for b in self.boxes],
                                   dtype=np.float64).reshape(-1, 6)
 
+    def tables(self) -> tuple:
+        """(v1, v2, v3, grid): the one-, two- and three-plane tables' values
+        (v3 a stand-in in 2D) and their grid (start, and each one's step), as
+        :func:`fluid.pointwise.wall_sums_at` reads them."""
+        t1, t2, t3 = self._tables
+        v3 = t3.values if t3 is not None else np.zeros((1, 1, 1, width(self.dimension)))
+        grid = np.array([t1.low, t1.step, t2.step, t3.step if t3 is not None else 1.0])
+        return t1.values, t2.values, v3, grid
+
     def sums(self, position: np.ndarray) -> np.ndarray:
         """The wall region's sums at each particle, in world axes.
 
@@ -135,109 +145,17 @@ class SurfaceWalls:
             Σ w r ⊗ r/‖r‖² (9), Σ w r (3, l0), r from the particle to the wall's
             sites in units of l0; y components zero in 2D.
         """
-        out = np.zeros((position.shape[0], WORLD))
-        t1, t2, t3 = self._tables
-        v3 = t3.values if t3 is not None else np.zeros((1, 1, 1, width(self.dimension)))
-        grid = np.array([t1.low, t1.step, t2.step, t3.step if t3 is not None else 1.0])
+        out = np.empty((position.shape[0], WORLD))
         _sums(np.ascontiguousarray(position, dtype=np.float64), self.face_array, self.box_array,
-              self.spacing, self.radius, self.axes, t1.values, t2.values, v3, grid, out)
+              self.spacing, self.radius, self.axes, *self.tables(), out)
         return out
 
 
 # ------------------------------------------------------------------ kernels
-@njit(cache=True, inline="always")
-def _cell(s, low, step, n):
-    """Grid cell and fraction of a signed distance (whole spacings nearer when
-    it lies behind the grid's start)."""
-    if s < low:
-        s += math.ceil(low - s)
-    x = (s - low) / step
-    if x > n - 1.0 - 1e-9:
-        x = n - 1.0 - 1e-9
-    if x < 0.0:
-        x = 0.0
-    k = int(math.floor(x))
-    return k, x - k
-
-
-@njit(cache=True, inline="always")
-def _lookup(planes, s, v1, v2, v3, grid, radius, out):
-    """Multilinear table value at signed distances s[:planes] into out (K,);
-    zero when any plane is out of reach."""
-    for c in range(out.shape[0]):
-        out[c] = 0.0
-    for p in range(planes):
-        if s[p] >= radius:
-            return
-    low = grid[0]
-    if planes == 1:
-        i, f = _cell(s[0], low, grid[1], v1.shape[0])
-        for c in range(out.shape[0]):
-            out[c] = (1.0 - f) * v1[i, c] + f * v1[i + 1, c]
-    elif planes == 2:
-        n = v2.shape[0]
-        i, fi = _cell(s[0], low, grid[2], n)
-        j, fj = _cell(s[1], low, grid[2], n)
-        for c in range(out.shape[0]):
-            out[c] = ((1 - fi) * (1 - fj) * v2[i, j, c] + fi * (1 - fj) * v2[i + 1, j, c]
-                      + (1 - fi) * fj * v2[i, j + 1, c] + fi * fj * v2[i + 1, j + 1, c])
-    else:
-        n = v3.shape[0]
-        i, fi = _cell(s[0], low, grid[3], n)
-        j, fj = _cell(s[1], low, grid[3], n)
-        k, fk = _cell(s[2], low, grid[3], n)
-        for a in range(2):
-            wa = fi if a else 1.0 - fi
-            for b in range(2):
-                wb = fj if b else 1.0 - fj
-                for e in range(2):
-                    share = wa * wb * (fk if e else 1.0 - fk)
-                    for c in range(out.shape[0]):
-                        out[c] += share * v3[i + a, j + b, k + e, c]
-
-
-@njit(cache=True, inline="always")
-def _add_world(table, sign, axes, signs, world, d, out):
-    """Add ``sign`` × a table value (table axes: the planes' normals, then the
-    world axes along them) to a particle's world sums ``out`` (WORLD,), laid
-    out as DENSITY, ASYMMETRY, GRADIENT, MOMENT, LEVER say."""
-    out[0] += sign * table[0]
-    for k in range(d):
-        a = world[axes[k]]
-        out[1 + a] += sign * signs[k] * table[1 + k]
-        out[4 + a] += sign * signs[k] * table[1 + d + k]
-        out[16 + a] += sign * signs[k] * table[1 + 2 * d + d * d + k]
-        for m in range(d):
-            b = world[axes[m]]
-            out[7 + 3 * a + b] += sign * signs[k] * signs[m] * table[1 + 2 * d + k * d + m]
-
-
-@njit(cache=True, inline="always")
-def _axis_order(normal_axes, count, d, axes):
-    """Table axes → world axis slots: the normals first, then the rest in order
-    (no scratch array: it runs for every particle near a wall, in parallel)."""
-    for k in range(count):
-        axes[k] = normal_axes[k]
-    k = count
-    for a in range(d):
-        normal = False
-        for q in range(count):
-            if normal_axes[q] == a:
-                normal = True
-        if not normal:
-            axes[k] = a
-            k += 1
-
-
 @njit(cache=True, parallel=True)
 def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out):
-    """Every particle's sums from the channel's faces (union) and the boxes
-    (each an intersection); world slot a of a d-dimensional table is world
-    axis ``world[a]``."""
-    d = world.shape[0]
-    slot = np.full(3, -1, dtype=np.int64)
-    for a in range(d):
-        slot[world[a]] = a
+    """Every particle's sums (:func:`fluid.pointwise.wall_sums_at`), in chunks
+    that share their scratch arrays."""
     nf = faces.shape[0]
     chunk = 256
     for first in prange((position.shape[0] + chunk - 1) // chunk):
@@ -246,95 +164,43 @@ def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out)
         normal = np.empty(3, dtype=np.int64)
         signs = np.ones(3)
         axes = np.empty(3, dtype=np.int64)
-        near = np.empty(nf, dtype=np.int64)
+        near = np.empty(max(nf, 1), dtype=np.int64)
         thin = np.zeros(3)
         shifted = np.empty(3)
+        slot = np.empty(3, dtype=np.int64)
         for i in range(first * chunk, min((first + 1) * chunk, position.shape[0])):
-            _particle_sums(i, position, faces, boxes, spacing, radius, world, slot, v1, v2, v3,
-                           grid, out[i], table, s, normal, signs, axes, near, thin, shifted)
+            at.wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, grid,
+                            out, table, s, normal, signs, axes, near, thin, shifted, slot)
 
 
-@njit(cache=True, inline="always")
-def _particle_sums(i, position, faces, boxes, spacing, radius, world, slot, v1, v2, v3, grid,
-                   row, table, s, normal, signs, axes, near, thin, shifted):
-    """One particle's sums into ``row`` (WORLD,); the rest are scratch arrays."""
-    d = world.shape[0]
-    nf = faces.shape[0]
-    # channel: inclusion–exclusion over the faces within reach, one per axis
-    count = 0
-    for f in range(nf):
-        axis = int(faces[f, 0])
-        if slot[axis] < 0:
-            continue
-        dist = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
-        if dist < radius:
-            near[count] = f
-            count += 1
-    for subset in range(1, 1 << count):
-        planes = 0
-        clash = False
-        for b in range(count):
-            if subset >> b & 1:
-                f = near[b]
-                axis = int(faces[f, 0])
-                for q in range(planes):
-                    if normal[q] == slot[axis]:
-                        clash = True
-                s[planes] = faces[f, 2] * (faces[f, 1] - position[i, axis]) / spacing
-                normal[planes] = slot[axis]
-                signs[planes] = faces[f, 2]
-                planes += 1
-        if clash:
-            continue
-        for q in range(planes, d):
-            signs[q] = 1.0
-        _lookup(planes, s, v1, v2, v3, grid, radius, table)
-        _axis_order(normal, planes, d, axes)
-        _add_world(table, 1.0 if planes % 2 else -1.0, axes, signs, world, d, row)
-    # boxes: the faces that cut the reach, per axis
-    for b in range(boxes.shape[0]):
-        planes = 0
-        thin[:] = 0.0
-        reach = True
-        for a in range(d):
-            axis = world[a]
-            lo = (boxes[b, axis] - 0.5 * boxes[b, 3 + axis] - position[i, axis]) / spacing
-            hi = (position[i, axis] - boxes[b, axis] - 0.5 * boxes[b, 3 + axis]) / spacing
-            if lo >= radius or hi >= radius:
-                reach = False
-                break
-            cut_lo = lo > -(radius + 0.5)
-            cut_hi = hi > -(radius + 0.5)
-            if cut_lo or cut_hi:
-                normal[planes] = a
-                if cut_lo:
-                    s[planes] = lo
-                    signs[planes] = 1.0
-                    thin[planes] = math.floor(boxes[b, 3 + axis] / spacing + 0.5) if cut_hi \
-                else 0.0
-                else:
-                    s[planes] = hi
-                    signs[planes] = -1.0
-                planes += 1
-        if not reach or planes == 0:
-            continue
-        for q in range(planes, d):
-            signs[q] = 1.0
-        _axis_order(normal, planes, d, axes)
-        for combo in range(1 << planes):
-            sign = 1.0
-            skip = False
-            for q in range(planes):
-                shifted[q] = s[q]
-                if combo >> q & 1:
-                    if thin[q] == 0.0:
-                        skip = True
-                    shifted[q] = s[q] + thin[q]
-                    sign = -sign
-            if skip:
-                continue
-            _lookup(planes, shifted, v1, v2, v3, grid, radius, table)
-            _add_world(table, sign, axes, signs, world, d, row)
+@njit(cache=True, parallel=True)
+def wall_gradient(sums, pressure, p_min, spacing, density, gravity, out):
+    """out (N, 3): each particle's :func:`fluid.pointwise.wall_gradient_at` (Pa/m)."""
+    for i in prange(out.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = at.wall_gradient_at(
+            sums, i, pressure[i], p_min[i], spacing, density, gravity)
+
+
+@njit(cache=True, parallel=True)
+def add_wall_divergence(sums, velocity, rows, factor, div):
+    """div[i] += factor · :func:`fluid.pointwise.wall_divergence_at` at the ``rows`` (M,)."""
+    for q in prange(rows.shape[0]):
+        i = rows[q]
+        div[i] += factor * at.wall_divergence_at(sums, i, velocity)
+
+
+@njit(cache=True, parallel=True)
+def add_wall_viscous(sums, velocity, targets, scale, lap_u):
+    """:func:`fluid.pointwise.add_wall_viscous_at` at the ``targets`` (M,)."""
+    for q in prange(targets.shape[0]):
+        at.add_wall_viscous_at(sums, targets[q], velocity, scale, lap_u)
+
+
+@njit(cache=True, parallel=True)
+def add_wall_lever(sums, rows, spacing, gravity, factor, rhs):
+    """rhs[q] += factor · :func:`fluid.pointwise.wall_lever_at` of particle rows[q]."""
+    for q in prange(rows.shape[0]):
+        rhs[q] += factor * at.wall_lever_at(sums, rows[q], spacing, gravity)
 
 
 class SurfaceWallPart(Boundary):
@@ -535,36 +401,13 @@ def _patch_pressures(points, position, pressure, axes, radius, density, gravity,
 
 @njit(cache=True)
 def _guard(position, velocity, fluid, faces, guard, restitution):
-    """Reverse (times the restitution) the velocity into a face of the fluid
-    within ``guard`` (m) of it."""
+    """:func:`fluid.pointwise.guard_faces_at` for the particles ``fluid`` (M,)."""
     for q in range(fluid.shape[0]):
-        i = fluid[q]
-        for f in range(faces.shape[0]):
-            axis = int(faces[f, 0])
-            side = faces[f, 2]
-            gap = side * (faces[f, 1] - position[i, axis])
-            into = side * velocity[i, axis]
-            if gap < guard and into > 0.0:
-                velocity[i, axis] -= (1.0 + restitution) * into * side
+        at.guard_faces_at(position, velocity, fluid[q], faces, guard, restitution)
 
 
 @njit(cache=True, parallel=True)
 def _guard_boxes(position, velocity, fluid, boxes, axes, guard, restitution):
-    """Reverse (times the restitution) the velocity into a box, across its
-    nearest face, of the fluid within ``guard`` (m) of it (or inside it)."""
+    """:func:`fluid.pointwise.guard_boxes_at` for the particles ``fluid`` (M,)."""
     for q in prange(fluid.shape[0]):
-        i = fluid[q]
-        for b in range(boxes.shape[0]):
-            best = -1
-            gap = -1e300
-            for a in axes:
-                outside = abs(position[i, a] - boxes[b, a]) - 0.5 * boxes[b, 3 + a]
-                if outside > gap:
-                    gap = outside
-                    best = a
-            if gap >= guard:
-                continue
-            side = 1.0 if position[i, best] >= boxes[b, best] else -1.0
-            into = -side * velocity[i, best]
-            if into > 0.0:
-                velocity[i, best] += (1.0 + restitution) * into * side
+        at.guard_boxes_at(position, velocity, fluid[q], boxes, axes, guard, restitution)
