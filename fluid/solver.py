@@ -195,14 +195,11 @@ def courant_substeps(speed: float, dt: float, gravity: np.ndarray, settings: Set
 def make_solver(settings: Settings, domain: Domain, inflow: Inflow | None = None,
                 fixed_boxes=()):
     """The solver of ``settings.device``: a :class:`Solver`, or on ``"cuda"`` a
-    ``fluid.gpu.CudaSolver`` (which takes no fixed boxes: it runs particle
-    walls only). Both take and give a state through ``resident`` and ``host``."""
+    ``fluid.gpu.CudaSolver``. Both take and give a state through ``resident``
+    and ``host``."""
     if settings.device == "cuda":
         from .gpu import CudaSolver
-        if fixed_boxes:
-            raise ValueError("fixed_boxes need walls = 'surfaces', which device 'cuda' does "
-                             "not run yet")
-        return CudaSolver(settings, domain, inflow)
+        return CudaSolver(settings, domain, inflow, fixed_boxes)
     return Solver(settings, domain, inflow, fixed_boxes)
 
 
@@ -411,8 +408,8 @@ class Solver:
                 info.force, info.torque = self.bodies.wrenches(state, state.neighbors.within().rows,
                                                                bodies)
                 if self.surfaces is not None:
-                    self.surfaces.add_wrenches(state, info.force, info.torque,
-                                               bodies.needs_force)
+                    self.surfaces.add_wrenches(functools.partial(self.fluid_in_box, state),
+                                               info.force, info.torque, bodies.needs_force)
         with clock("correction"):
             self.correct(state, dt)
         self.end_step(state, info)

@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from ..geometry import Domain
+from ..kernels import fluid_in_box
 from ..kinds import Kind
 from ..pointwise import CPU as at
 from ..wall_weight import width, wall_table
@@ -42,6 +43,10 @@ WORLD = 1 + 3 + 3 + 9 + 3
 #: where each of them lies in a row of :meth:`SurfaceWalls.sums`
 DENSITY, ASYMMETRY, GRADIENT, MOMENT, LEVER = 0, slice(1, 4), slice(4, 7), slice(7, 16), \
     slice(16, 19)
+
+#: why a state with WALL particles cannot step with surface walls
+WALL_PARTICLES_REFUSED = ("walls = 'surfaces' takes no WALL particles: the domain's faces are "
+                          "the walls (build the state without the tank's particles)")
 
 
 @dataclass(frozen=True)
@@ -251,8 +256,7 @@ class SurfaceWallPart(Boundary):
     def begin_step(self, state) -> int:
         """Refuse wall particles: with them the walls would count twice."""
         if np.any(state.kind == Kind.WALL):
-            raise ValueError("walls = 'surfaces' takes no WALL particles: the domain's faces "
-                             "are the walls (build the state without the tank's particles)")
+            raise ValueError(WALL_PARTICLES_REFUSED)
         return 0
 
     def at(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -270,14 +274,17 @@ class SurfaceWallPart(Boundary):
             _guard_boxes(state.position, state.velocity, fluid, self.near.box_array,
                          self.near.axes, self.guard, self.restitution)
 
-    def add_wrenches(self, state, force: np.ndarray, torque: np.ndarray,
+    def add_wrenches(self, fluid_in_box, force: np.ndarray, torque: np.ndarray,
                      needs_force: np.ndarray) -> None:
         """Add each box's pressure force and torque about its centre (world
         axes, N or N/m in 2D) to its body's row of ``force`` and ``torque``
-        (each (B, 3)), for the bodies ``needs_force`` (B,) names."""
+        (each (B, 3)), for the bodies ``needs_force`` (B,) names.
+        ``fluid_in_box(lo, hi)`` gives the (positions, pressures) of the FLUID
+        inside a box (a solver's ``fluid_in_box`` for its state: on a GPU only
+        the fluid around the boxes crosses to the host)."""
         if not np.any(needs_force[self.body_ids]):
             return
-        f, t = self.probes.wrenches(state)
+        f, t = self.probes.wrenches_of(*fluid_in_box(*self.probes.window()))
         for q, k in enumerate(self.body_ids):
             if needs_force[k]:
                 force[k] += f[q]
@@ -322,22 +329,34 @@ class FaceProbes:
         self.area = np.concatenate(area) if area else np.zeros((0, 3))
         self.owner = np.concatenate(owner) if owner else np.zeros(0, dtype=np.int64)
 
+    def window(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi), (3,) each (m): the box around the patches and the reach of
+        their averages (unbounded off the scene's axes)."""
+        lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
+        lo[self.axes] = self.points[:, self.axes].min(axis=0) - self.radius
+        hi[self.axes] = self.points[:, self.axes].max(axis=0) + self.radius
+        return lo, hi
+
     def pressures(self, state) -> np.ndarray:
         """(P,) the patches' pressures (Pa) from the FLUID of ``state``."""
-        fluid = state.kind == Kind.FLUID
-        axes = self.axes
-        lo = self.points[:, axes].min(axis=0) - self.radius
-        hi = self.points[:, axes].max(axis=0) + self.radius
-        inside = (state.position[:, axes] >= lo) & (state.position[:, axes] <= hi)
-        index = np.flatnonzero(fluid & np.all(inside, axis=1))
+        return self.pressures_of(*_fluid_inside(state, *self.window()))
+
+    def pressures_of(self, position: np.ndarray, pressure: np.ndarray) -> np.ndarray:
+        """(P,) the patches' pressures (Pa) from FLUID ``position`` (M, 3) and
+        ``pressure`` (M,), at least those inside :meth:`window`."""
         out = np.zeros(self.points.shape[0])
-        _patch_pressures(self.points, state.position[index], state.pressure[index], axes,
-                         self.radius, self.density, self.gravity, out)
+        _patch_pressures(self.points, position, pressure, self.axes, self.radius, self.density,
+                         self.gravity, out)
         return out
 
     def wrenches(self, state) -> tuple[np.ndarray, np.ndarray]:
         """(force, torque), each (B, 3), world axes, torque about each box's centre."""
-        f_patch = -self.pressures(state)[:, None] * self.area
+        return self.wrenches_of(*_fluid_inside(state, *self.window()))
+
+    def wrenches_of(self, position: np.ndarray, pressure: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`wrenches` from the FLUID rows :meth:`pressures_of` takes."""
+        f_patch = -self.pressures_of(position, pressure)[:, None] * self.area
         arm = self.points - self.boxes[self.owner, :3]
         t_patch = np.cross(arm, f_patch)
         n = self.boxes.shape[0]
@@ -347,6 +366,13 @@ class FaceProbes:
             force[:, a] = np.bincount(self.owner, weights=f_patch[:, a], minlength=n)
             torque[:, a] = np.bincount(self.owner, weights=t_patch[:, a], minlength=n)
         return force, torque
+
+
+def _fluid_inside(state, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    """(positions, pressures) of the FLUID of ``state`` inside the box lo … hi."""
+    inside = np.empty(state.size, dtype=np.bool_)
+    fluid_in_box(state.position, state.kind, lo, hi, inside)
+    return state.position[inside], state.pressure[inside]
 
 
 def face_patches(center, size, spacing: float, axes) -> tuple[np.ndarray, np.ndarray]:

@@ -314,13 +314,18 @@ def shift_velocity(position, velocity, kind, awake, new_v, dt):
 
 @cuda.jit
 def classify(position, kind, awake, start, index, n_star, pressure_role, water, beta_n0, re_n,
-             re_lap, asymmetry_n0, unknown, surface, imposed):
-    """Each particle's role in the PPE (:func:`fluid.pointwise.classify_at`). Launch: N."""
+             re_lap, asymmetry_n0, wall_asymmetry, unknown, surface, imposed):
+    """Each particle's role in the PPE (:func:`fluid.pointwise.classify_at`);
+    ``wall_asymmetry`` (N, 3) the surface walls' Σ w r/‖r‖, or (0, 3) for
+    none. Launch: N."""
     i = cuda.grid(1)
     if i < position.shape[0]:
+        sx = sy = sz = 0.0
+        if wall_asymmetry.shape[0] > 0:
+            sx, sy, sz = wall_asymmetry[i, 0], wall_asymmetry[i, 1], wall_asymmetry[i, 2]
         unknown[i], surface[i], imposed[i] = at.classify_at(
             position, kind, awake, start, index, n_star, pressure_role, water, i, surface[i],
-            beta_n0, re_n, re_lap, asymmetry_n0, 0.0, 0.0, 0.0)
+            beta_n0, re_n, re_lap, asymmetry_n0, sx, sy, sz)
 
 
 @cuda.jit
@@ -333,15 +338,19 @@ def standard_source(n_star, n0, factor, out):
 
 @cuda.jit
 def mixed_source(position, kind, unknown, start, index, use_kind, velocity, re, scale, n_k, n0,
-                 div_factor, density_factor, out):
+                 div_factor, density_factor, walls, wall_factor, out):
     """out[i] = −(1−γ)ρ/Δt ∇·u* + γρ/Δt² (n^k − n0)/n0 (the divergence only
-    at the unknowns, as on the CPU). Launch: N."""
+    at the unknowns, as on the CPU; with the surface walls' share
+    ``wall_factor`` × :func:`fluid.pointwise.wall_divergence_at` where
+    ``walls`` (N, 19) has rows). Launch: N."""
     i = cuda.grid(1)
     if i >= position.shape[0]:
         return
     div = 0.0
     if unknown[i]:
         div = scale * at.divergence_at(position, kind, start, index, use_kind, velocity, i, re)
+        if walls.shape[0] > 0:
+            div += wall_factor * at.wall_divergence_at(walls, i, velocity)
     out[i] = div_factor * div + density_factor * (n_k[i] - n0) / n0
 
 
@@ -460,20 +469,106 @@ def local_minimum(position, kind, start, index, use_kind, phi, re, out):
 
 @cuda.jit
 def pressure_gradient(position, kind, awake, start, index, use_kind, pressure, p_min, re, scale,
-                      dim, correction, no_wall, no_moment, out):
-    """out[i] = ∇p at the awake FLUID (zero elsewhere). Launch: N."""
+                      dim, correction, wall_sum, wall_moment, out):
+    """out[i] = ∇p at the awake FLUID (zero elsewhere), from the surface walls'
+    shares ``wall_sum`` (N, 3) and ``wall_moment`` (N, 3, 3) where they have
+    rows. Launch: N."""
     i = cuda.grid(1)
     if i >= position.shape[0]:
         return
     gx = gy = gz = 0.0
     if kind[i] == FLUID and awake[i]:
         sums = at.gradient_sums_at(position, kind, start, index, use_kind, pressure, p_min[i], i,
-                                   re, no_wall, no_moment)
+                                   re, wall_sum, wall_moment)
         gx, gy, gz = at.scaled_gradient(sums[0], sums[1], sums[2], sums[3], sums[4], sums[5],
                                         sums[6], sums[7], sums[8], scale, dim, correction)
     out[i, 0] = gx
     out[i, 1] = gy
     out[i, 2] = gz
+
+
+# ------------------------------------------------------ walls without particles
+#: scratch sizes of :func:`fluid.pointwise.wall_sums_at` (a table's width in
+#: 3D; the channel's faces, at most six)
+WALL_WIDTH, WALL_FACES = 19, 6
+
+
+@cuda.jit
+def wall_sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out):
+    """out (N, 19): each particle's surface-wall sums
+    (:func:`fluid.pointwise.wall_sums_at`). Launch: N."""
+    i = cuda.grid(1)
+    if i >= position.shape[0]:
+        return
+    table = cuda.local.array(WALL_WIDTH, np.float64)
+    s = cuda.local.array(3, np.float64)
+    normal = cuda.local.array(3, np.int64)
+    signs = cuda.local.array(3, np.float64)
+    axes = cuda.local.array(3, np.int64)
+    near = cuda.local.array(WALL_FACES, np.int64)
+    thin = cuda.local.array(3, np.float64)
+    shifted = cuda.local.array(3, np.float64)
+    slot = cuda.local.array(3, np.int64)
+    at.wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out,
+                    table, s, normal, signs, axes, near, thin, shifted, slot)
+
+
+@cuda.jit
+def of_kind(kind, value, out):
+    """out[i]: particle i is of kind ``value``. Launch: N."""
+    i = cuda.grid(1)
+    if i < kind.shape[0]:
+        out[i] = kind[i] == value
+
+
+@cuda.jit
+def add_wall_density(walls, awake, keep_asleep, out):
+    """out[i] += the surface walls' Σ w (with ``keep_asleep``, not at a
+    dormant particle, whose n* stays frozen). Launch: N."""
+    i = cuda.grid(1)
+    if i < out.shape[0] and (awake[i] or not keep_asleep):
+        out[i] += walls[i, 0]
+
+
+@cuda.jit
+def add_wall_viscous(walls, velocity, kind, awake, scale, lap_u):
+    """:func:`fluid.pointwise.add_wall_viscous_at` at the awake FLUID. Launch: N."""
+    i = cuda.grid(1)
+    if i < velocity.shape[0] and kind[i] == FLUID and awake[i]:
+        at.add_wall_viscous_at(walls, i, velocity, scale, lap_u)
+
+
+@cuda.jit
+def add_wall_lever(walls, particle, spacing, gravity, factor, rhs):
+    """rhs[q] += factor · :func:`fluid.pointwise.wall_lever_at` of particle[q]. Launch: M."""
+    q = cuda.grid(1)
+    if q < particle.shape[0]:
+        rhs[q] += factor * at.wall_lever_at(walls, particle[q], spacing, gravity)
+
+
+@cuda.jit
+def wall_gradient(walls, pressure, p_min, spacing, density, gravity, wall_sum, wall_moment):
+    """wall_sum (N, 3): :func:`fluid.pointwise.wall_gradient_at`; wall_moment
+    (N, 3, 3): the walls' Σ w r ⊗ r/‖r‖². Launch: N."""
+    i = cuda.grid(1)
+    if i >= pressure.shape[0]:
+        return
+    wall_sum[i, 0], wall_sum[i, 1], wall_sum[i, 2] = at.wall_gradient_at(
+        walls, i, pressure[i], p_min[i], spacing, density, gravity)
+    for a in range(3):
+        for b in range(3):
+            wall_moment[i, a, b] = walls[i, 7 + 3 * a + b]
+
+
+@cuda.jit
+def guard(position, velocity, kind, awake, faces, boxes, axes, distance, restitution):
+    """The awake FLUID turned back off the faces and boxes it comes within
+    ``distance`` (m) of (:func:`fluid.pointwise.guard_faces_at`, then
+    :func:`fluid.pointwise.guard_boxes_at`). Launch: N."""
+    i = cuda.grid(1)
+    if i < position.shape[0] and kind[i] == FLUID and awake[i]:
+        at.guard_faces_at(position, velocity, i, faces, distance, restitution)
+        at.guard_boxes_at(position, velocity, i, boxes, axes, distance, restitution)
 
 
 @cuda.jit

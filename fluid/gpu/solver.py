@@ -22,6 +22,7 @@ deflation (docs/explanation/gpu.md).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -31,7 +32,8 @@ from numba import cuda
 from .. import pointwise
 from ..boundaries import BodyFrames
 from ..geometry import Domain
-from ..kinds import ALL_KINDS
+from ..boundaries.surfaces import WALL_PARTICLES_REFUSED
+from ..kinds import ALL_KINDS, Kind
 from ..neighbors import CELLS_PER_RADIUS
 from ..settings import Settings
 from ..solver import (AdvanceInfo, Solver, StageClock, StepInfo, advance_in_substeps,
@@ -40,11 +42,86 @@ from ..state import PARTICLE_ARRAYS, ParticleState, SimulationError
 from . import kernels as k
 
 #: the settings of which the GPU step runs only some values, and those values
-SUPPORTED = {"walls": ("particles",), "preconditioner": ("jacobi", "none")}
+SUPPORTED = {"preconditioner": ("jacobi", "none")}
 
 
 class UnsupportedOnDevice(ValueError):
     """A setting or scene part the GPU step does not run yet (one line)."""
+
+
+WALL = int(Kind.WALL)
+
+
+class DeviceSurfaces:
+    """The surface walls of a :class:`fluid.boundaries.surfaces.SurfaceWallPart`
+    on the device: its faces, boxes and tables uploaded once; their sums at
+    the particles, the guard and the boxes' wrenches as the CPU's part has them.
+
+    Args:
+        part: the CPU reference solver's surface-wall part.
+    """
+
+    def __init__(self, part):
+        self.part = part
+        self.guard_distance = part.guard
+        self.restitution = part.restitution
+        near = part.near
+        self.faces = cuda.to_device(near.face_array)
+        self.boxes = cuda.to_device(near.box_array)
+        self.axes = cuda.to_device(near.axes)
+        self.spacing = near.spacing
+        self._near = self._upload(near)
+        self._lap = self._near if part.lap is near else self._upload(part.lap)
+
+    @staticmethod
+    def _upload(walls) -> tuple:
+        """(radius, v1, v2, v3, grid) of one radius's tables, on the device."""
+        return (walls.radius, *(cuda.to_device(np.ascontiguousarray(t)) for t in walls.tables()))
+
+    def _sums(self, position, tables):
+        n = position.shape[0]
+        out = _empty((n, 19))
+        radius, v1, v2, v3, grid = tables
+        if n:
+            k.launch(k.wall_sums, n)(position, self.faces, self.boxes, self.spacing, radius,
+                                     self.axes, v1, v2, v3, grid, out)
+        return out
+
+    def at(self, position) -> tuple:
+        """(density-radius sums, Laplacian-radius sums), each (N, 19) on the
+        device (:meth:`fluid.boundaries.surfaces.SurfaceWallPart.at`)."""
+        near = self._sums(position, self._near)
+        return near, (near if self._lap is self._near else self._sums(position, self._lap))
+
+    @staticmethod
+    def asymmetry(sums):
+        """The walls' Σ w r/‖r‖ (N, 3): a view of ``sums``."""
+        return sums[:, 1:4]
+
+    @staticmethod
+    def begin_step(state) -> None:
+        """Refuse wall particles, as the CPU's part does."""
+        n = state.size
+        if n:
+            walls = _empty(n, np.bool_)
+            k.launch(k.of_kind, n)(state.kind, WALL, walls)
+            if k.exclusive_scan(walls)[1]:
+                raise ValueError(WALL_PARTICLES_REFUSED)
+
+    def after_move(self, state) -> None:
+        """The fluid closer to a face or a box than the guard turned back."""
+        n = state.size
+        if n:
+            k.launch(k.guard, n)(state.position, state.velocity, state.kind, state.awake,
+                                 self.faces, self.boxes, self.axes, self.guard_distance,
+                                 self.restitution)
+
+    def add_wrenches(self, solver, state, force, torque, needs_force) -> None:
+        """The fixed boxes' pressure wrenches added to their bodies'
+        (:meth:`fluid.boundaries.surfaces.SurfaceWallPart.add_wrenches`): only
+        the fluid around the boxes comes to the host."""
+        self.part.add_wrenches(functools.partial(solver.fluid_in_box, state), force, torque,
+                               needs_force)
 
 
 def check_supported(settings: Settings) -> None:
@@ -180,11 +257,12 @@ class CudaSolver:
             in anything but where the loops run.
     """
 
-    def __init__(self, settings: Settings, domain: Domain, inflow=None):
+    def __init__(self, settings: Settings, domain: Domain, inflow=None, fixed_boxes=()):
         check_supported(settings)
         check_device()
         self.settings = settings
-        self.reference = Solver(dataclasses.replace(settings, device="cpu"), domain, inflow)
+        self.reference = Solver(dataclasses.replace(settings, device="cpu"), domain, inflow,
+                                fixed_boxes)
         ref = self.reference
         #: the inflow part (its slabs and the newest slab's x are the CPU's), or None
         self.inflow = ref.inflow
@@ -203,6 +281,11 @@ class CudaSolver:
         self._closed = cuda.to_device(self.faces.closed)
         self._no_wall = _zeros((0, 3))
         self._no_moment = _zeros((0, 3, 3))
+        self._no_sums = _zeros((0, 19))
+        #: the surface walls on the device (``walls = "surfaces"``), or None
+        self.surfaces = None if ref.surfaces is None else DeviceSurfaces(ref.surfaces)
+        #: their sums at the positions of the PPE (free_surface to correct)
+        self._walls = None
 
     upload = staticmethod(upload)
     download = staticmethod(download)
@@ -297,6 +380,8 @@ class CudaSolver:
         # each stage's time includes the device's work: the clock synchronises
         clock = StageClock(info.seconds, cuda.synchronize)
         with clock("dormancy"):
+            if self.surfaces is not None:
+                self.surfaces.begin_step(state)
             info.woken = self.begin_step(state)
         with clock("neighbors"):
             info.rebuilt += self.update_neighbors(state, reorder=True)
@@ -315,6 +400,9 @@ class CudaSolver:
         with clock("bodies"):
             if bodies is not None:
                 info.force, info.torque = self.wrenches(state, bodies)
+                if self.surfaces is not None:
+                    self.surfaces.add_wrenches(self, state, info.force, info.torque,
+                                               bodies.needs_force)
         with clock("correction"):
             self.correct(state, dt)
         with clock("inflow"):
@@ -465,17 +553,24 @@ class CudaSolver:
         nl = state.neighbors
         near = nl.within()
         n_k = None
+        walls = None if self.surfaces is None else self.surfaces.at(state.position)
         if s.pressure_source == "mixed":
             n_k = _empty(n)
             k.launch(k.number_density, n)(state.position, near.start, near.index,
                                           ref.weight_n.re, state.awake, False, n_k)
+            if walls is not None:
+                k.launch(k.add_wall_density, n)(walls[0], state.awake, False, n_k)
         viscous = s.viscosity > 0
         lap_u = _empty((n, 3) if viscous else (0, 3))
         if viscous:
             lap = ref.weight_lap
+            scale = 2.0 * lap.dim / (lap.lam * lap.n0)
             k.launch(k.viscous_laplacian, n)(state.position, state.kind, state.awake, nl.start,
                                              nl.index, self._all_kinds, state.velocity, lap.re,
-                                             2.0 * lap.dim / (lap.lam * lap.n0), lap_u)
+                                             scale, lap_u)
+            if walls is not None:
+                k.launch(k.add_wall_viscous, n)(walls[1], state.velocity, state.kind,
+                                                state.awake, scale, lap_u)
         k.launch(k.accelerate, n)(state.velocity, lap_u, state.kind, state.awake,
                                   s.kinematic_viscosity, self._gravity, dt, viscous)
         k.launch(k.move, n)(state.position, state.velocity, state.kind, state.awake,
@@ -487,6 +582,8 @@ class CudaSolver:
                                    near.start, near.index, d * d, s.restitution, new_v)
             k.launch(k.shift_velocity, n)(state.position, state.velocity, state.kind,
                                           state.awake, new_v, dt)
+        if self.surfaces is not None:
+            self.surfaces.after_move(state)
         if self.inflow is not None:
             self.inflow.after_move(state, dt)
         return n_k
@@ -500,13 +597,20 @@ class CudaSolver:
         near = nl.within()
         k.launch(k.number_density, n)(state.position, near.start, near.index, ref.weight_n.re,
                                       state.awake, True, state.number_density)
+        asymmetry = self._no_wall
+        self._walls = None
+        if self.surfaces is not None:
+            self._walls = self.surfaces.at(state.position)
+            k.launch(k.add_wall_density, n)(self._walls[0], state.awake, True,
+                                            state.number_density)
+            asymmetry = self.surfaces.asymmetry(self._walls[0])
         roles = {"unknown": _empty(n, np.bool_), "imposed": _empty(n, np.bool_)}
         test = ref.surface_test
         k.launch(k.classify, n)(state.position, state.kind, state.awake, nl.start, nl.index,
                                 state.number_density, self._table["pressure"],
                                 self._table["water"], test.beta_n0, test.re_n, test.re_lap,
-                                test.asymmetry_n0, roles["unknown"], state.free_surface,
-                                roles["imposed"])
+                                test.asymmetry_n0, asymmetry, roles["unknown"],
+                                state.free_surface, roles["imposed"])
         return roles
 
     def pressure_system(self, state: DeviceState, dt: float, n_k, roles: dict) -> dict:
@@ -528,7 +632,9 @@ class CudaSolver:
                                         near.index, self._all_kinds, state.velocity,
                                         ref.weight_n.re, s.dimension / n0, n_k, n0,
                                         -(1.0 - gamma) * s.density / dt,
-                                        gamma * s.density / dt ** 2, source)
+                                        gamma * s.density / dt ** 2,
+                                        self._no_sums if self._walls is None else self._walls[0],
+                                        s.dimension / n0 / s.spacing, source)
         offsets, m = k.exclusive_scan(roles["unknown"])
         row = _empty(n, np.int32)
         particle = _empty(max(m, 1), np.int64)[:m]
@@ -536,13 +642,17 @@ class CudaSolver:
         room = _empty(m, np.int64)
         rhs_source = _empty(m)
         k.launch(k.row_room, m)(nl.start, particle, source, room, rhs_source)
+        lap = ref.weight_lap
+        coef = 2.0 * s.dimension / (lap.lam * lap.n0)
+        if self._walls is not None and m:
+            k.launch(k.add_wall_lever, m)(self._walls[1], particle, s.spacing, self._gravity,
+                                          coef * s.density, rhs_source)
         base, slots = k.exclusive_scan(room)
         buf_cols = _empty(max(slots, 1), np.int32)
         buf_vals = _empty(max(slots, 1))
         length = _empty(m, np.int64)
         diag = _empty(m)
         rhs = _empty(m)
-        lap = ref.weight_lap
         known = _zeros(n)
         if self.inflow is not None:
             k.launch(k.buffer_pressure, n)(state.kind, state.position, s.density,
@@ -550,7 +660,7 @@ class CudaSolver:
         if self.dormancy is not None:
             k.launch(k.frozen_pressure, n)(state.awake, state.pressure, known)
         k.launch(k.fill_rows, m)(state.position, nl.start, nl.index, row, roles["imposed"],
-                                 known, particle, lap.re, 2.0 * s.dimension / (lap.lam * lap.n0),
+                                 known, particle, lap.re, coef,
                                  s.density * s.compressibility / dt ** 2, rhs_source, buf_cols,
                                  buf_vals, base, length, diag, rhs)
         indptr, nnz = k.exclusive_scan(length)
@@ -619,11 +729,16 @@ class CudaSolver:
         p_min = _empty(n)
         k.launch(k.local_minimum, n)(state.position, state.kind, near.start, near.index,
                                      self._pressure_kinds, state.pressure, w.re, p_min)
+        wall_sum, wall_moment = self._no_wall, self._no_moment
+        if self._walls is not None:
+            wall_sum, wall_moment = _empty((n, 3)), _empty((n, 3, 3))
+            k.launch(k.wall_gradient, n)(self._walls[0], state.pressure, p_min, s.spacing,
+                                         s.density, self._gravity, wall_sum, wall_moment)
         grad = _empty((n, 3))
         k.launch(k.pressure_gradient, n)(state.position, state.kind, state.awake, near.start,
                                          near.index, self._pressure_kinds, state.pressure, p_min,
                                          w.re, w.dim / w.n0, w.dim, float(s.gradient_correction),
-                                         self._no_wall, self._no_moment, grad)
+                                         wall_sum, wall_moment, grad)
         k.launch(k.correct, n)(state.position, state.velocity, state.kind, state.awake, grad, dt,
                                s.density, s.dimension == 2)
 

@@ -259,15 +259,68 @@ def test_non_finite_velocity_stops_the_run():
         CudaSolver(settings, domain).check_domain(device)
 
 
-@pytest.mark.parametrize("setting,value", [("walls", "surfaces"),
-                                           ("preconditioner", "deflation")])
-def test_what_it_does_not_run_is_named(setting, value):
+def test_what_it_does_not_run_is_named():
     state, settings, domain = column_2d()
-    s = fluid.Settings(**{**settings.__dict__, setting: value})
-    if setting == "walls":
-        domain = fluid.tank_domain((0, 0, 0), (0.3, 0, 0), 0.3, s.lattice)
-    with pytest.raises(UnsupportedOnDevice, match=f"{setting} = {value!r}"):
+    s = fluid.Settings(**{**settings.__dict__, "preconditioner": "deflation"})
+    with pytest.raises(UnsupportedOnDevice, match="preconditioner = 'deflation'"):
         CudaSolver(s, domain)
+
+
+def column_2d_surfaces():
+    """The 2D column of :func:`column_2d` with surface walls (no wall
+    particles) in a tank long enough for them (two Laplacian radii), and its
+    block a fixed box surface (body 0)."""
+    s = fluid.Settings(spacing=0.05, dimension=2, walls="surfaces", **SETTINGS)
+    water = fluid.fill_box((0, 0, 0), (0.15, 0, 0.25), s.lattice)
+    domain = fluid.tank_domain((0, 0, 0), (0.4, 0, 0), 0.3, s.lattice)
+    return water, s, domain, [(0, fluid.Box((0.25, 0.0, 0.05), (0.1, 1.0, 0.1)))]
+
+
+def block_3d_surfaces():
+    """The 3D block of :func:`block_3d` on a surface floor with open ends,
+    beside a fixed box (body 0) it spreads against."""
+    s = fluid.Settings(spacing=0.1, dimension=3, walls="surfaces", **SETTINGS)
+    water = fluid.fill_box((0, 0, 0), (0.2, 0.3, 0.3), s.lattice)
+    domain = fluid.tank_domain((0, 0, 0), (0.5, 0.5, 0), 0.05, s.lattice,
+                               open_ends=(True, True))
+    return water, s, domain, [(0, fluid.Box((0.35, 0.15, 0.1), (0.1, 0.1, 0.2)))]
+
+
+@pytest.mark.parametrize("scene", [column_2d_surfaces, block_3d_surfaces])
+def test_surface_walls_match_the_cpu(scene):
+    """20 steps of 0.01 s with the faces and a fixed box as surfaces: the same
+    particles, positions and pressures within 1e-9, the box's wrench too."""
+    state, settings, domain, boxes = scene()
+    cpu = fluid.Solver(settings, domain, fixed_boxes=boxes)
+    gpu = CudaSolver(settings, domain, fixed_boxes=boxes)
+    host = state.copy()
+    device = upload(state)
+    frames = fluid.BodyFrames.at_rest([boxes[0][1].center])
+    peak = 0.0
+    for _ in range(20):
+        a = cpu.advance(host, 0.01, frames)
+        b = gpu.advance(device, 0.01, frames)
+        assert [s.unknowns for s in b.steps] == [s.unknowns for s in a.steps]
+        scale = np.abs(a.force).max()
+        peak = max(peak, scale)
+        assert np.abs(b.force - a.force).max() <= 1e-9 * max(scale, 1e-30)
+        assert np.abs(b.torque - a.torque).max() <= 1e-9 * max(np.abs(a.torque).max(), 1e-30)
+    out = download(device)
+    assert peak > 1.0, "the water is meant to reach the box (N, N/m in 2D)"
+    assert out.removed == host.removed and out.step == host.step
+    assert np.array_equal(out.tag, host.tag)
+    assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
+    assert np.abs(out.velocity - host.velocity).max() <= 1e-9 * np.abs(host.velocity).max()
+    assert np.abs(out.pressure - host.pressure).max() <= 1e-9 * host.pressure.max()
+    assert np.array_equal(out.free_surface, host.free_surface)
+
+
+def test_surface_walls_refuse_wall_particles_on_the_device():
+    state, settings, domain = column_2d()
+    s = fluid.Settings(**{**settings.__dict__, "walls": "surfaces"})
+    gpu = CudaSolver(s, fluid.tank_domain((0, 0, 0), (0.4, 0, 0), 0.3, s.lattice))
+    with pytest.raises(ValueError, match="takes no WALL particles"):
+        gpu.step(upload(state), 0.01)
 
 
 @pytest.mark.slow
