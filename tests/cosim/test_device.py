@@ -20,12 +20,12 @@ from cosim.run import run  # noqa: E402
 from cosim.scene import override, scene_from_dict  # noqa: E402
 
 
-def small_tank(device):
+def small_tank_dict(device):
     """A 2D scene of a few hundred particles: a block resting in water as
     deep as it is tall (its top face dry: the uplift model reads the fluid
     every step), on the reference rigid engine (the GPU machines have no
     PyBullet)."""
-    return scene_from_dict({
+    return {
         "scene": {"name": "small", "dimension": 2, "end_time": 0.02},
         "numerics": {"spacing": 0.05, "dt": 0.005, "preconditioner": "jacobi",
                      "solver_tolerance": 1e-12, "device": device},
@@ -35,7 +35,12 @@ def small_tank(device):
                    "density": 1100.0}],
         "rigid": {"backend": "reference"},
         "output": {"every": 0.01},
-    })
+    }
+
+
+def small_tank(device):
+    """The scene of :func:`small_tank_dict`."""
+    return scene_from_dict(small_tank_dict(device))
 
 
 def test_a_coupled_scene_runs_on_the_device_as_on_the_cpu(tmp_path):
@@ -54,6 +59,34 @@ def test_a_coupled_scene_runs_on_the_device_as_on_the_cpu(tmp_path):
     longer = override(small_tank("cuda"), ["scene.end_time=0.03"])
     resumed = run(longer, out=str(tmp_path / "cuda.h5"), progress=False, resume=True)
     assert resumed.time == pytest.approx(0.03) and resumed.steps == 6
+
+
+def test_surface_walls_and_a_fixed_box_run_on_the_device_as_on_the_cpu():
+    """The small tank, deeper, with its faces as surfaces and a fixed block
+    as a box surface beside the free block: each block's force and the free
+    block's pose as on the CPU after three coupled steps."""
+    from cosim.simulation import Simulation
+
+    def scene(device):
+        data = small_tank_dict(device)
+        data["numerics"].update(walls="surfaces", fixed_blocks="surfaces")
+        data["numerics"]["fixed_block_forces"] = True
+        data["channel"].update(length=0.9, height=0.5)
+        data["water"][0]["max"] = [0.9, 1.0, 0.3]
+        data["block"].append({"name": "pier", "size": [0.15, 1.0, 0.4],
+                              "center": [0.65, 0.0, 0.2], "motion": "fixed"})
+        return scene_from_dict(data)
+
+    cpu, gpu = Simulation(scene("cpu")), Simulation(scene("cuda"))
+    for _ in range(3):
+        cpu.step()
+        gpu.step()
+    a, b = cpu.records(), gpu.records()
+    for name in ("b0", "pier"):
+        scale = np.abs(a[name].force).max()
+        assert scale > 1.0, f"{name} is meant to be in the water (N/m)"
+        assert np.abs(b[name].force - a[name].force).max() <= 1e-9 * scale
+    assert np.abs(b["b0"].position - a["b0"].position).max() <= 1e-9
 
 
 def test_the_particles_stay_on_the_device_between_frames(monkeypatch):
