@@ -67,6 +67,11 @@ def record(path: str) -> None:
             s = fluid.Settings(**{**settings.__dict__, "pressure_source": source,
                                   "preconditioner": "none"})
             CudaSolver(s, domain).step(upload(state), 0.005)
+    for scene in (test_gpu.column_2d_surfaces, test_gpu.block_3d_surfaces):
+        state, settings, domain, boxes = scene()
+        gpu, device = CudaSolver(settings, domain, fixed_boxes=boxes), upload(state)
+        for _ in range(2):
+            gpu.advance(device, 0.01, fluid.BodyFrames.at_rest([boxes[0][1].center]))
     state, settings, domain = test_gpu.column_2d()
     s = fluid.Settings(**{**settings.__dict__, "dormancy": True, "dormancy_margin": 2.0,
                           "dormancy_after": 0.02})
@@ -103,6 +108,13 @@ def compile_all(path: str, cc: tuple[int, int]) -> int:
     from numba.cuda import dispatcher
     from numba.cuda.cudadrv.error import NvrtcSupportError, NvvmSupportError
 
+    missing_library = (NvvmSupportError, NvrtcSupportError)
+    try:  # newer numba-cuda finds NVRTC through cuda-pathfinder, with its own error
+        from cuda.pathfinder import DynamicLibNotFoundError
+        missing_library += (DynamicLibNotFoundError,)
+    except ImportError:
+        pass
+
     from fluid.gpu import kernels
 
     # a device function compiles for the current device's compute capability,
@@ -110,8 +122,9 @@ def compile_all(path: str, cc: tuple[int, int]) -> int:
     dispatcher.get_current_device = lambda: SimpleNamespace(compute_capability=cc)
     try:
         cuda.compile_ptx(kernels.product.py_func, (float64[:], float64[:], float64[:]), cc=cc)
-    except (NvvmSupportError, NvrtcSupportError) as error:
-        print(f"cannot compile for a device here: {error} (pip install -e '.[cuda]')")
+    except missing_library as error:
+        print(f"cannot compile for a device here: {str(error).strip().splitlines()[0]} "
+              "(pip install -e '.[cuda]')")
         return NO_COMPILER
     with open(path, "rb") as fh:
         seen = pickle.load(fh)
