@@ -7,9 +7,12 @@ NUMBA_ENABLE_CUDASIM=0 is set and a GPU is there) with every device array
 counted (fluid.gpu.memory.DeviceBytes), and prints per size: particles,
 neighbour-list entries per particle, PPE unknowns per particle, the state,
 what a step leaves held and the peak within a step, in bytes per particle.
-Writes ``gpu_memory_<d>d.json`` under ``$OUT`` (else benchmarks/results).
+With ``--walls surfaces`` the tank's walls are surfaces, its particles all
+fluid. Writes ``gpu_memory_<d>d[_surfaces].json`` under ``$OUT`` (else
+benchmarks/results).
 
     python benchmarks/gpu_memory.py [--dimension 3] [--sizes 2000 8000] [--steps 2]
+                                    [--walls particles|surfaces]
 """
 
 from __future__ import annotations
@@ -33,22 +36,27 @@ from fluid.gpu.solver import upload  # noqa: E402
 TANK, FILLED = 1.0, 0.9
 
 
-def full_tank(dimension: int, spacing: float):
+def full_tank(dimension: int, spacing: float, walls: str = "particles"):
     """(state, settings, domain) of the tank filled to FILLED at ``spacing`` (m)."""
-    s = fluid.Settings(spacing=spacing, dimension=dimension, preconditioner="jacobi")
+    s = fluid.Settings(spacing=spacing, dimension=dimension, preconditioner="jacobi",
+                       walls=walls)
     width = TANK if dimension == 3 else 0.0
     water = fluid.fill_box((0, 0, 0), (TANK, width, FILLED * TANK), s.lattice)
-    walls, domain = fluid.tank((0, 0, 0), (TANK, width, 0), TANK, s.lattice)
-    return fluid.concatenate([water, walls]), s, domain
+    if walls == "surfaces":
+        return water, s, fluid.tank_domain((0, 0, 0), (TANK, width, 0), TANK, s.lattice)
+    particles, domain = fluid.tank((0, 0, 0), (TANK, width, 0), TANK, s.lattice)
+    return fluid.concatenate([water, particles]), s, domain
 
 
-def full_tank_count(dimension: int, spacing: float) -> int:
+def full_tank_count(dimension: int, spacing: float, walls: str = "particles") -> int:
     """Particles of :func:`full_tank`, counted without making them."""
     lattice = fluid.Settings(spacing=spacing, dimension=dimension).lattice
     width = TANK if dimension == 3 else 0.0
-    return (fluid.fill_boxes_count([fluid.WaterBox((0, 0, 0), (TANK, width, FILLED * TANK))],
+    water = fluid.fill_boxes_count([fluid.WaterBox((0, 0, 0), (TANK, width, FILLED * TANK))],
                                    lattice)
-            + fluid.tank_count((0, 0, 0), (TANK, width, 0), TANK, lattice))
+    if walls == "surfaces":
+        return water
+    return water + fluid.tank_count((0, 0, 0), (TANK, width, 0), TANK, lattice)
 
 
 def list_entries(state) -> int:
@@ -57,11 +65,11 @@ def list_entries(state) -> int:
     return int(rows.index.shape[0] + (rows.near.index.shape[0] if rows.near is not None else 0))
 
 
-def measure(dimension: int, size: int, steps: int) -> dict:
+def measure(dimension: int, size: int, steps: int, walls: str = "particles") -> dict:
     """The full tank of about ``size`` particles: its device bytes over ``steps`` steps."""
-    spacing = spacing_for(size, lambda l0: full_tank_count(dimension, l0), coarsest=0.2,
+    spacing = spacing_for(size, lambda l0: full_tank_count(dimension, l0, walls), coarsest=0.2,
                           iterations=30)
-    state, settings, domain = full_tank(dimension, spacing)
+    state, settings, domain = full_tank(dimension, spacing, walls)
     solver = CudaSolver(settings, domain)
     with DeviceBytes() as counted:
         device = upload(state)
@@ -74,7 +82,7 @@ def measure(dimension: int, size: int, steps: int) -> dict:
             unknowns.append(info.unknowns)
         held = counted.live
     n = device.size
-    return {"dimension": dimension, "particles": n, "spacing": spacing,
+    return {"dimension": dimension, "walls": walls, "particles": n, "spacing": spacing,
             "entries_per_particle": list_entries(device) / n, "unknowns": unknowns[-1],
             "state_bytes": resident, "held_bytes": held,
             "peak_bytes": max(peaks), "peak_bytes_per_particle": max(peaks) / n,
@@ -86,19 +94,21 @@ def main(argv=None) -> int:
     parser.add_argument("--dimension", type=int, choices=(2, 3), default=3)
     parser.add_argument("--sizes", type=int, nargs="+", default=[2000, 8000])
     parser.add_argument("--steps", type=int, default=2)
+    parser.add_argument("--walls", choices=("particles", "surfaces"), default="particles")
     args = parser.parse_args(argv)
     rows = []
     print("| dimension | particles | list entries per particle | unknowns per particle "
           "| state B/particle | held after a step B/particle | peak in a step B/particle |")
     print("|---|---|---|---|---|---|---|")
     for size in args.sizes:
-        r = measure(args.dimension, size, args.steps)
+        r = measure(args.dimension, size, args.steps, args.walls)
         rows.append(r)
         print(f"| {args.dimension}D | {r['particles']:,} | {r['entries_per_particle']:.1f} "
               f"| {r['unknowns'] / r['particles']:.2f} "
               f"| {r['state_bytes'] / r['particles']:.0f} | {r['held_bytes_per_particle']:.0f} "
               f"| {r['peak_bytes_per_particle']:.0f} |", flush=True)
-    with open(os.path.join(out_dir(), f"gpu_memory_{args.dimension}d.json"), "w") as fh:
+    suffix = "_surfaces" if args.walls == "surfaces" else ""
+    with open(os.path.join(out_dir(), f"gpu_memory_{args.dimension}d{suffix}.json"), "w") as fh:
         json.dump(rows, fh, indent=1)
     return 0
 

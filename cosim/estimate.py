@@ -14,6 +14,7 @@ recorded, else the package's reference rate measured on 2 cores.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import glob
 import json
 import math
@@ -32,10 +33,13 @@ BASE_MEMORY = 300 * 2 ** 20
 #: peak resident bytes per particle, by dimension: about twice the measured
 #: growth (docs/results/reliability.md), which deeper water and a denser PPE raise later
 BYTES_PER_PARTICLE = {2: 1500, 3: 1200}
-#: peak device bytes per particle of the GPU step, by dimension: the peak of a
-#: step counted array by array, extrapolated to every particle a PPE row
-#: (2D ≈ 1,290, 3D ≈ 1,570), and about 15 % over it (docs/results/performance.md)
-DEVICE_BYTES_PER_PARTICLE = {2: 1500, 3: 1800}
+#: peak device bytes per particle of the GPU step, by wall model and dimension:
+#: the peak of a step counted array by array, extrapolated to every particle a
+#: PPE row (particle walls: 2D ≈ 1,290, 3D ≈ 1,570; surface walls, whose
+#: particles are all fluid and carry the walls' sums, measured at 2D 1,501
+#: and 3D 1,431), and about 15 % over it (docs/results/performance.md)
+DEVICE_BYTES_PER_PARTICLE = {("particles", 2): 1500, ("particles", 3): 1800,
+                             ("surfaces", 2): 1750, ("surfaces", 3): 2000}
 #: seconds per particle-substep on 2 cores when no run was recorded here, by
 #: dimension (3D: Case 4 at the paper preset; 2D: the 2D tank; docs/results/reliability.md)
 REFERENCE_RATE = {2: 2.4e-6, 3: 2.9e-6}
@@ -154,9 +158,10 @@ def memory_needed(dimension: int, particles: int) -> float:
     return BASE_MEMORY + BYTES_PER_PARTICLE[dimension] * particles if particles else BASE_MEMORY
 
 
-def device_memory_needed(dimension: int, particles: int) -> float:
-    """Peak device memory (bytes) of the GPU step with ``particles`` particles."""
-    return float(DEVICE_BYTES_PER_PARTICLE[dimension] * particles)
+def device_memory_needed(dimension: int, particles: int, walls: str = "particles") -> float:
+    """Peak device memory (bytes) of the GPU step with ``particles`` particles
+    and the wall model ``walls`` (``numerics.walls``)."""
+    return float(DEVICE_BYTES_PER_PARTICLE[walls, dimension] * particles)
 
 
 def expected_substeps(scene: Scene) -> int:
@@ -263,7 +268,8 @@ def estimate(scene: Scene) -> Estimate:
     work = steps * substeps * 0.5 * (particles[0] + particles[1])
     on_gpu = {}
     if device != "cpu":
-        on_gpu = {"device_memory": device_memory_needed(scene.dimension, particles[1]),
+        on_gpu = {"device_memory": device_memory_needed(scene.dimension, particles[1],
+                                                        scene.settings.walls),
                   "device_free": gpu_memory()[1]}
     return Estimate(particles, fluid_counts, memory_needed(scene.dimension, particles[1]),
                     available_memory(), steps, substeps, None if rate is None else work * rate,
@@ -299,7 +305,8 @@ def check_memory(scene: Scene) -> Estimate:
                        "of memory", "available")
     if e.device_memory is not None and e.device_memory > e.device_free:
         raise _too_big(scene, e.particles[1], e.device_memory, e.device_free,
-                       device_memory_needed, "of device memory", "free on the GPU")
+                       functools.partial(device_memory_needed, walls=scene.settings.walls),
+                       "of device memory", "free on the GPU")
     return e
 
 

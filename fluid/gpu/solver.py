@@ -11,12 +11,13 @@ the domain check and the Courant substeps — through the kernels of
 the CG scalars, the domain check's worst code), and the whole state when
 :meth:`CudaSolver.download` asks for it.
 
-What it runs: fluid with wall particles, bodies of particles (placed at the
-poses the caller gives, their pressure wrench summed on the device), an
-inflow plane (its slabs made on the host and appended), dormant regions,
-the standard and mixed sources, Jacobi or no preconditioner. What it
-refuses, with a one-line error naming the setting: surface walls,
-deflation (docs/explanation/gpu.md).
+What it runs: fluid with wall particles or surface walls (the tables
+uploaded once; a fixed box's wrench read from the fluid around it, which
+alone comes back), bodies of particles (placed at the poses the caller
+gives, their pressure wrench summed on the device), an inflow plane (its
+slabs made on the host and appended), dormant regions, the standard and
+mixed sources, Jacobi or no preconditioner. What it refuses, with a
+one-line error naming the setting: deflation (docs/explanation/gpu.md).
 """
 
 from __future__ import annotations

@@ -128,7 +128,7 @@ def test_plan_estimates_the_device_memory_and_refuses_what_does_not_fit(capsys, 
             'numerics.preconditioner="jacobi"']
     assert main(argv) == 0
     out = capsys.readouterr().out
-    expected = estimate.DEVICE_BYTES_PER_PARTICLE[3] * 80_688 / 2 ** 30
+    expected = estimate.DEVICE_BYTES_PER_PARTICLE["particles", 3] * 80_688 / 2 ** 30
     assert (f"device memory ≈ {expected:.2f} GiB at the end (the simulator has no memory "
             "of its own)") in out
     scene_file = tmp_path / "small.toml"

@@ -226,7 +226,8 @@ def test_the_device_arrays_alive_are_counted():
 def test_a_step_holds_no_more_device_memory_than_the_plan_says(tmp_path, monkeypatch):
     """The peak of a step, every device array counted, is within the plan's
     device bytes per particle (cosim.estimate.DEVICE_BYTES_PER_PARTICLE):
-    benchmarks/gpu_memory.py's tank in 2D at its smallest, the 3D scene here."""
+    benchmarks/gpu_memory.py's tank in 2D at its smallest, the 3D scenes here
+    with either wall model."""
     import json
     import sys
     from pathlib import Path
@@ -242,13 +243,19 @@ def test_a_step_holds_no_more_device_memory_than_the_plan_says(tmp_path, monkeyp
     assert gpu_memory.main(["--dimension", "2", "--sizes", "300", "--steps", "1"]) == 0
     (row,) = json.loads((tmp_path / "gpu_memory_2d.json").read_text())
     assert row["state_bytes"] < row["held_bytes"] < row["peak_bytes"]
-    assert row["peak_bytes_per_particle"] < DEVICE_BYTES_PER_PARTICLE[2]
+    assert row["peak_bytes_per_particle"] < DEVICE_BYTES_PER_PARTICLE["particles", 2]
     state, settings, domain = block_3d()
     with DeviceBytes() as counted:
         device = upload(state)
         resident = counted.live
         CudaSolver(settings, domain).step(device, 0.005)
-    assert resident < counted.peak < DEVICE_BYTES_PER_PARTICLE[3] * state.size
+    assert resident < counted.peak < DEVICE_BYTES_PER_PARTICLE["particles", 3] * state.size
+    state, settings, domain, boxes = block_3d_surfaces()
+    # its tables (≈ 30 MB in 3D, whatever the particles) go up with the solver
+    solver = CudaSolver(settings, domain, fixed_boxes=boxes)
+    with DeviceBytes() as counted:
+        solver.step(upload(state), 0.005)
+    assert counted.peak < DEVICE_BYTES_PER_PARTICLE["surfaces", 3] * state.size
 
 
 def test_non_finite_velocity_stops_the_run():
