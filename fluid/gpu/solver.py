@@ -33,8 +33,8 @@ from numba import cuda
 from .. import pointwise
 from ..boundaries import BodyFrames
 from ..geometry import Domain
-from ..boundaries.surfaces import WALL_PARTICLES_REFUSED
-from ..kinds import ALL_KINDS, Kind
+from ..boundaries.surfaces import WALL_PARTICLES_REFUSED, WORLD
+from ..kinds import ALL_KINDS
 from ..neighbors import CELLS_PER_RADIUS
 from ..settings import Settings
 from ..solver import (AdvanceInfo, Solver, StageClock, StepInfo, advance_in_substeps,
@@ -48,9 +48,6 @@ SUPPORTED = {"preconditioner": ("jacobi", "none")}
 
 class UnsupportedOnDevice(ValueError):
     """A setting or scene part the GPU step does not run yet (one line)."""
-
-
-WALL = int(Kind.WALL)
 
 
 class DeviceSurfaces:
@@ -80,8 +77,9 @@ class DeviceSurfaces:
         return (walls.radius, *(cuda.to_device(np.ascontiguousarray(t)) for t in walls.tables()))
 
     def _sums(self, position, tables):
+        """(N, WORLD) sums at ``position`` from one radius's ``tables``."""
         n = position.shape[0]
-        out = _empty((n, 19))
+        out = _empty((n, WORLD))
         radius, v1, v2, v3, grid = tables
         if n:
             k.launch(k.wall_sums, n)(position, self.faces, self.boxes, self.spacing, radius,
@@ -89,7 +87,7 @@ class DeviceSurfaces:
         return out
 
     def at(self, position) -> tuple:
-        """(density-radius sums, Laplacian-radius sums), each (N, 19) on the
+        """(density-radius sums, Laplacian-radius sums), each (N, WORLD) on the
         device (:meth:`fluid.boundaries.surfaces.SurfaceWallPart.at`)."""
         near = self._sums(position, self._near)
         return near, (near if self._lap is self._near else self._sums(position, self._lap))
@@ -105,7 +103,7 @@ class DeviceSurfaces:
         n = state.size
         if n:
             walls = _empty(n, np.bool_)
-            k.launch(k.of_kind, n)(state.kind, WALL, walls)
+            k.launch(k.of_kind, n)(state.kind, k.WALL, walls)
             if k.exclusive_scan(walls)[1]:
                 raise ValueError(WALL_PARTICLES_REFUSED)
 
@@ -282,7 +280,7 @@ class CudaSolver:
         self._closed = cuda.to_device(self.faces.closed)
         self._no_wall = _zeros((0, 3))
         self._no_moment = _zeros((0, 3, 3))
-        self._no_sums = _zeros((0, 19))
+        self._no_sums = _zeros((0, WORLD))
         #: the surface walls on the device (``walls = "surfaces"``), or None
         self.surfaces = None if ref.surfaces is None else DeviceSurfaces(ref.surfaces)
         #: their sums at the positions of the PPE (free_surface to correct)
