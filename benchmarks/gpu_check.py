@@ -14,7 +14,7 @@ so) it runs at tiny sizes; its figures then mean nothing.
 
 Case 4 runs with the fluid on the GPU (``numerics.device = "cuda"``) at the
 paper preset, and then at l0 = 0.05 m for as long as the budget allows,
-with what the GPU step runs (Jacobi-PCG) and MuJoCo (the GPU
+with Jacobi-PCG (as its CPU reference run) and MuJoCo (the GPU
 machines have no PyBullet: its wheel travels with the checkout); its
 displacements are to be compared with a CPU run of the same scene
 (``--case4-cpu`` runs that one, on a machine without a GPU too).
@@ -46,9 +46,10 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 #: tank 2.0 × 0.5 m with walls 1.2 m high
 COLUMN = (0.5, 0.5, 1.0)
 TANK = (2.0, 0.5, 1.2)
-#: what both paths run (the GPU step has no deflation yet)
+#: the dam break's settings (each run sets its preconditioner)
 SETTINGS = dict(dimension=3, preconditioner="jacobi")
-#: Case 4 as the GPU step runs it: its settings and an engine the GPU machines can have
+#: Case 4 on the device: Jacobi (what its CPU reference run,
+#: benchmarks/reference/case4_cpu.json, used) and an engine the GPU machines can have
 CASE4_ON_DEVICE = ('numerics.preconditioner="jacobi"', 'rigid.backend="mujoco"')
 
 
@@ -371,7 +372,7 @@ def main(argv=None) -> dict:
     save(results)
     results["case4"].append(case4("cuda", None, args.case_scene, min(args.case4_budget, left())))
     save(results)
-    for device, sizes, preconditioners in (("cuda", args.sizes, ("jacobi",)),
+    for device, sizes, preconditioners in (("cuda", args.sizes, ("jacobi", "deflation")),
                                            ("cpu", args.cpu_sizes, ("deflation", "jacobi"))):
         last = None
         for size in sizes:

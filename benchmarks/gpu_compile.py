@@ -67,6 +67,10 @@ def record(path: str) -> None:
             s = fluid.Settings(**{**settings.__dict__, "pressure_source": source,
                                   "preconditioner": "none"})
             CudaSolver(s, domain).step(upload(state), 0.005)
+    state, settings, domain = test_gpu.column_2d()
+    s = fluid.Settings(**{**settings.__dict__, "preconditioner": "deflation",
+                          "deflation_cell": 2.0})
+    CudaSolver(s, domain).advance(upload(state), 0.01)
     for scene in (test_gpu.column_2d_surfaces, test_gpu.block_3d_surfaces):
         state, settings, domain, boxes = scene()
         gpu, device = CudaSolver(settings, domain, fixed_boxes=boxes), upload(state)

@@ -82,13 +82,12 @@ def _check_fixed_blocks(model: str, walls: str) -> None:
 
 
 def _check_device(settings: fluid.Settings) -> None:
-    """``numerics.device = "cuda"``: numba-cuda installed, a GPU (or the
-    simulator) there, and only settings the GPU step runs."""
+    """``numerics.device = "cuda"``: numba-cuda installed and a GPU (or the
+    simulator) there."""
     if settings.device != "cuda":
         return
     try:
-        from fluid.gpu import check_device, check_supported
-        check_supported(settings)
+        from fluid.gpu import check_device
         check_device()
     except (ImportError, ValueError) as err:
         raise SceneError(f"numerics.device: {err}") from None

@@ -413,6 +413,54 @@ def row_product_at(indptr, cols, vals, x, q):
     return acc
 
 
+def coarse_row_at(indptr, cols, vals, agg, q, w_cols, w_vals):
+    """Row q of W = A Z (Z the indicator of the subdomains ``agg``), padded to
+    A's pattern: into the first slots of A's row q in ``w_cols``/``w_vals``,
+    the sum of A_qj over each subdomain c its entries touch, in order of
+    first touch. Returns how many (deflated PCG, ``fluid.ppe``)."""
+    base = indptr[q]
+    m = 0
+    for k in range(indptr[q], indptr[q + 1]):
+        c = agg[cols[k]]
+        s = 0
+        while s < m and w_cols[base + s] != c:
+            s += 1
+        if s == m:
+            w_cols[base + m] = c
+            w_vals[base + m] = 0.0
+            m += 1
+        w_vals[base + s] += vals[k]
+    return m
+
+
+def coarse_entries_at(t_ptr, t_cols, t_vals, agg, c, cols, vals, first):
+    """Row c of E = Zᵀ A Z = Wᵀ Z from Wᵀ in CSR (``t_ptr``, ``t_cols``,
+    ``t_vals``): its entries, duplicates summed in order of first touch, into
+    ``cols``/``vals`` from slot ``first``. Returns how many."""
+    n = first
+    for s in range(t_ptr[c], t_ptr[c + 1]):
+        d = agg[t_cols[s]]
+        e = first
+        while e < n and cols[e] != d:
+            e += 1
+        if e == n:
+            cols[n] = d
+            vals[n] = 0.0
+            n += 1
+        vals[e] += t_vals[s]
+    return n - first
+
+
+def prolong_add_at(x, e, agg, scale, q):
+    """x_q += scale · (Z e)_q = scale · e[agg[q]]."""
+    x[q] += scale * e[agg[q]]
+
+
+def deflated_direction_at(p, z, beta, e, agg, q):
+    """p_q = β p_q + z_q − (Z e)_q."""
+    p[q] = beta * p[q] + z[q] - e[agg[q]]
+
+
 def correct_at(position, velocity, grad_p, i, dt, density):
     """u' = −(Δt/ρ)∇p_i; u_i += u'; r_i += Δt u'."""
     for a in range(3):
@@ -844,7 +892,8 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at,
             settle_at, wall_cell, wall_lookup, wall_add_world, wall_axis_order, wall_sums_at,
             wall_gradient_at, wall_divergence_at, add_wall_viscous_at, wall_lever_at,
-            guard_faces_at, guard_boxes_at)
+            guard_faces_at, guard_boxes_at, coarse_row_at, coarse_entries_at, prolong_add_at,
+            deflated_direction_at)
 
 
 def compiled(jit, name: str):

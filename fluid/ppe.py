@@ -264,22 +264,11 @@ def aggregate_rows(position: np.ndarray, particle: np.ndarray, cell: float) -> n
 @njit(cache=True, parallel=True)
 def _coarse_rows(matrix, agg, w_cols, w_vals, w_len):
     """W = A Z, padded to A's pattern: row q holds, in its first ``w_len[q]``
-    slots of A's row, the sum of A_qj over each subdomain c it touches."""
+    slots of A's row, the sum of A_qj over each subdomain c it touches
+    (:func:`fluid.pointwise.coarse_row_at`)."""
     indptr, cols, vals = matrix.indptr, matrix.cols, matrix.vals
     for q in prange(indptr.shape[0] - 1):
-        base = indptr[q]
-        m = 0
-        for k in range(indptr[q], indptr[q + 1]):
-            c = agg[cols[k]]
-            s = 0
-            while s < m and w_cols[base + s] != c:
-                s += 1
-            if s == m:
-                w_cols[base + m] = c
-                w_vals[base + m] = 0.0
-                m += 1
-            w_vals[base + s] += vals[k]
-        w_len[q] = m
+        w_len[q] = at.coarse_row_at(indptr, cols, vals, agg, q, w_cols, w_vals)
 
 
 @njit(cache=True)
@@ -314,18 +303,9 @@ def _coarse_matrix(wt, agg, k):
     vals = np.empty(t_cols.shape[0])
     n = 0
     for c in range(k):
-        first = n
-        for s in range(t_ptr[c], t_ptr[c + 1]):
-            d = agg[t_cols[s]]
-            e = first
-            while e < n and cols[e] != d:
-                e += 1
-            if e == n:
-                rows[n] = c
-                cols[n] = d
-                vals[n] = 0.0
-                n += 1
-            vals[e] += t_vals[s]
+        count = at.coarse_entries_at(t_ptr, t_cols, t_vals, agg, c, cols, vals, n)
+        rows[n:n + count] = c
+        n += count
     return rows[:n], cols[:n], vals[:n]
 
 
@@ -396,14 +376,31 @@ def _restrict(agg, r, k):
 def _prolong_add(x, e, agg, scale):
     """x += scale · Z e."""
     for q in prange(x.shape[0]):
-        x[q] += scale * e[agg[q]]
+        at.prolong_add_at(x, e, agg, scale, q)
 
 
 @njit(cache=True, parallel=True)
 def _deflated_direction(p, z, beta, e, agg):
     """p = β p + z − Z e."""
     for q in prange(p.shape[0]):
-        p[q] = beta * p[q] + z[q] - e[agg[q]]
+        at.deflated_direction_at(p, z, beta, e, agg, q)
+
+
+def coarse_factors(rows, cols, vals, k: int) -> LuFactors:
+    """SuperLU's :class:`LuFactors` of the coarse matrix E (k, k) given as
+    COO triplets (duplicates summed)."""
+    coarse = scipy.sparse.csc_matrix((vals, (rows, cols)), shape=(k, k))
+    # E is symmetric positive definite: no pivoting, a symmetric ordering
+    lu = scipy.sparse.linalg.splu(coarse, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                                  options={"SymmetricMode": True})
+    low, up = lu.L.tocsc(), lu.U.tocsc()
+    return LuFactors(low.indptr, low.indices, low.data, up.indptr, up.indices, up.data,
+                     lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
+
+
+def coarse_solve(factors: LuFactors, g: np.ndarray) -> np.ndarray:
+    """E⁻¹ g (k,) from the :class:`LuFactors` of E."""
+    return _coarse_solve(factors, g, np.empty(g.shape[0]))
 
 
 class Coarse(NamedTuple):
@@ -440,15 +437,7 @@ class Deflation:
         _coarse_rows(matrix, agg, w_cols, w_vals, w_len)
         #: Wᵀ = (A Z)ᵀ in CSR: Zᵀ A z in one pass over z
         wt = _transpose(matrix.indptr, w_cols, w_vals, w_len, k)
-        rows, ccols, cvals = _coarse_matrix(wt, agg, k)
-        coarse = scipy.sparse.csc_matrix((cvals, (rows, ccols)), shape=(k, k))
-        # E is symmetric positive definite: no pivoting, a symmetric ordering
-        lu = scipy.sparse.linalg.splu(coarse, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                                      options={"SymmetricMode": True})
-        low, up = lu.L.tocsc(), lu.U.tocsc()
-        factors = LuFactors(low.indptr, low.indices, low.data, up.indptr, up.indices, up.data,
-                            lu.perm_r.astype(np.int64), lu.perm_c.astype(np.int64))
-        self.coarse = Coarse(agg, k, wt, factors)
+        self.coarse = Coarse(agg, k, wt, coarse_factors(*_coarse_matrix(wt, agg, k), k))
 
     @property
     def k(self) -> int:
@@ -457,7 +446,7 @@ class Deflation:
 
     def solve(self, g: np.ndarray) -> np.ndarray:
         """E⁻¹ g, shape (k,)."""
-        return _coarse_solve(self.coarse.factors, g, np.empty(self.k))
+        return coarse_solve(self.coarse.factors, g)
 
 
 @njit(cache=True)

@@ -11,6 +11,6 @@ import importlib.util
 if importlib.util.find_spec("numba.cuda") is None:
     raise ImportError("fluid.gpu needs numba-cuda: pip install 'cosim-mps[cuda]'")
 
-from .solver import CudaSolver, DeviceState, UnsupportedOnDevice, check_device, check_supported
+from .solver import CudaSolver, DeviceState, UnsupportedOnDevice, check_device
 
-__all__ = ["CudaSolver", "DeviceState", "UnsupportedOnDevice", "check_device", "check_supported"]
+__all__ = ["CudaSolver", "DeviceState", "UnsupportedOnDevice", "check_device"]

@@ -438,6 +438,115 @@ def cg_direction(p, z, beta):
         p[k] = z[k] + beta * p[k]
 
 
+# ----------------------------------------------------------------- deflation
+@cuda.jit
+def first_row(cell, first):
+    """first[c] = the lowest row in cell c (``first`` starts above every row). Launch: M."""
+    q = cuda.grid(1)
+    if q < cell.shape[0]:
+        cuda.atomic.min(first, cell[q], q)
+
+
+@cuda.jit
+def opens_cell(cell, first, out):
+    """out[q]: row q is the first of its cell. Launch: M."""
+    q = cuda.grid(1)
+    if q < cell.shape[0]:
+        out[q] = first[cell[q]] == q
+
+
+@cuda.jit
+def number_subdomains(cell, first, offsets, agg):
+    """agg[q]: the subdomain of row q, cells numbered in order of their first
+    row (:func:`fluid.ppe.aggregate_rows`). Launch: M."""
+    q = cuda.grid(1)
+    if q < cell.shape[0]:
+        agg[q] = offsets[first[cell[q]]]
+
+
+@cuda.jit
+def coarse_rows(indptr, cols, vals, agg, w_cols, w_vals, w_len):
+    """W = A Z padded to A's pattern (:func:`fluid.pointwise.coarse_row_at`). Launch: M."""
+    q = cuda.grid(1)
+    if q < w_len.shape[0]:
+        w_len[q] = at.coarse_row_at(indptr, cols, vals, agg, q, w_cols, w_vals)
+
+
+@cuda.jit
+def slot_subdomains(indptr, w_cols, w_len, none, bucket, slot_row):
+    """For each slot of A's pattern: the subdomain of its W entry (``none``
+    past the row's entries) and its row. Launch: M."""
+    q = cuda.grid(1)
+    if q < w_len.shape[0]:
+        for k in range(indptr[q], indptr[q + 1]):
+            bucket[k] = w_cols[k] if k - indptr[q] < w_len[q] else none
+            slot_row[k] = q
+
+
+@cuda.jit
+def transpose_entries(order, slot_row, w_vals, t_cols, t_vals):
+    """Wᵀ's entries from the slots sorted by subdomain (then by row). Launch: slots."""
+    s = cuda.grid(1)
+    if s < order.shape[0]:
+        t_cols[s] = slot_row[order[s]]
+        t_vals[s] = w_vals[order[s]]
+
+
+@cuda.jit
+def coarse_entries(t_ptr, t_cols, t_vals, agg, cols, vals, count):
+    """Row c of E = Wᵀ Z into the slots of Wᵀ's row c
+    (:func:`fluid.pointwise.coarse_entries_at`); count[c] how many. Launch: k."""
+    c = cuda.grid(1)
+    if c < count.shape[0]:
+        count[c] = at.coarse_entries_at(t_ptr, t_cols, t_vals, agg, c, cols, vals, t_ptr[c])
+
+
+@cuda.jit
+def gather_coarse(t_ptr, cols, vals, count, offsets, out_rows, out_cols, out_vals):
+    """E's entries row by row, compacted. Launch: k."""
+    c = cuda.grid(1)
+    if c < count.shape[0]:
+        for e in range(count[c]):
+            out_rows[offsets[c] + e] = c
+            out_cols[offsets[c] + e] = cols[t_ptr[c] + e]
+            out_vals[offsets[c] + e] = vals[t_ptr[c] + e]
+
+
+@cuda.jit
+def csr_apply(indptr, cols, vals, x, y):
+    """y = A x for a CSR matrix of any shape. Launch: its rows."""
+    q = cuda.grid(1)
+    if q < y.shape[0]:
+        y[q] = at.row_product_at(indptr, cols, vals, x, q)
+
+
+@cuda.jit
+def restrict(z_start, z_order, r, g):
+    """g[c] = Σ r over subdomain c's rows, in row order (Zᵀ r). Launch: k."""
+    c = cuda.grid(1)
+    if c < g.shape[0]:
+        total = 0.0
+        for s in range(z_start[c], z_start[c + 1]):
+            total += r[z_order[s]]
+        g[c] = total
+
+
+@cuda.jit
+def prolong_add(x, e, agg, scale):
+    """x += scale · Z e (:func:`fluid.pointwise.prolong_add_at`). Launch: M."""
+    q = cuda.grid(1)
+    if q < x.shape[0]:
+        at.prolong_add_at(x, e, agg, scale, q)
+
+
+@cuda.jit
+def deflated_direction(p, z, beta, e, agg):
+    """p = β p + z − Z e (:func:`fluid.pointwise.deflated_direction_at`). Launch: M."""
+    q = cuda.grid(1)
+    if q < p.shape[0]:
+        at.deflated_direction_at(p, z, beta, e, agg, q)
+
+
 @cuda.jit
 def inverse_or_one(diag, jacobi, out):
     """out = 1/diag (Jacobi) or 1 (plain CG). Launch: M."""

@@ -36,18 +36,15 @@ from ..geometry import Domain
 from ..boundaries.surfaces import WALL_PARTICLES_REFUSED, WORLD
 from ..kinds import ALL_KINDS
 from ..neighbors import CELLS_PER_RADIUS
+from ..ppe import coarse_factors, coarse_solve
 from ..settings import Settings
 from ..solver import (AdvanceInfo, Solver, StageClock, StepInfo, advance_in_substeps,
                       courant_substeps)
 from ..state import PARTICLE_ARRAYS, ParticleState, SimulationError
 from . import kernels as k
 
-#: the settings of which the GPU step runs only some values, and those values
-SUPPORTED = {"preconditioner": ("jacobi", "none")}
-
-
 class UnsupportedOnDevice(ValueError):
-    """A setting or scene part the GPU step does not run yet (one line)."""
+    """No CUDA GPU (nor its simulator) to run the GPU step on (one line)."""
 
 
 class DeviceSurfaces:
@@ -121,17 +118,6 @@ class DeviceSurfaces:
         the fluid around the boxes comes to the host."""
         self.part.add_wrenches(functools.partial(solver.fluid_in_box, state), force, torque,
                                needs_force)
-
-
-def check_supported(settings: Settings) -> None:
-    """Raise :class:`UnsupportedOnDevice` naming the first setting the GPU
-    step does not run."""
-    for name, allowed in SUPPORTED.items():
-        value = getattr(settings, name)
-        if value not in allowed:
-            raise UnsupportedOnDevice(
-                f"device 'cuda' does not run {name} = {value!r} yet (it runs "
-                f"{' or '.join(repr(a) for a in allowed)}; docs/explanation/gpu.md)")
 
 
 def check_device() -> None:
@@ -245,7 +231,7 @@ class CudaSolver:
     """The MPS solver on a CUDA GPU, for one particle system (experimental).
 
     Args:
-        settings: as for :class:`fluid.Solver` (see :func:`check_supported`).
+        settings: as for :class:`fluid.Solver`.
         domain: where fluid may be.
         inflow: an optional inflow plane (a :class:`fluid.Inflow`).
 
@@ -257,7 +243,6 @@ class CudaSolver:
     """
 
     def __init__(self, settings: Settings, domain: Domain, inflow=None, fixed_boxes=()):
-        check_supported(settings)
         check_device()
         self.settings = settings
         self.reference = Solver(dataclasses.replace(settings, device="cpu"), domain, inflow,
@@ -484,13 +469,7 @@ class CudaSolver:
         n_cells = int(np.prod(dims))
         cell = _empty(n, np.int64)
         k.launch(k.cells, n)(position, origin, size, d_dims, cell)
-        count = _zeros(n_cells, np.int64)
-        k.launch(k.count_cells, n)(cell, count)
-        cell_start, _ = k.exclusive_scan(count)
-        fill = _copy(cell_start[:n_cells])
-        order = _empty(n, np.int64)
-        k.launch(k.fill_cells, n)(cell, fill, order)
-        k.launch(k.sort_cells, n_cells)(cell_start, order)
+        cell_start, order = _sort_by(cell, n_cells)
         d_coarse = cuda.to_device(coarse_dims)
         n_coarse = int(np.prod(coarse_dims))
         coarse = _empty(n, np.int64)
@@ -668,12 +647,13 @@ class CudaSolver:
         k.launch(k.compact, m)(buf_cols, base, indptr, cols)
         k.launch(k.compact, m)(buf_vals, base, indptr, vals)
         return {"indptr": indptr, "cols": cols, "vals": vals, "rhs": rhs, "diag": diag,
-                "particle": particle, "known": known}
+                "particle": particle, "known": known, "nnz": nnz}
 
     def solve(self, state: DeviceState, system: dict, info: StepInfo) -> None:
-        """Jacobi-PCG (or plain CG) warm-started from the last pressure
-        (:func:`fluid.ppe.pcg`, the same iteration); the result, negatives
-        clamped, into ``state.pressure``."""
+        """Jacobi-PCG (or plain CG, or Jacobi-PCG deflated by the subdomains'
+        constants) warm-started from the last pressure (:func:`fluid.ppe.pcg`,
+        :func:`fluid.ppe.deflated_pcg`: the same iterations); the result,
+        negatives clamped, into ``state.pressure``."""
         s = self.settings
         particle, b = system["particle"], system["rhs"]
         m = particle.shape[0]
@@ -681,8 +661,11 @@ class CudaSolver:
         if m:
             k.launch(k.gather, m)(state.pressure, particle, x)
         inv = _empty(m)
-        k.launch(k.inverse_or_one, m)(system["diag"], s.preconditioner == "jacobi", inv)
-        it, res = self._pcg(system, b, inv, x)
+        k.launch(k.inverse_or_one, m)(system["diag"], s.preconditioner != "none", inv)
+        if s.preconditioner == "deflation" and m:
+            it, res = self._deflated_pcg(system, b, inv, x, self._coarse(state, system))
+        else:
+            it, res = self._pcg(system, b, inv, x)
         info.iterations, info.residual = it, res
         info.converged = res <= s.solver_tolerance
         pressure = system["known"]
@@ -714,6 +697,95 @@ class CudaSolver:
             rz_new = k.sum_of(t1)
             rr = k.sum_of(t2)
             launch(k.cg_direction, m)(p, z, rz_new / rz)
+            rz = rz_new
+            it += 1
+        return it, math.sqrt(rr) / bnorm
+
+    def _coarse(self, state: DeviceState, system: dict) -> dict:
+        """The coarse space of :class:`fluid.ppe.Deflation` for ``system``:
+        the rows' subdomains (cubes of ``deflation_cell``, numbered in order of
+        their first row, :func:`fluid.ppe.aggregate_rows`), Wᵀ = (A Z)ᵀ in CSR
+        and the subdomains' rows, on the device; E = Zᵀ A Z, whose entries
+        (a few per subdomain) come to the host to be factorised there."""
+        s = self.settings
+        particle = system["particle"]
+        m = particle.shape[0]
+        rows = _empty((m, 3))
+        k.launch(k.gather_rows, m)(state.position, particle, rows)
+        agg = _zeros(m, np.int32)
+        n_sub = 1
+        if not _any_nan(rows):  # else one subdomain: the domain check names the particle
+            lo, hi = _bounds(rows)
+            size = s.deflation_cell * s.spacing
+            dims = np.floor((hi - lo) / size).astype(np.int64) + 1
+            cell = _empty(m, np.int64)
+            k.launch(k.cells, m)(rows, cuda.to_device(lo), size, cuda.to_device(dims), cell)
+            first = cuda.to_device(np.full(int(np.prod(dims)), m, dtype=np.int64))
+            k.launch(k.first_row, m)(cell, first)
+            opens = _empty(m, np.bool_)
+            k.launch(k.opens_cell, m)(cell, first, opens)
+            offsets, n_sub = k.exclusive_scan(opens)
+            k.launch(k.number_subdomains, m)(cell, first, offsets, agg)
+        indptr, cols, vals = system["indptr"], system["cols"], system["vals"]
+        nnz = system["nnz"]
+        w_cols, w_vals, w_len = _empty(max(nnz, 1), np.int32), _empty(max(nnz, 1)), \
+            _empty(m, np.int64)
+        k.launch(k.coarse_rows, m)(indptr, cols, vals, agg, w_cols, w_vals, w_len)
+        bucket, slot_row = _empty(nnz, np.int64), _empty(nnz, np.int32)
+        k.launch(k.slot_subdomains, m)(indptr, w_cols, w_len, n_sub, bucket, slot_row)
+        t_ptr, order = _sort_by(bucket, n_sub + 1)
+        t_cols, t_vals = _empty(max(nnz, 1), np.int32), _empty(max(nnz, 1))
+        k.launch(k.transpose_entries, nnz)(order, slot_row, w_vals, t_cols, t_vals)
+        e_cols, e_vals, count = _empty(max(nnz, 1), np.int32), _empty(max(nnz, 1)), \
+            _empty(n_sub, np.int64)
+        k.launch(k.coarse_entries, n_sub)(t_ptr, t_cols, t_vals, agg, e_cols, e_vals, count)
+        e_start, entries = k.exclusive_scan(count)
+        out = [_empty(entries, np.int32), _empty(entries, np.int32), _empty(entries)]
+        k.launch(k.gather_coarse, n_sub)(t_ptr, e_cols, e_vals, count, e_start, *out)
+        factors = coarse_factors(*(a.copy_to_host() for a in out), n_sub)
+        z_start, z_order = _sort_by(agg, n_sub)
+        return {"agg": agg, "k": n_sub, "wt": (t_ptr[:n_sub + 1], t_cols, t_vals),
+                "factors": factors, "z_start": z_start, "z_order": z_order}
+
+    def _coarse_solve(self, coarse: dict, z):
+        """E⁻¹ Wᵀ z on the device: Wᵀ z there, the k numbers solved on the host."""
+        g = _empty(coarse["k"])
+        k.launch(k.csr_apply, coarse["k"])(*coarse["wt"], z, g)
+        return cuda.to_device(coarse_solve(coarse["factors"], g.copy_to_host()))
+
+    def _deflated_pcg(self, system: dict, b, inv, x, coarse: dict) -> tuple[int, float]:
+        """Deflated Jacobi-PCG on A x = b in place on x (:func:`fluid.ppe.deflated_pcg`,
+        the same iteration); (iterations, ‖r‖₂/‖b‖₂)."""
+        s = self.settings
+        m = b.shape[0]
+        launch = k.launch
+        bnorm = math.sqrt(_dot(b, b, _empty(m)))
+        if bnorm == 0.0:
+            launch(k.zero, m)(x)
+            return 0, 0.0
+        agg = coarse["agg"]
+        q, r, z, p, t1, t2 = (_empty(m) for _ in range(6))
+        indptr, cols, vals = system["indptr"], system["cols"], system["vals"]
+        launch(k.spmv, m)(indptr, cols, vals, x, q, t1)
+        launch(k.residual, m)(b, q, inv, r, z, p, t1, t2)
+        g = _empty(coarse["k"])
+        launch(k.restrict, coarse["k"])(coarse["z_start"], coarse["z_order"], r, g)
+        e = cuda.to_device(coarse_solve(coarse["factors"], g.copy_to_host()))
+        launch(k.prolong_add, m)(x, e, agg, 1.0)
+        launch(k.spmv, m)(indptr, cols, vals, x, q, t1)
+        launch(k.residual, m)(b, q, inv, r, z, p, t1, t2)
+        launch(k.prolong_add, m)(p, self._coarse_solve(coarse, z), agg, -1.0)
+        rz = k.sum_of(t1)
+        rr = k.sum_of(t2)
+        it = 0
+        while math.sqrt(rr) > s.solver_tolerance * bnorm and it < s.max_iterations:
+            launch(k.spmv, m)(indptr, cols, vals, p, q, t1)
+            alpha = rz / k.sum_of(t1)
+            launch(k.cg_update, m)(x, r, z, p, q, alpha, inv, t1, t2)
+            rz_new = k.sum_of(t1)
+            rr = k.sum_of(t2)
+            launch(k.deflated_direction, m)(p, z, rz_new / rz, self._coarse_solve(coarse, z),
+                                            agg)
             rz = rz_new
             it += 1
         return it, math.sqrt(rr) / bnorm
@@ -799,6 +871,20 @@ def _copy(a):
     out = cuda.device_array(a.shape, dtype=a.dtype)
     out.copy_to_device(a)
     return out
+
+
+def _sort_by(bucket, n_buckets: int) -> tuple:
+    """(start (n_buckets + 1,), order): the entries of ``bucket`` (n,) int64
+    sorted by bucket, stably (the CPU's counting sort), on the device."""
+    n = bucket.shape[0]
+    count = _zeros(n_buckets, np.int64)
+    k.launch(k.count_cells, n)(bucket, count)
+    start, _ = k.exclusive_scan(count)
+    fill = _copy(start[:n_buckets])
+    order = _empty(n, np.int64)
+    k.launch(k.fill_cells, n)(bucket, fill, order)
+    k.launch(k.sort_cells, n_buckets)(start, order)
+    return start, order
 
 
 def _bounds(position) -> tuple[np.ndarray, np.ndarray]:

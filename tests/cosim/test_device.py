@@ -164,12 +164,13 @@ def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
                     "--case-scene", str(scene_file), "--fine-spacing", "0"])
     figures = json.loads((tmp_path / "gpu_check.json").read_text())
     assert [(r["device"], r["preconditioner"]) for r in figures["dam_break"]] == [
-        ("cuda", "jacobi"), ("cpu", "deflation"), ("cpu", "jacobi")]
+        ("cuda", "jacobi"), ("cuda", "deflation"), ("cpu", "deflation"), ("cpu", "jacobi")]
     assert figures["front"]["difference"] <= figures["front"]["bound"]
     (case,) = figures["case4"]
     assert case["device"] == "cuda" and case["complete"] and "b0" in case["displacement"]
     table = (tmp_path / "gpu_check.md").read_text()
-    assert "| cuda | jacobi |" in table and "small on cuda" in table
+    assert "| cuda | jacobi |" in table and "| cuda | deflation |" in table
+    assert "small on cuda" in table
     gpu_check.main(["--case4-cpu", "--case-scene", str(scene_file)])
     reference = tmp_path / "gpu_check_case4_cpu.json"
     # the same scene on the CPU moves the block as the device did

@@ -22,7 +22,7 @@ if not cuda.is_available():
                 "(unset it to run these under the simulator)",
                 allow_module_level=True)
 
-from fluid.gpu import CudaSolver, UnsupportedOnDevice  # noqa: E402
+from fluid.gpu import CudaSolver  # noqa: E402
 from fluid.gpu import kernels  # noqa: E402
 from fluid.gpu.solver import download, upload  # noqa: E402
 
@@ -266,11 +266,56 @@ def test_non_finite_velocity_stops_the_run():
         CudaSolver(settings, domain).check_domain(device)
 
 
-def test_what_it_does_not_run_is_named():
+def test_the_deflated_solve_is_the_cpus():
+    """One PPE of the 2D column, solved by deflated PCG (subdomains of 2 l0:
+    several of them) on the device and by fluid.ppe.deflated_pcg: the same
+    iterations and pressures within 1e-9."""
+    from fluid.ppe import Deflation, Stop, aggregate_rows, deflated_pcg
+
     state, settings, domain = column_2d()
-    s = fluid.Settings(**{**settings.__dict__, "preconditioner": "deflation"})
-    with pytest.raises(UnsupportedOnDevice, match="preconditioner = 'deflation'"):
-        CudaSolver(s, domain)
+    s = fluid.Settings(**{**settings.__dict__, "preconditioner": "deflation",
+                          "deflation_cell": 2.0})
+    cpu, gpu = fluid.Solver(s, domain), CudaSolver(s, domain)
+    host = state.copy()
+    system = cpu.pose_pressure_system(host, 0.01)
+    agg = aggregate_rows(host.position, system.unknowns, s.deflation_cell * s.spacing)
+    assert agg.max() >= 3, "several subdomains are meant to be deflated"
+    x = np.ascontiguousarray(host.pressure[system.unknowns])
+    it, _ = deflated_pcg(system.csr, system.source, 1.0 / system.diagonal, x,
+                         Stop(s.solver_tolerance, s.max_iterations),
+                         Deflation(system.csr, agg))
+    device = upload(state)
+    gpu.begin_step(device)
+    gpu.update_neighbors(device)
+    n_k = gpu.explicit(device, 0.01)
+    gpu.update_neighbors(device, reorder=False)
+    info = fluid.StepInfo(dt=0.01)
+    gpu.solve(device, gpu.pressure_system(device, 0.01, n_k, gpu.free_surface(device)), info)
+    assert abs(info.iterations - it) <= (0 if kernels.SIMULATED else 1)
+    out = download(device).pressure[system.unknowns]
+    assert np.abs(out - np.maximum(x, 0.0)).max() <= 1e-9 * np.abs(x).max()
+
+
+@pytest.mark.parametrize("scene", [column_2d, block_3d])
+def test_deflated_steps_match_the_cpu(scene):
+    """The scenes of :func:`test_twenty_steps_match_the_cpu` with the CPU's
+    default solver, deflated PCG (subdomains of 2 l0), for 10 advances."""
+    state, settings, domain = scene()
+    s = fluid.Settings(**{**settings.__dict__, "preconditioner": "deflation",
+                          "deflation_cell": 2.0})
+    cpu, gpu = fluid.Solver(s, domain), CudaSolver(s, domain)
+    host = state.copy()
+    device = upload(state)
+    for _ in range(10):
+        a = cpu.advance(host, 0.01)
+        b = gpu.advance(device, 0.01)
+        slack = 0 if kernels.SIMULATED else 1
+        for mine, theirs in zip(b.steps, a.steps):
+            assert abs(mine.iterations - theirs.iterations) <= slack
+    out = download(device)
+    assert np.array_equal(out.tag, host.tag)
+    assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
+    assert np.abs(out.pressure - host.pressure).max() <= 1e-9 * host.pressure.max()
 
 
 def column_2d_surfaces():
