@@ -1,4 +1,4 @@
-"""Where the 2D still tank's spurious motion lives, with either wall model (docs/results/stability.md).
+"""Where the 2D still tank's spurious motion lives, by wall model (docs/results/stability.md).
 
 The 2D tank of the stability suite (1 m long, 0.5 m of water, l0 = 0.05 m,
 dt = 2 ms) held still for ``--duration`` seconds with particle walls and
