@@ -372,8 +372,11 @@ def main(argv=None) -> dict:
     save(results)
     results["case4"].append(case4("cuda", None, args.case_scene, min(args.case4_budget, left())))
     save(results)
-    for device, sizes, preconditioners in (("cuda", args.sizes, ("jacobi", "deflation")),
-                                           ("cpu", args.cpu_sizes, ("deflation", "jacobi"))):
+    # the targets' runs first (the GPU with Jacobi, the CPU beside it), then
+    # deflation on the GPU with the time left: which solver is faster there
+    for device, sizes, preconditioners in (("cuda", args.sizes, ("jacobi",)),
+                                           ("cpu", args.cpu_sizes, ("deflation", "jacobi")),
+                                           ("cuda", args.sizes, ("deflation",))):
         last = None
         for size in sizes:
             for preconditioner in preconditioners:

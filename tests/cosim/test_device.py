@@ -164,7 +164,7 @@ def test_the_gpu_check_runs_and_writes_its_figures(tmp_path, monkeypatch):
                     "--case-scene", str(scene_file), "--fine-spacing", "0"])
     figures = json.loads((tmp_path / "gpu_check.json").read_text())
     assert [(r["device"], r["preconditioner"]) for r in figures["dam_break"]] == [
-        ("cuda", "jacobi"), ("cuda", "deflation"), ("cpu", "deflation"), ("cpu", "jacobi")]
+        ("cuda", "jacobi"), ("cpu", "deflation"), ("cpu", "jacobi"), ("cuda", "deflation")]
     assert figures["front"]["difference"] <= figures["front"]["bound"]
     (case,) = figures["case4"]
     assert case["device"] == "cuda" and case["complete"] and "b0" in case["displacement"]
