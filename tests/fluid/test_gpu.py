@@ -131,27 +131,37 @@ def test_a_moving_block_feels_the_cpu_wrench():
     assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
 
 
-def test_an_inflow_feeds_the_same_water():
-    """A 2D bore fed by an inflow plane into an open channel: the buffer
-    crossing the plane, the slabs added behind it, its hydrostatic pressure."""
-    s = fluid.Settings(spacing=0.05, dimension=2, **SETTINGS)
-    inflow = fluid.Inflow(x=0.0, depth=0.1, velocity=1.0)
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_an_inflow_feeds_the_same_water(walls):
+    """A 2D bore fed by an inflow plane into an open channel (its floor of
+    particles or a surface, as in the Cases): the buffer crossing the plane,
+    the slabs added behind it, its hydrostatic pressure."""
+    s = fluid.Settings(spacing=0.05, dimension=2, walls=walls, **SETTINGS)
+    inflow = fluid.Inflow(x=0.0, depth=0.2, velocity=1.0)
     upstream = inflow.buffer_length(s.lattice)
-    walls, domain = fluid.tank((-upstream, 0, 0), (0.4, 0, 0), 0.2, s.lattice,
-                               open_ends=(True, True))
-    state = fluid.concatenate([fluid.initial_buffer(inflow, s.lattice), walls])
+    buffer = fluid.initial_buffer(inflow, s.lattice)
+    if walls == "surfaces":
+        domain = fluid.tank_domain((-upstream, 0, 0), (0.4, 0, 0), 0.3, s.lattice,
+                                   open_ends=(True, True))
+        state = buffer
+    else:
+        particles, domain = fluid.tank((-upstream, 0, 0), (0.4, 0, 0), 0.3, s.lattice,
+                                       open_ends=(True, True))
+        state = fluid.concatenate([buffer, particles])
     cpu = fluid.Solver(s, domain, inflow=inflow)
     gpu = CudaSolver(s, domain, inflow=inflow)
     host = state.copy()
     device = upload(state)
-    added = 0
-    for _ in range(8):
+    added, unknowns = 0, []
+    for _ in range(16):
         a = cpu.advance(host, 0.01)
         b = gpu.advance(device, 0.01)
         assert [x.added for x in b.steps] == [x.added for x in a.steps]
+        assert [x.unknowns for x in b.steps] == [x.unknowns for x in a.steps]
         added += sum(x.added for x in a.steps)
+        unknowns += [x.unknowns for x in a.steps]
     out = download(device)
-    assert added > 0 and host.count(fluid.Kind.FLUID) > 0
+    assert added > 0 and host.count(fluid.Kind.FLUID) > 0 and max(unknowns) > 0
     assert out.boundary == host.boundary
     assert np.array_equal(out.tag, host.tag) and np.array_equal(out.kind, host.kind)
     assert np.abs(out.position - host.position).max() <= 1e-9 * np.abs(host.position).max()
