@@ -81,14 +81,17 @@ def test_twenty_steps_match_the_cpu(scene):
     assert np.array_equal(out.free_surface, host.free_surface)
 
 
-def test_dormant_water_sleeps_and_wakes_as_on_the_cpu():
-    """The 2D column with dormancy (a margin of 2 l0, chosen after 0.02 s):
-    the same particles fall asleep and wake, their pressure frozen."""
-    state, settings, domain = column_2d()
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_dormant_water_sleeps_and_wakes_as_on_the_cpu(walls):
+    """The 2D column with dormancy (a margin of 2 l0, chosen after 0.02 s),
+    with particle or surface walls: the same particles fall asleep and wake,
+    their pressure frozen."""
+    state, settings, domain, boxes = (column_2d() + ((),) if walls == "particles"
+                                      else column_2d_surfaces())
     s = fluid.Settings(**{**settings.__dict__, "dormancy": True, "dormancy_margin": 2.0,
                           "dormancy_after": 0.02})
-    cpu = fluid.Solver(s, domain)
-    gpu = CudaSolver(s, domain)
+    cpu = fluid.Solver(s, domain, fixed_boxes=boxes)
+    gpu = CudaSolver(s, domain, fixed_boxes=boxes)
     host = state.copy()
     device = upload(state)
     woken = []
