@@ -50,7 +50,8 @@ class UnsupportedOnDevice(ValueError):
 class DeviceSurfaces:
     """The surface walls of a :class:`fluid.boundaries.surfaces.SurfaceWallPart`
     on the device: its faces, boxes and tables uploaded once; their sums at
-    the particles, the guard and the boxes' wrenches as the CPU's part has them.
+    the particles and the guard as the CPU's part has them (the boxes'
+    wrenches are the part's own, from the fluid the device gives it).
 
     Args:
         part: the CPU reference solver's surface-wall part.
@@ -58,8 +59,6 @@ class DeviceSurfaces:
 
     def __init__(self, part):
         self.part = part
-        self.guard_distance = part.guard
-        self.restitution = part.restitution
         near = part.near
         self.faces = cuda.to_device(near.face_array)
         self.boxes = cuda.to_device(near.box_array)
@@ -109,15 +108,9 @@ class DeviceSurfaces:
         n = state.size
         if n:
             k.launch(k.guard, n)(state.position, state.velocity, state.kind, state.awake,
-                                 self.faces, self.boxes, self.axes, self.guard_distance,
-                                 self.restitution)
+                                 self.faces, self.boxes, self.axes, self.part.guard,
+                                 self.part.restitution)
 
-    def add_wrenches(self, solver, state, force, torque, needs_force) -> None:
-        """The fixed boxes' pressure wrenches added to their bodies'
-        (:meth:`fluid.boundaries.surfaces.SurfaceWallPart.add_wrenches`): only
-        the fluid around the boxes comes to the host."""
-        self.part.add_wrenches(functools.partial(solver.fluid_in_box, state), force, torque,
-                               needs_force)
 
 
 def check_device() -> None:
@@ -385,8 +378,9 @@ class CudaSolver:
             if bodies is not None:
                 info.force, info.torque = self.wrenches(state, bodies)
                 if self.surfaces is not None:
-                    self.surfaces.add_wrenches(self, state, info.force, info.torque,
-                                               bodies.needs_force)
+                    # only the fluid around the boxes comes to the host
+                    self.surfaces.part.add_wrenches(functools.partial(self.fluid_in_box, state),
+                                                    info.force, info.torque, bodies.needs_force)
         with clock("correction"):
             self.correct(state, dt)
         with clock("inflow"):
@@ -662,10 +656,8 @@ class CudaSolver:
             k.launch(k.gather, m)(state.pressure, particle, x)
         inv = _empty(m)
         k.launch(k.inverse_or_one, m)(system["diag"], s.preconditioner != "none", inv)
-        if s.preconditioner == "deflation" and m:
-            it, res = self._deflated_pcg(system, b, inv, x, self._coarse(state, system))
-        else:
-            it, res = self._pcg(system, b, inv, x)
+        coarse = self._coarse(state, system) if s.preconditioner == "deflation" and m else None
+        it, res = self._pcg(system, b, inv, x, coarse)
         info.iterations, info.residual = it, res
         info.converged = res <= s.solver_tolerance
         pressure = system["known"]
@@ -673,8 +665,10 @@ class CudaSolver:
             k.launch(k.set_pressure, m)(x, particle, s.clamp_negative_pressure, pressure)
         state.arrays["pressure"] = pressure
 
-    def _pcg(self, system: dict, b, inv, x) -> tuple[int, float]:
-        """CG on A x = b in place on x; (iterations, ‖r‖₂/‖b‖₂)."""
+    def _pcg(self, system: dict, b, inv, x, coarse: dict | None = None) -> tuple[int, float]:
+        """CG on A x = b in place on x, preconditioned by ``inv`` and, given a
+        ``coarse`` space (:meth:`_coarse`), deflated by it (:func:`fluid.ppe.pcg`,
+        :func:`fluid.ppe.deflated_pcg`: the same iterations); (iterations, ‖r‖₂/‖b‖₂)."""
         s = self.settings
         m = b.shape[0]
         launch = k.launch
@@ -687,6 +681,15 @@ class CudaSolver:
         indptr, cols, vals = system["indptr"], system["cols"], system["vals"]
         launch(k.spmv, m)(indptr, cols, vals, x, q, t1)
         launch(k.residual, m)(b, q, inv, r, z, p, t1, t2)
+        if coarse is not None:
+            # the start's residual cleared of the coarse space, the first
+            # direction kept A-orthogonal to it
+            g = _empty(coarse["k"])
+            launch(k.restrict, coarse["k"])(coarse["z_start"], coarse["z_order"], r, g)
+            launch(k.prolong_add, m)(x, self._coarse_inverse(coarse, g), coarse["agg"], 1.0)
+            launch(k.spmv, m)(indptr, cols, vals, x, q, t1)
+            launch(k.residual, m)(b, q, inv, r, z, p, t1, t2)
+            launch(k.prolong_add, m)(p, self._coarse_solve(coarse, z), coarse["agg"], -1.0)
         rz = k.sum_of(t1)
         rr = k.sum_of(t2)
         it = 0
@@ -696,7 +699,11 @@ class CudaSolver:
             launch(k.cg_update, m)(x, r, z, p, q, alpha, inv, t1, t2)
             rz_new = k.sum_of(t1)
             rr = k.sum_of(t2)
-            launch(k.cg_direction, m)(p, z, rz_new / rz)
+            if coarse is None:
+                launch(k.cg_direction, m)(p, z, rz_new / rz)
+            else:
+                launch(k.deflated_direction, m)(p, z, rz_new / rz,
+                                                self._coarse_solve(coarse, z), coarse["agg"])
             rz = rz_new
             it += 1
         return it, math.sqrt(rr) / bnorm
@@ -747,48 +754,16 @@ class CudaSolver:
         return {"agg": agg, "k": n_sub, "wt": (t_ptr[:n_sub + 1], t_cols, t_vals),
                 "factors": factors, "z_start": z_start, "z_order": z_order}
 
-    def _coarse_solve(self, coarse: dict, z):
-        """E⁻¹ Wᵀ z on the device: Wᵀ z there, the k numbers solved on the host."""
-        g = _empty(coarse["k"])
-        k.launch(k.csr_apply, coarse["k"])(*coarse["wt"], z, g)
+    @staticmethod
+    def _coarse_inverse(coarse: dict, g):
+        """E⁻¹ g for a device vector g (k,): its k numbers solved on the host."""
         return cuda.to_device(coarse_solve(coarse["factors"], g.copy_to_host()))
 
-    def _deflated_pcg(self, system: dict, b, inv, x, coarse: dict) -> tuple[int, float]:
-        """Deflated Jacobi-PCG on A x = b in place on x (:func:`fluid.ppe.deflated_pcg`,
-        the same iteration); (iterations, ‖r‖₂/‖b‖₂)."""
-        s = self.settings
-        m = b.shape[0]
-        launch = k.launch
-        bnorm = math.sqrt(_dot(b, b, _empty(m)))
-        if bnorm == 0.0:
-            launch(k.zero, m)(x)
-            return 0, 0.0
-        agg = coarse["agg"]
-        q, r, z, p, t1, t2 = (_empty(m) for _ in range(6))
-        indptr, cols, vals = system["indptr"], system["cols"], system["vals"]
-        launch(k.spmv, m)(indptr, cols, vals, x, q, t1)
-        launch(k.residual, m)(b, q, inv, r, z, p, t1, t2)
+    def _coarse_solve(self, coarse: dict, z):
+        """E⁻¹ Wᵀ z on the device: Wᵀ z there, E⁻¹ on the host."""
         g = _empty(coarse["k"])
-        launch(k.restrict, coarse["k"])(coarse["z_start"], coarse["z_order"], r, g)
-        e = cuda.to_device(coarse_solve(coarse["factors"], g.copy_to_host()))
-        launch(k.prolong_add, m)(x, e, agg, 1.0)
-        launch(k.spmv, m)(indptr, cols, vals, x, q, t1)
-        launch(k.residual, m)(b, q, inv, r, z, p, t1, t2)
-        launch(k.prolong_add, m)(p, self._coarse_solve(coarse, z), agg, -1.0)
-        rz = k.sum_of(t1)
-        rr = k.sum_of(t2)
-        it = 0
-        while math.sqrt(rr) > s.solver_tolerance * bnorm and it < s.max_iterations:
-            launch(k.spmv, m)(indptr, cols, vals, p, q, t1)
-            alpha = rz / k.sum_of(t1)
-            launch(k.cg_update, m)(x, r, z, p, q, alpha, inv, t1, t2)
-            rz_new = k.sum_of(t1)
-            rr = k.sum_of(t2)
-            launch(k.deflated_direction, m)(p, z, rz_new / rz, self._coarse_solve(coarse, z),
-                                            agg)
-            rz = rz_new
-            it += 1
-        return it, math.sqrt(rr) / bnorm
+        k.launch(k.csr_apply, coarse["k"])(*coarse["wt"], z, g)
+        return self._coarse_inverse(coarse, g)
 
     def correct(self, state: DeviceState, dt: float) -> None:
         """u' = −(Δt/ρ)∇p for FLUID (:meth:`fluid.Solver.correct`)."""
