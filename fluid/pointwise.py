@@ -651,10 +651,12 @@ def wall_cell(s, low, step, n):
     return k, x - k
 
 
-def wall_lookup(planes, s, v1, v2, v3, grid, radius, out):
-    """Multilinear table value at signed distances s[:planes] into out[:K] (K
-    the tables' width); zero when any plane is out of reach."""
-    width = v1.shape[1]
+def wall_lookup(planes, s, lateral, v1, v2, v3, grid, radius, out):
+    """Multilinear table value at signed distances s[:planes] (and, beside one
+    plane, the offsets ``lateral`` along it: v1 is (n, m, m or 1, K)) into
+    out[:K] (K the tables' width); zero when any plane is out of reach.
+    ``grid``: the distances' start, each table's step, the offsets' step."""
+    width = v1.shape[3]
     for c in range(width):
         out[c] = 0.0
     for p in range(planes):
@@ -663,8 +665,18 @@ def wall_lookup(planes, s, v1, v2, v3, grid, radius, out):
     low = grid[0]
     if planes == 1:
         i, f = wall_cell(s[0], low, grid[1], v1.shape[0])
-        for c in range(width):
-            out[c] = (1.0 - f) * v1[i, c] + f * v1[i + 1, c]
+        j, fj = wall_cell(lateral[0], 0.0, grid[4], v1.shape[1])
+        k, fk = 0, 0.0
+        if v1.shape[2] > 1:
+            k, fk = wall_cell(lateral[1], 0.0, grid[4], v1.shape[2])
+        for a in range(2):
+            wa = f if a else 1.0 - f
+            for b in range(2):
+                wb = fj if b else 1.0 - fj
+                for e in range(2 if v1.shape[2] > 1 else 1):
+                    share = wa * wb * (fk if e else 1.0 - fk)
+                    for c in range(width):
+                        out[c] += share * v1[i + a, j + b, k + e, c]
     elif planes == 2:
         n = v2.shape[0]
         i, fi = wall_cell(s[0], low, grid[2], n)
@@ -716,8 +728,16 @@ def wall_axis_order(normal_axes, count, d, axes):
             k += 1
 
 
+def wall_offsets_at(position, i, axes, planes, world, spacing, lateral):
+    """lateral[q] = particle i's offset in [0, 1) from the lattice's sites,
+    (i + ½)·l0, along the table axis planes + q (slots ``axes``)."""
+    for q in range(world.shape[0] - planes):
+        o = position[i, world[axes[planes + q]]] / spacing - 0.5
+        lateral[q] = o - math.floor(o)
+
+
 def wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out,
-                 table, s, normal, signs, axes, near, thin, shifted, slot):
+                 table, s, normal, signs, axes, near, thin, shifted, slot, lateral):
     """Particle i's sums from the channel's faces (their union, by
     inclusion–exclusion over the faces within reach) and the boxes (each an
     intersection of half-spaces) into row i of ``out`` (N, 19), which it
@@ -759,8 +779,9 @@ def wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, 
             continue
         for q in range(planes, d):
             signs[q] = 1.0
-        wall_lookup(planes, s, v1, v2, v3, grid, radius, table)
         wall_axis_order(normal, planes, d, axes)
+        wall_offsets_at(position, i, axes, planes, world, spacing, lateral)
+        wall_lookup(planes, s, lateral, v1, v2, v3, grid, radius, table)
         wall_add_world(table, 1.0 if planes % 2 else -1.0, axes, signs, world, d, out, i)
     for b in range(boxes.shape[0]):
         planes = 0
@@ -792,6 +813,7 @@ def wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, 
         for q in range(planes, d):
             signs[q] = 1.0
         wall_axis_order(normal, planes, d, axes)
+        wall_offsets_at(position, i, axes, planes, world, spacing, lateral)
         for combo in range(1 << planes):
             sign = 1.0
             skip = False
@@ -804,15 +826,41 @@ def wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, 
                     sign = -sign
             if skip:
                 continue
-            wall_lookup(planes, shifted, v1, v2, v3, grid, radius, table)
+            wall_lookup(planes, shifted, lateral, v1, v2, v3, grid, radius, table)
             wall_add_world(table, sign, axes, signs, world, d, out, i)
+
+
+def wall_pressure_at(position, kind, start, index, use_kind, pressure, i, re, spacing, density,
+                     gravity):
+    """The pressure particle i's surface walls hold at i (Pa), which their
+    sites extend hydrostatically in the gradient: the Shepard average of the
+    pressures of its used neighbours within r_e, each carried hydrostatically
+    to it (p_j − ρ g·r_ij), weights w(r_ij), and i's own at the weight of a
+    neighbour one spacing away. A wall of particles holds the pressure of the
+    water around it; a wall that held the particle's own would hand its noise
+    back to it whole (docs/results/stability.md)."""
+    own = weight_of(spacing, re)
+    total = own * pressure[i]
+    weight = own
+    g0, g1, g2 = gravity[0], gravity[1], gravity[2]
+    for k in range(start[i], start[i + 1]):
+        j = index[k]
+        if not use_kind[kind[j]]:
+            continue
+        dx, dy, dz, r2 = offset(position, i, j)
+        if 0.0 < r2 < re * re:
+            w = weight_of(math.sqrt(r2), re)
+            total += w * (pressure[j] - density * (g0 * dx + g1 * dy + g2 * dz))
+            weight += w
+    return total / weight
 
 
 def wall_gradient_at(sums, i, p_i, p_min_i, spacing, density, gravity):
     """The surface walls' share of particle i's gradient sums, Σ_w (p_w − p̂_i)
     r w/‖r‖² (Pa/m, 3 values), from its row of ``sums`` (N, 19): the wall's
-    sites at p_w = p_i + ρ g·r_iw (a Neumann wall, the particle's pressure
-    extended hydrostatically), so Σ_w (p_i − p̂_i) r w/‖r‖² + ρ (Σ_w w r ⊗ r/‖r‖²) g."""
+    sites at p_w = p_i + ρ g·r_iw (p_i the pressure the walls hold at i,
+    :func:`wall_pressure_at`, extended hydrostatically), so
+    Σ_w (p_i − p̂_i) r w/‖r‖² + ρ (Σ_w w r ⊗ r/‖r‖²) g."""
     lift = p_i - p_min_i
     g0, g1, g2 = gravity[0], gravity[1], gravity[2]
     x = lift * sums[i, 4] / spacing + (density * sums[i, 7] * g0 + density * sums[i, 8] * g1
@@ -890,9 +938,9 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             shift_velocity_at, asymmetry_at, feels_water_at, classify_at, fill_row_at,
             row_product_at, correct_at, domain_code_at, place_at, solve3, face_force_at,
             feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at,
-            settle_at, wall_cell, wall_lookup, wall_add_world, wall_axis_order, wall_sums_at,
-            wall_gradient_at, wall_divergence_at, add_wall_viscous_at, wall_lever_at,
-            guard_faces_at, guard_boxes_at, coarse_row_at, coarse_entries_at, prolong_add_at,
+            settle_at, wall_cell, wall_lookup, wall_add_world, wall_axis_order, wall_offsets_at,
+            wall_sums_at, wall_pressure_at, wall_gradient_at, wall_divergence_at,
+            add_wall_viscous_at, wall_lever_at, guard_faces_at, guard_boxes_at, coarse_row_at, coarse_entries_at, prolong_add_at,
             deflated_direction_at)
 
 

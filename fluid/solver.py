@@ -51,7 +51,7 @@ from .boundaries import (FLUID_ROLE, BodyFrames, BodyParticles, Boundary, Domain
                          Inflow, InflowBoundary, SurfaceWallPart, WallParticles, kind_table,
                          place_bodies)
 from .boundaries.surfaces import (ASYMMETRY, DENSITY, MOMENT, add_wall_divergence, add_wall_lever,
-                                  add_wall_viscous, wall_gradient)
+                                  add_wall_viscous, wall_gradient, wall_pressure)
 from .geometry import Domain
 from .kinds import ALL_KINDS, Kind
 from .neighbors import bin_particles, max_displacement, neighbor_list
@@ -625,8 +625,10 @@ class Solver:
         if self._walls is not None:
             sums = self._walls[0]
             wall_sum = np.empty_like(state.position)
-            wall_gradient(sums, state.pressure, p_min, s.spacing, s.density, self._gravity,
-                          wall_sum)
+            held = np.empty(state.size)
+            wall_pressure(particles, near, self.pressure_kinds, state.pressure, self.weight_n.re,
+                          s.spacing, s.density, self._gravity, held)
+            wall_gradient(sums, held, p_min, s.spacing, s.density, self._gravity, wall_sum)
             wall = (wall_sum, np.ascontiguousarray(sums[:, MOMENT].reshape(-1, 3, 3)))
         gradient(particles, near, self.pressure_kinds, state.pressure, p_min, self.weight_n, fluid,
                  grad_p, float(s.gradient_correction), *wall)

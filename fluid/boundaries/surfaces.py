@@ -132,12 +132,15 @@ class SurfaceWalls:
 
     def tables(self) -> tuple:
         """(v1, v2, v3, grid): the one-, two- and three-plane tables' values
-        (v3 a stand-in in 2D) and their grid (start, and each one's step), as
+        (v1 with its offset axes, one of them of size 1 in 2D; v3 a stand-in in
+        2D) and their grid (start, each one's step, the offsets' step), as
         :func:`fluid.pointwise.wall_sums_at` reads them."""
         t1, t2, t3 = self._tables
+        v1 = t1.values if self.dimension == 3 else t1.values[:, :, None, :]
         v3 = t3.values if t3 is not None else np.zeros((1, 1, 1, width(self.dimension)))
-        grid = np.array([t1.low, t1.step, t2.step, t3.step if t3 is not None else 1.0])
-        return t1.values, t2.values, v3, grid
+        grid = np.array([t1.low, t1.step, t2.step, t3.step if t3 is not None else 1.0,
+                         t1.lateral_step])
+        return np.ascontiguousarray(v1), t2.values, v3, grid
 
     def sums(self, position: np.ndarray) -> np.ndarray:
         """The wall region's sums at each particle, in world axes.
@@ -173,9 +176,22 @@ def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out)
         thin = np.zeros(3)
         shifted = np.empty(3)
         slot = np.empty(3, dtype=np.int64)
+        lateral = np.zeros(3)
         for i in range(first * chunk, min((first + 1) * chunk, position.shape[0])):
             at.wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, grid,
-                            out, table, s, normal, signs, axes, near, thin, shifted, slot)
+                            out, table, s, normal, signs, axes, near, thin, shifted, slot,
+                            lateral)
+
+
+@njit(cache=True, parallel=True)
+def wall_pressure(particles, rows, use_kind, pressure, re, spacing, density, gravity, out):
+    """out (N,): the pressure each particle's walls hold
+    (:func:`fluid.pointwise.wall_pressure_at`, Pa)."""
+    position, kind = particles.position, particles.kind
+    start, index = rows.start, rows.index
+    for i in prange(out.shape[0]):
+        out[i] = at.wall_pressure_at(position, kind, start, index, use_kind, pressure, i, re,
+                                     spacing, density, gravity)
 
 
 @njit(cache=True, parallel=True)

@@ -618,8 +618,9 @@ def wall_sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, 
     thin = cuda.local.array(3, np.float64)
     shifted = cuda.local.array(3, np.float64)
     slot = cuda.local.array(3, np.int64)
+    lateral = cuda.local.array(3, np.float64)
     at.wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out,
-                    table, s, normal, signs, axes, near, thin, shifted, slot)
+                    table, s, normal, signs, axes, near, thin, shifted, slot, lateral)
 
 
 @cuda.jit
@@ -653,6 +654,17 @@ def add_wall_lever(walls, particle, spacing, gravity, factor, rhs):
     q = cuda.grid(1)
     if q < particle.shape[0]:
         rhs[q] += factor * at.wall_lever_at(walls, particle[q], spacing, gravity)
+
+
+@cuda.jit
+def wall_pressure(position, kind, start, index, use_kind, pressure, re, spacing, density, gravity,
+                  out):
+    """out[i]: the pressure particle i's walls hold
+    (:func:`fluid.pointwise.wall_pressure_at`). Launch: N."""
+    i = cuda.grid(1)
+    if i < out.shape[0]:
+        out[i] = at.wall_pressure_at(position, kind, start, index, use_kind, pressure, i, re,
+                                     spacing, density, gravity)
 
 
 @cuda.jit

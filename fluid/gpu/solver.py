@@ -778,7 +778,11 @@ class CudaSolver:
         wall_sum, wall_moment = self._no_wall, self._no_moment
         if self._walls is not None:
             wall_sum, wall_moment = _empty((n, 3)), _empty((n, 3, 3))
-            k.launch(k.wall_gradient, n)(self._walls[0], state.pressure, p_min, s.spacing,
+            held = _empty(n)
+            k.launch(k.wall_pressure, n)(state.position, state.kind, near.start, near.index,
+                                         self._pressure_kinds, state.pressure, w.re, s.spacing,
+                                         s.density, self._gravity, held)
+            k.launch(k.wall_gradient, n)(self._walls[0], held, p_min, s.spacing,
                                          s.density, self._gravity, wall_sum, wall_moment)
         grad = _empty((n, 3))
         k.launch(k.pressure_gradient, n)(state.position, state.kind, state.awake, near.start,

@@ -57,14 +57,7 @@ def run_checked(sim, end_time, every_step=None):
 @pytest.mark.parametrize("spacing,dt,walls", [
     (0.1, 0.004, "particles"),
     (0.1, 0.004, "surfaces"),
-    # a known, measured failure of an experimental, non-default model
-    # (numerics.fixed_blocks = "surfaces"): kept in the suite so that it is
-    # run, and strict so that it reports the day the box meets the bound
-    pytest.param(0.1, 0.004, "boxes", marks=pytest.mark.xfail(
-        strict=True, reason="fixed block as a box surface (numerics.fixed_blocks = 'surfaces', "
-        "experimental, not the default; open issue: walls without wall particles): the jet "
-        "tip's first strike reads 184 kPa on its face against the 178 kPa bound "
-        "(docs/results/validation.md)")),
+    (0.1, 0.004, "boxes"),
     pytest.param(0.05, 0.002, "particles", marks=pytest.mark.slow),
     pytest.param(0.05, 0.002, "surfaces", marks=pytest.mark.slow),
 ])

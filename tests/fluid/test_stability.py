@@ -14,10 +14,10 @@ DEPTH = 0.5
     # so that it runs, strict so that it reports the day it is mended
     pytest.param("surfaces", marks=pytest.mark.xfail(
         strict=True, reason="surface walls (numerics.walls = 'surfaces', experimental, not "
-        "the default; open issue: walls without wall particles): the still water keeps several "
-        "times the particle walls' kinetic energy, most in the top layer at the side walls, "
-        "and its fastest particle reaches 0.25 sqrt(gH) in 10 s against the 0.15 bound; cause "
-        "not yet found (docs/results/stability.md)")),
+        "the default; open issue: walls without wall particles): from this start the fastest "
+        "particle reaches 0.167 sqrt(gH) in 10 s against the 0.15 bound (the particle walls "
+        "0.117); from three starts 1e-4 l0 apart 0.111-0.133 against 0.113-0.139 "
+        "(docs/results/stability.md)")),
 ])
 def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, record_property):
     out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5, walls=walls)

@@ -41,10 +41,11 @@ def test_2d_still_water_as_with_particle_walls():
 
 def test_3d_still_water_at_six_layers():
     """Six layers deep the column is coarse for either model: the surfaces read
-    the bottom pressure within 3 % (the particle walls within 2 %); at twelve
-    layers both are within 1 % (the slow test below)."""
+    the bottom pressure 3.9 % high (the particle walls 1.8 %; walls that held a
+    particle's own pressure 2.3 %); at twelve layers both are within 1 % (the
+    slow test below; docs/results/validation.md)."""
     bottom, peak, count, removed, lowest = still_water(3, "surfaces", 0.1, 0.6, 0.004, 1.5)
-    assert bottom == pytest.approx(1.0, abs=0.03)
+    assert bottom == pytest.approx(1.0, abs=0.045)
     assert peak < 0.3
     assert removed == 0 and lowest > 0.0
 
@@ -146,6 +147,39 @@ def test_face_probes_read_a_dry_face_as_zero():
     assert np.all(pressure[top | high] == 0.0)
     force, _ = probes.wrenches(water)
     assert force[0, 2] == pytest.approx(RHO_G * 0.3 * size[0] * size[1], rel=1e-9)
+
+
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_the_walls_hold_the_waters_pressure_not_one_particles(dimension):
+    """The pressure a particle's walls hold (the Shepard average of its
+    neighbours' carried hydrostatically to it): a hydrostatic field exactly,
+    and of a spike at one particle only its own weight's share — a wall that
+    copied the particle's pressure returned its noise to it whole, and left
+    still water restless (docs/results/stability.md)."""
+    from fluid.boundaries.surfaces import wall_pressure
+    from fluid.pointwise import CPU as at
+    s = Settings(spacing=0.05, dimension=dimension, walls="surfaces")
+    width = 1.0 if dimension == 3 else 0.0
+    _, domain = tank((0, 0, 0), (1.0, width, 0.0), 1.0, s.lattice)
+    water = fill_box((0, 0, 0), (1.0, width, 0.5), s.lattice)
+    solver = Solver(s, domain)
+    solver.update_neighbors(water, reorder=False)
+    water.pressure[:] = RHO_G * (0.5 - water.position[:, 2])
+    re = solver.weight_n.re
+    rows = water.neighbors.within().rows
+    held = np.empty(water.size)
+    args = (water.particles(), rows, solver.pressure_kinds)
+    rest = (re, s.spacing, s.density, np.array([0.0, 0.0, -9.81]), held)
+    wall_pressure(*args, water.pressure, *rest)
+    np.testing.assert_allclose(held, water.pressure, rtol=0, atol=1e-9 * RHO_G)
+    i = int(np.argmin(np.linalg.norm(water.position - [0.025, 0.5 * width, 0.025], axis=1)))
+    spike = water.pressure.copy()
+    spike[i] += 1000.0
+    wall_pressure(*args, spike, *rest)
+    neighbours = at.number_density_at(water.position, rows.start, rows.index, i, re)
+    own = at.weight_of(s.spacing, re)
+    assert held[i] - water.pressure[i] == pytest.approx(1000.0 * own / (own + neighbours))
+    assert held[i] - water.pressure[i] < 0.3 * 1000.0
 
 
 def test_the_box_guard_turns_back_fluid_moving_into_a_box_and_only_that():

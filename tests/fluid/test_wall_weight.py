@@ -4,9 +4,9 @@ The tables must give what the particle walls of :func:`fluid.tank` give a
 fluid particle on the lattice's columns — beside a floor, in a channel's
 concave edge and corner by inclusion–exclusion, beside a block's convex
 edge — at any distance from the planes, and interpolate the exact lattice
-sums between their grid points. Off the columns they are an approximation
-(the table takes the lattice as aligned on the particle along the plane),
-bounded here.
+sums between their grid points. Off the columns a plane's table follows
+the sites as the particle moves along it; a 3D edge's takes the lattice as
+aligned on the particle along the edge, an approximation bounded here.
 """
 
 import itertools
@@ -111,8 +111,9 @@ def test_the_tables_interpolate_the_lattice_sums(tables, dimension, radius):
         scale = np.abs(table.values[..., 0]).max()
         for _ in range(20):
             s = tuple(rng.uniform(-radius, radius, planes))
-            exact = region_sums(s, radius, dimension)
-            assert np.abs(table(s) - exact).max() < 0.03 * scale * table.step / 0.1
+            o = tuple(rng.uniform(0.0, 1.0, table.lateral))
+            exact = region_sums(s, radius, dimension, o)
+            assert np.abs(table(s, o) - exact).max() < 0.03 * scale * table.step / 0.1
 
 
 @pytest.mark.parametrize("dimension,radius", CASES)
@@ -120,9 +121,12 @@ def test_limits_and_symmetry(tables, dimension, radius):
     one, two = tables[(dimension, radius, 1)], tables[(dimension, radius, 2)]
     assert np.all(one((radius,)) == 0) and np.all(one((radius + 0.3,)) == 0)
     grid = one.low + one.step * np.arange(one.values.shape[0])
-    n = one.values[grid >= 0, 0]
-    assert np.all(np.diff(n) <= 1e-12)   # less wall within reach the farther it is
-    for a, b in ((0.3, -0.7), (1.25, 0.4)):
+    n = one.values[..., 0][grid >= 0]
+    assert np.all(np.diff(n, axis=0) <= 1e-12)   # less wall within reach the farther it is
+    # the offsets are periodic: a whole spacing along the plane is the same site
+    assert np.allclose(one.values[:, 0], one.values[:, -1], rtol=0, atol=1e-12)
+    assert one((0.3,), (0.2,) * one.lateral) == pytest.approx(one((0.3,), (1.2,) * one.lateral))
+    for a, b in ((0.3, -0.7), (1.3, 0.4)):   # on every table's grid
         assert two((a, b))[0] == pytest.approx(two((b, a))[0], rel=1e-9)
         # a plane far behind the particle (on the lattice) leaves the other's half-space,
         # and whole spacings farther change nothing
@@ -132,20 +136,24 @@ def test_limits_and_symmetry(tables, dimension, radius):
                                                    rel=1e-9)
 
 
-@pytest.mark.parametrize("dimension,radius,bound", [(2, 2.1, 0.01), (2, 3.1, 0.01), (3, 2.1, 0.02)])
-def test_off_the_lattice_columns_the_error_is_bounded(tables, dimension, radius, bound):
+@pytest.mark.parametrize("dimension,radius", CASES)
+def test_along_a_floor_the_table_follows_the_sites(tables, dimension, radius):
     """A particle moved along the floor by a fraction of a spacing sees its wall
-    particles shift; the table does not (at most 0.7 % / 0.4 % / 1.6 % of n0 in
-    the three cases, against the bound)."""
+    particles shift, and so does the table (a table that took the lattice as
+    aligned on the particle was off by up to 0.7 % / 0.4 % / 1.6 % of n0 in the
+    three cases)."""
     spacing = 0.1
     walls = _tank(dimension, radius, spacing)
     table = tables[(dimension, radius, 1)]
     n0 = lattice_constants(radius, dimension)[0]
     for height in (0.05, 0.08, 0.12):
         for shift in np.linspace(0.0, 0.5, 6):
-            point = np.array([1.05 + shift * spacing, 1.05 + shift * spacing, height])
-            n, _ = _wall_sums(point, walls, radius, spacing, dimension)
-            assert abs(table((height / spacing,))[0] - n) < bound * n0
+            point = np.array([1.05 + shift * spacing, 1.05 + 0.7 * shift * spacing, height])
+            n, g = _wall_sums(point, walls, radius, spacing, dimension)
+            offsets = (shift, 0.7 * shift)[:dimension - 1]
+            value = table((height / spacing,), offsets)
+            assert abs(value[0] - n) < 2e-4 * n0
+            assert part(value, "gradient", dimension)[0] == pytest.approx(-g[-1], abs=5e-3)
 
 
 def _all_sums(point, sites, radius, spacing, dimension):
@@ -196,3 +204,15 @@ def test_surface_walls_give_what_the_particle_walls_give(dimension, radius):
     for point, row in zip(lifted, walls.sums(lifted)):
         expected = _all_sums(point, sites, radius, spacing, dimension)
         assert np.abs(row - expected).max() < 0.03 * n0, (point, row - expected)
+    # anywhere in the tank and around the block: the planes follow the sites,
+    # a 3D edge takes them as aligned (what a smooth plane left: 8.0 / 4.6 / 6.1 % of n0)
+    rng = np.random.default_rng(3)
+    anywhere = rng.uniform([0.02, 0.02, 0.02], [1.98, 0.98, 0.7], (300, 3))
+    if dimension == 2:
+        anywhere[:, 1] = 0.5
+    clear = np.abs(anywhere - center) - 0.5 * np.array(size) > 0.02
+    anywhere = anywhere[clear[:, [0, 2]].any(axis=1) if dimension == 2 else clear.any(axis=1)]
+    bound = 1e-3 if dimension == 2 else 6e-3
+    for point, row in zip(anywhere, walls.sums(anywhere)):
+        expected = _all_sums(point, sites, radius, spacing, dimension)
+        assert np.abs(row - expected).max() < bound * n0, (point, row - expected)
