@@ -940,8 +940,8 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at,
             settle_at, wall_cell, wall_lookup, wall_add_world, wall_axis_order, wall_offsets_at,
             wall_sums_at, wall_pressure_at, wall_gradient_at, wall_divergence_at,
-            add_wall_viscous_at, wall_lever_at, guard_faces_at, guard_boxes_at, coarse_row_at, coarse_entries_at, prolong_add_at,
-            deflated_direction_at)
+            add_wall_viscous_at, wall_lever_at, guard_faces_at, guard_boxes_at, coarse_row_at,
+            coarse_entries_at, prolong_add_at, deflated_direction_at)
 
 
 def compiled(jit, name: str):
