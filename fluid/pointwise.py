@@ -730,7 +730,7 @@ def wall_axis_order(normal_axes, count, d, axes):
 
 def wall_offsets_at(position, i, axes, planes, world, spacing, lateral):
     """lateral[q] = particle i's offset in [0, 1) from the lattice's sites,
-    (i + ½)·l0, along the table axis planes + q (slots ``axes``)."""
+    (k + ½)·l0, along the table axis planes + q (slots ``axes``)."""
     for q in range(world.shape[0] - planes):
         o = position[i, world[axes[planes + q]]] / spacing - 0.5
         lateral[q] = o - math.floor(o)

@@ -122,7 +122,7 @@ def _region_sums(signed, lateral, radius, dimension, out):
         total *= count[k]
     r = np.empty(dimension)
     for flat in range(total):
-        rest = flat * 1  # a copy: the loop index itself must not change
+        rest = flat
         r2 = 0.0
         for k in range(dimension):
             r[k] = first[k] + rest % count[k]
