@@ -40,10 +40,10 @@ def test_2d_still_water_as_with_particle_walls():
 
 
 def test_3d_still_water_at_six_layers():
-    """Six layers deep the column is coarse for either model: the surfaces read
-    the bottom pressure 3.9 % high (the particle walls 1.8 %; walls that held a
-    particle's own pressure 2.3 %); at twelve layers both are within 1 % (the
-    slow test below; docs/results/validation.md)."""
+    """Six layers deep the column is coarse for either model, and more for the
+    surfaces, whose sites' Shepard pressure reads the bottom row high (the
+    figures: docs/results/validation.md); at twelve layers both are within
+    1 % (the slow test below)."""
     bottom, peak, count, removed, lowest = still_water(3, "surfaces", 0.1, 0.6, 0.004, 1.5)
     assert bottom == pytest.approx(1.0, abs=0.045)
     assert peak < 0.3
