@@ -413,41 +413,24 @@ def row_product_at(indptr, cols, vals, x, q):
     return acc
 
 
-def coarse_row_at(indptr, cols, vals, agg, q, w_cols, w_vals):
-    """Row q of W = A Z (Z the indicator of the subdomains ``agg``), padded to
-    A's pattern: into the first slots of A's row q in ``w_cols``/``w_vals``,
-    the sum of A_qj over each subdomain c its entries touch, in order of
-    first touch. Returns how many (deflated PCG, ``fluid.ppe``)."""
-    base = indptr[q]
-    m = 0
-    for k in range(indptr[q], indptr[q + 1]):
-        c = agg[cols[k]]
-        s = 0
-        while s < m and w_cols[base + s] != c:
-            s += 1
-        if s == m:
-            w_cols[base + m] = c
-            w_vals[base + m] = 0.0
-            m += 1
-        w_vals[base + s] += vals[k]
-    return m
-
-
-def coarse_entries_at(t_ptr, t_cols, t_vals, agg, c, cols, vals, first):
-    """Row c of E = Zᵀ A Z = Wᵀ Z from Wᵀ in CSR (``t_ptr``, ``t_cols``,
-    ``t_vals``): its entries, duplicates summed in order of first touch, into
-    ``cols``/``vals`` from slot ``first``. Returns how many."""
+def sum_by_subdomain_at(lo, hi, cols, vals, agg, out_cols, out_vals, first):
+    """The entries lo:hi of a CSR row (``cols``, ``vals``) summed by the
+    subdomain ``agg`` of their column, in order of first touch, into
+    ``out_cols``/``out_vals`` from slot ``first``; returns how many. Row q
+    of W = A Z (Z the subdomains' indicator) from A's row, padded to A's
+    pattern, and row c of E = Zᵀ A Z = Wᵀ Z from Wᵀ's (deflated PCG,
+    ``fluid.ppe``)."""
     n = first
-    for s in range(t_ptr[c], t_ptr[c + 1]):
-        d = agg[t_cols[s]]
-        e = first
-        while e < n and cols[e] != d:
-            e += 1
-        if e == n:
-            cols[n] = d
-            vals[n] = 0.0
+    for k in range(lo, hi):
+        c = agg[cols[k]]
+        s = first
+        while s < n and out_cols[s] != c:
+            s += 1
+        if s == n:
+            out_cols[n] = c
+            out_vals[n] = 0.0
             n += 1
-        vals[e] += t_vals[s]
+        out_vals[s] += vals[k]
     return n - first
 
 
@@ -830,15 +813,18 @@ def wall_sums_at(i, position, faces, boxes, spacing, radius, world, v1, v2, v3, 
             wall_add_world(table, sign, axes, signs, world, d, out, i)
 
 
-def wall_pressure_at(position, kind, start, index, use_kind, pressure, i, re, spacing, density,
-                     gravity):
+def wall_pressure_at(position, kind, start, index, use_kind, pressure, sums, i, re, spacing,
+                     density, gravity):
     """The pressure particle i's surface walls hold at i (Pa), which their
     sites extend hydrostatically in the gradient: the Shepard average of the
     pressures of its used neighbours within r_e, each carried hydrostatically
     to it (p_j − ρ g·r_ij), weights w(r_ij), and i's own at the weight of a
     neighbour one spacing away. A wall of particles holds the pressure of the
     water around it; a wall that held the particle's own would hand its noise
-    back to it whole (docs/results/stability.md)."""
+    back to it whole (docs/results/stability.md). With no wall within reach
+    (its row of ``sums`` (N, 19) zero) nothing uses it: p_i, unaveraged."""
+    if sums[i, 0] == 0.0:
+        return pressure[i]
     own = weight_of(spacing, re)
     total = own * pressure[i]
     weight = own
@@ -940,8 +926,8 @@ FORMULAS = (weight_of, offset, cell_of, dilated_at, needs_row_at, scan_cells_at,
             feels_force_at, torque_at, fluid_in_box_at, hydrostatic_at, crossed_at, disturbs_at,
             settle_at, wall_cell, wall_lookup, wall_add_world, wall_axis_order, wall_offsets_at,
             wall_sums_at, wall_pressure_at, wall_gradient_at, wall_divergence_at,
-            add_wall_viscous_at, wall_lever_at, guard_faces_at, guard_boxes_at, coarse_row_at,
-            coarse_entries_at, prolong_add_at, deflated_direction_at)
+            add_wall_viscous_at, wall_lever_at, guard_faces_at, guard_boxes_at,
+            sum_by_subdomain_at, prolong_add_at, deflated_direction_at)
 
 
 def compiled(jit, name: str):

@@ -265,10 +265,11 @@ def aggregate_rows(position: np.ndarray, particle: np.ndarray, cell: float) -> n
 def _coarse_rows(matrix, agg, w_cols, w_vals, w_len):
     """W = A Z, padded to A's pattern: row q holds, in its first ``w_len[q]``
     slots of A's row, the sum of A_qj over each subdomain c it touches
-    (:func:`fluid.pointwise.coarse_row_at`)."""
+    (:func:`fluid.pointwise.sum_by_subdomain_at`)."""
     indptr, cols, vals = matrix.indptr, matrix.cols, matrix.vals
     for q in prange(indptr.shape[0] - 1):
-        w_len[q] = at.coarse_row_at(indptr, cols, vals, agg, q, w_cols, w_vals)
+        w_len[q] = at.sum_by_subdomain_at(indptr[q], indptr[q + 1], cols, vals, agg, w_cols,
+                                          w_vals, indptr[q])
 
 
 @njit(cache=True)
@@ -303,7 +304,8 @@ def _coarse_matrix(wt, agg, k):
     vals = np.empty(t_cols.shape[0])
     n = 0
     for c in range(k):
-        count = at.coarse_entries_at(t_ptr, t_cols, t_vals, agg, c, cols, vals, n)
+        count = at.sum_by_subdomain_at(t_ptr[c], t_ptr[c + 1], t_cols, t_vals, agg, cols,
+                                       vals, n)
         rows[n:n + count] = c
         n += count
     return rows[:n], cols[:n], vals[:n]

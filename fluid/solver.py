@@ -626,8 +626,8 @@ class Solver:
             sums = self._walls[0]
             wall_sum = np.empty_like(state.position)
             held = np.empty(state.size)
-            wall_pressure(particles, near, self.pressure_kinds, state.pressure, self.weight_n.re,
-                          s.spacing, s.density, self._gravity, held)
+            wall_pressure(particles, near, self.pressure_kinds, state.pressure, sums,
+                          self.weight_n.re, s.spacing, s.density, self._gravity, held)
             wall_gradient(sums, held, p_min, s.spacing, s.density, self._gravity, wall_sum)
             wall = (wall_sum, np.ascontiguousarray(sums[:, MOMENT].reshape(-1, 3, 3)))
         gradient(particles, near, self.pressure_kinds, state.pressure, p_min, self.weight_n, fluid,

@@ -184,14 +184,14 @@ def _sums(position, faces, boxes, spacing, radius, world, v1, v2, v3, grid, out)
 
 
 @njit(cache=True, parallel=True)
-def wall_pressure(particles, rows, use_kind, pressure, re, spacing, density, gravity, out):
+def wall_pressure(particles, rows, use_kind, pressure, sums, re, spacing, density, gravity, out):
     """out (N,): the pressure each particle's walls hold
     (:func:`fluid.pointwise.wall_pressure_at`, Pa)."""
     position, kind = particles.position, particles.kind
     start, index = rows.start, rows.index
     for i in prange(out.shape[0]):
-        out[i] = at.wall_pressure_at(position, kind, start, index, use_kind, pressure, i, re,
-                                     spacing, density, gravity)
+        out[i] = at.wall_pressure_at(position, kind, start, index, use_kind, pressure, sums, i,
+                                     re, spacing, density, gravity)
 
 
 @njit(cache=True, parallel=True)

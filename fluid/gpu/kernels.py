@@ -466,10 +466,12 @@ def number_subdomains(cell, first, offsets, agg):
 
 @cuda.jit
 def coarse_rows(indptr, cols, vals, agg, w_cols, w_vals, w_len):
-    """W = A Z padded to A's pattern (:func:`fluid.pointwise.coarse_row_at`). Launch: M."""
+    """W = A Z padded to A's pattern (:func:`fluid.pointwise.sum_by_subdomain_at`).
+    Launch: M."""
     q = cuda.grid(1)
     if q < w_len.shape[0]:
-        w_len[q] = at.coarse_row_at(indptr, cols, vals, agg, q, w_cols, w_vals)
+        w_len[q] = at.sum_by_subdomain_at(indptr[q], indptr[q + 1], cols, vals, agg, w_cols,
+                                          w_vals, indptr[q])
 
 
 @cuda.jit
@@ -495,10 +497,11 @@ def transpose_entries(order, slot_row, w_vals, t_cols, t_vals):
 @cuda.jit
 def coarse_entries(t_ptr, t_cols, t_vals, agg, cols, vals, count):
     """Row c of E = Wᵀ Z into the slots of Wᵀ's row c
-    (:func:`fluid.pointwise.coarse_entries_at`); count[c] how many. Launch: k."""
+    (:func:`fluid.pointwise.sum_by_subdomain_at`); count[c] how many. Launch: k."""
     c = cuda.grid(1)
     if c < count.shape[0]:
-        count[c] = at.coarse_entries_at(t_ptr, t_cols, t_vals, agg, c, cols, vals, t_ptr[c])
+        count[c] = at.sum_by_subdomain_at(t_ptr[c], t_ptr[c + 1], t_cols, t_vals, agg, cols,
+                                          vals, t_ptr[c])
 
 
 @cuda.jit
@@ -657,14 +660,14 @@ def add_wall_lever(walls, particle, spacing, gravity, factor, rhs):
 
 
 @cuda.jit
-def wall_pressure(position, kind, start, index, use_kind, pressure, re, spacing, density, gravity,
-                  out):
+def wall_pressure(position, kind, start, index, use_kind, pressure, walls, re, spacing, density,
+                  gravity, out):
     """out[i]: the pressure particle i's walls hold
     (:func:`fluid.pointwise.wall_pressure_at`). Launch: N."""
     i = cuda.grid(1)
     if i < out.shape[0]:
-        out[i] = at.wall_pressure_at(position, kind, start, index, use_kind, pressure, i, re,
-                                     spacing, density, gravity)
+        out[i] = at.wall_pressure_at(position, kind, start, index, use_kind, pressure, walls, i,
+                                     re, spacing, density, gravity)
 
 
 @cuda.jit

@@ -780,8 +780,8 @@ class CudaSolver:
             wall_sum, wall_moment = _empty((n, 3)), _empty((n, 3, 3))
             held = _empty(n)
             k.launch(k.wall_pressure, n)(state.position, state.kind, near.start, near.index,
-                                         self._pressure_kinds, state.pressure, w.re, s.spacing,
-                                         s.density, self._gravity, held)
+                                         self._pressure_kinds, state.pressure, self._walls[0],
+                                         w.re, s.spacing, s.density, self._gravity, held)
             k.launch(k.wall_gradient, n)(self._walls[0], held, p_min, s.spacing,
                                          s.density, self._gravity, wall_sum, wall_moment)
         grad = _empty((n, 3))

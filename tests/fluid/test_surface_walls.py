@@ -169,7 +169,8 @@ def test_the_walls_hold_the_waters_pressure_not_one_particles(dimension):
     rows = water.neighbors.within().rows
     held = np.empty(water.size)
     args = (water.particles(), rows, solver.pressure_kinds)
-    rest = (re, s.spacing, s.density, np.array([0.0, 0.0, -9.81]), held)
+    sums = solver.surfaces.near.sums(water.position)
+    rest = (sums, re, s.spacing, s.density, np.array([0.0, 0.0, -9.81]), held)
     wall_pressure(*args, water.pressure, *rest)
     np.testing.assert_allclose(held, water.pressure, rtol=0, atol=1e-9 * RHO_G)
     i = int(np.argmin(np.linalg.norm(water.position - [0.025, 0.5 * width, 0.025], axis=1)))
