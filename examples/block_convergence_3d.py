@@ -16,6 +16,10 @@ times after the bore's arrival at the blocks (cosim.studies.findings.arrival_tim
   stack's displacement and, for its upper block while on its base, the
   largest friction utilisation of the interface and the smallest tipping
   and lift-off margins, with their times (cosim.studies.findings.stack_outcome);
+- Cases 2 and 4: the current that meets the blocks, from CURRENT_AFTER s
+  after the arrival to --at, in a box across the channel just upstream of
+  them (cosim.studies.findings.approach_flow): its depth, depth-mean
+  velocity, momentum flux and the velocity of its lowest 0.1 m;
 
 and the change of each between consecutive spacings; --plot writes Case 1's
 force histories (10 ms means, times after arrival) at every spacing.
@@ -37,7 +41,7 @@ import os
 import numpy as np
 
 import cosim
-from cosim.studies.findings import arrival_time, stack_outcome
+from cosim.studies.findings import APPROACH_BAND, approach_flow, arrival_time, stack_outcome
 from cosim.studies.loads import running_mean
 from cosim.studies.validation import WALL_MODELS
 
@@ -47,6 +51,9 @@ FILM = 0.1
 ONSET = 0.01
 #: Case 2's displacement is also read this long (s) after its onset
 AFTER_ONSET = (0.3, 0.5, 0.7)
+#: s after the arrival: the current is read from here on, once the bore's front
+#: has passed the blocks
+CURRENT_AFTER = 0.4
 
 
 def run_file(case: str, spacing: float, out_dir: str, until: float | None = None,
@@ -119,6 +126,15 @@ def stacks(run, at: float) -> dict:
             "lift_off_min": min(u["min_lift_off"] for u in uppers)}
 
 
+def current(run, at: float) -> dict:
+    """The current meeting the blocks, CURRENT_AFTER s after the arrival to ``at``
+    (s): depth (m), depth-mean velocity (m/s), momentum flux (m³/s²) and the
+    mean velocity of the lowest band (m/s)."""
+    flow = approach_flow(run, arrival_time(run) + CURRENT_AFTER, at)
+    return {"current_depth": flow["depth"], "current_velocity": flow["velocity"],
+            "current_flux": flow["flux"], "current_floor": float(flow["profile"][0])}
+
+
 def plot_loads(runs: dict, path: str) -> None:
     """Case 1's F_x (kN, 10 ms mean) and F_z on b0 against the time after
     arrival (s), one line per spacing of ``runs`` ({spacing: Run})."""
@@ -163,9 +179,15 @@ def print_rows(case: str, rows: list[dict]) -> None:
                       f"{u['max_utilisation']:.3f} ({u['utilisation_time']:.2f} s), tipping "
                       f"{u['min_tipping']:.2f} {u['tipping_edge']} ({u['tipping_time']:.2f} s), "
                       f"lift-off {u['min_lift_off']:.2f} ({u['lift_off_time']:.2f} s)")
+        if case != "case1":
+            print(f"    the current ahead: depth {r['current_depth']:.3f} m, velocity "
+                  f"{r['current_velocity']:.3f} m/s (its lowest {APPROACH_BAND:g} m "
+                  f"{r['current_floor']:.2f}), momentum flux {r['current_flux']:.2f} m³/s²")
+    flow = ["current_velocity", "current_flux"]
     keys = {"case1": ["peak", "steady", "impulse"], "case2": ["displacement", "onset",
-                                                   *(f"after_{lag}" for lag in AFTER_ONSET)],
-            "case4": ["stack_min", "utilisation_max", "tipping_min", "lift_off_min"]}[case]
+                                                   *(f"after_{lag}" for lag in AFTER_ONSET),
+                                                   *flow],
+            "case4": ["stack_min", "utilisation_max", "tipping_min", "lift_off_min", *flow]}[case]
     print("\n".join(changes(rows, keys)), flush=True)
 
 
@@ -199,8 +221,9 @@ def main() -> None:
         runs = [cosim.open_run(run_file(case, spacing, args.out, args.at, args.walls))
                 for spacing in spacings]
         at = args.at or min(float(r.body("b0").time[-1]) for r in runs)
-        measure = {"case1": lambda run: load(run), "case2": lambda run: motion(run, at),
-                   "case4": lambda run: stacks(run, at)}[case]
+        measure = {"case1": lambda run: load(run),
+                   "case2": lambda run: {**motion(run, at), **current(run, at)},
+                   "case4": lambda run: {**stacks(run, at), **current(run, at)}}[case]
         rows = [{"spacing": spacing, **measure(run)}
                 for spacing, run in zip(spacings, runs)]
         if case == "case1" and args.plot:

@@ -10,7 +10,12 @@ peak speed / √(gH), and the last half's kinetic energy by where the
 particles are: how far from the nearer side wall (l0) and how high (near
 the floor, in the bulk, within 3 l0 of the top, the top layer).
 
-    python examples/still_tank_energy.py [--duration 10] [--seeds 3]
+--suite-start adds the stability suite's own start (no jitter) before the
+jittered ones; --relaxation runs each model at each γ of the mixed source
+named (``numerics.relaxation_mixed``); --walls picks the models.
+
+    python examples/still_tank_energy.py [--duration 10] [--seeds 3] [--suite-start]
+                                         [--relaxation 0.01 0.02] [--walls surfaces]
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import numpy as np
 
 from cosim.studies.fluid_problems import still_tank
 from fluid import Kind
+from fluid.settings import WALLS, Settings
 
 SPACING, DEPTH, LENGTH, DT = 0.05, 0.5, 1.0, 0.002
 #: the side-wall distance bins (l0) and the height bands of the table
@@ -34,10 +40,12 @@ def band_of(z: np.ndarray, top: float) -> np.ndarray:
     return np.where(z < 2 * SPACING, 0, np.where(below < 1, 3, np.where(below < 3, 2, 1)))
 
 
-def run(walls: str, duration: float, seed: int) -> dict:
-    """One run: per-second kinetic energy (J/kg), the per-step fastest speeds
-    (m/s) and the last half's kinetic energy by (wall bin, band)."""
-    state, solver = still_tank(2, SPACING, DEPTH, LENGTH, walls=walls)
+def run(walls: str, duration: float, seed: int, relaxation: float) -> dict:
+    """One run (seed 0: no jitter): per-second kinetic energy (J/kg), the
+    per-step fastest speeds (m/s) and the last half's kinetic energy by (wall
+    bin, band)."""
+    state, solver = still_tank(2, SPACING, DEPTH, LENGTH, walls=walls,
+                               relaxation_mixed=relaxation)
     fluid = np.flatnonzero(state.kind == Kind.FLUID)
     if seed:
         jitter = np.random.default_rng(seed).uniform(-1e-4, 1e-4, fluid.size) * SPACING
@@ -66,9 +74,10 @@ def run(walls: str, duration: float, seed: int) -> dict:
             "by_place": {key: float(np.mean(v)) for key, v in by_place.items()}}
 
 
-def report(walls: str, runs: list[dict]) -> None:
+def report(walls: str, relaxation: float, runs: list[dict]) -> None:
     """Print one model's figures over its runs."""
-    print(f"\n## {'particle' if walls == 'particles' else 'surface'} walls ({len(runs)} runs)")
+    print(f"\n## {'particle' if walls == 'particles' else 'surface'} walls, γ {relaxation:g} "
+          f"({len(runs)} runs)")
     for r in runs:
         print("kinetic energy per second (mJ/kg): "
               + " ".join(f"{1e3 * e:.2f}" for e in r["energy"]))
@@ -91,10 +100,18 @@ def report(walls: str, runs: list[dict]) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=10.0)
-    parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--seeds", type=int, default=3, help="jittered starts")
+    parser.add_argument("--suite-start", action="store_true",
+                        help="also the stability suite's start, without jitter, first")
+    parser.add_argument("--relaxation", type=float, nargs="+",
+                        default=[Settings().relaxation_mixed],
+                        help="γ of the mixed source (numerics.relaxation_mixed)")
+    parser.add_argument("--walls", nargs="+", choices=WALLS, default=list(WALLS))
     args = parser.parse_args(argv)
-    for walls in ("particles", "surfaces"):
-        report(walls, [run(walls, args.duration, seed) for seed in range(1, args.seeds + 1)])
+    seeds = ([0] if args.suite_start else []) + list(range(1, args.seeds + 1))
+    for walls in args.walls:
+        for gamma in args.relaxation:
+            report(walls, gamma, [run(walls, args.duration, seed, gamma) for seed in seeds])
     return 0
 
 

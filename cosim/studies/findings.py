@@ -8,6 +8,9 @@
   its time (cosim.margins);
 - :func:`flow_speeds` (F2): the mean water speed in the side gaps beside a
   block and in its wake, in boxes that move with it;
+- :func:`approach_flow`: the current that meets the blocks — its depth,
+  depth-mean velocity, momentum flux and velocity over height — in a box
+  across the channel just upstream of them;
 - :func:`yaw_capacity` and :func:`yaw_history` (F3): the yaw moment the
   fluid applies to a block against the largest moment the floor's static
   friction can resist.
@@ -153,6 +156,71 @@ def flow_speeds(run: Run, name: str, t: float) -> dict:
     return {"time": frame.time, "gap": mean(gap), "gap_particles": int(gap.sum()),
             "wake": mean(wake), "wake_particles": int(wake.sum()),
             "block_speed": float(np.linalg.norm(body.velocity[k])) if k is not None else 0.0}
+
+
+#: m: the approach box ends this far upstream of the blocks' upstream face and
+#: is this long (it moves with them); its velocity profile is read in bands
+#: this thick from the floor
+APPROACH_GAP = 0.5
+APPROACH_LENGTH = 1.5
+APPROACH_BAND = 0.1
+
+
+def approach_flow(run: Run, start: float, end: float) -> dict:
+    """The current that meets the blocks, over the frames in [``start``, ``end``]
+    (s): FLUID across the whole channel in a box APPROACH_LENGTH long ending
+    APPROACH_GAP upstream of the most upstream block's upstream face at each
+    frame (unturned blocks assumed; cut at the channel's start). Means over
+    the frames of
+
+    - ``depth`` (m): the water's volume over the box's floor, each particle
+      l0³ (l0² per metre of width in 2D) — spray counts, air does not;
+    - ``velocity`` (m/s): the mean streamwise velocity of those particles
+      (the depth average);
+    - ``flux`` (m³/s², per metre of width): the momentum flux h ū² + g h²/2
+      with ū² the mean of the particles' u², what a block downstream meets;
+
+    and ``heights`` (K,) (m, the bands' lower edges, APPROACH_BAND apart) with
+    ``profile`` (K,) (m/s, the mean streamwise velocity in each band over all
+    the frames; NaN where no water was), ``frames`` the number of frames used.
+    """
+    scene = run.scene
+    l0 = scene.settings.spacing
+    two_d = scene.settings.dimension == 2
+    width = 1.0 if two_d else scene.channel.width
+    g = float(np.linalg.norm(scene.fluid.gravity))
+    bodies = [(run.body(spec.name), 0.5 * block_size(scene, spec)[0]) for spec in scene.block]
+    bands = np.arange(0.0, scene.channel.height + 1e-9, APPROACH_BAND)
+    speed_sum, count = np.zeros(bands.size), np.zeros(bands.size)
+    rows = []
+    for t in run.times:
+        if not start - 1e-9 <= t <= end + 1e-9:
+            continue
+        front = min(float(np.interp(t, body.time, body.position[:, 0])) - half
+                    for body, half in bodies)
+        # the channel starts at x = 0: a box that would reach behind it is cut there
+        lo, hi = max(front - APPROACH_GAP - APPROACH_LENGTH, 0.0), front - APPROACH_GAP
+        if hi <= lo:
+            continue
+        frame = run.frame(t)
+        x = frame.position[:, 0]
+        box = (frame.kind == Kind.FLUID) & (x > lo) & (x < hi)
+        u = frame.velocity[box, 0]
+        depth = box.sum() * l0 ** (2 if two_d else 3) / ((hi - lo) * width)
+        mean_u = float(u.mean()) if u.size else 0.0
+        square = float((u * u).mean()) if u.size else 0.0
+        rows.append((depth, mean_u, depth * square + 0.5 * g * depth * depth))
+        band = np.clip(np.searchsorted(bands, frame.position[box, 2], side="right") - 1,
+                       0, bands.size - 1)
+        speed_sum += np.bincount(band, weights=u, minlength=bands.size)
+        count += np.bincount(band, minlength=bands.size)
+    if not rows:
+        raise ValueError(f"no frame between {start:g} and {end:g} s in {run.path}")
+    depth, velocity, flux = np.mean(rows, axis=0)
+    with np.errstate(invalid="ignore"):
+        profile = speed_sum / count
+    return {"depth": float(depth), "velocity": float(velocity), "flux": float(flux),
+            "heights": bands, "profile": profile, "frames": len(rows)}
 
 
 def yaw_capacity(size, normal_force: float, static_friction: float, cells: int = 200) -> float:
