@@ -1,11 +1,31 @@
 """Hard fluid cases stay numerically stable: a long hydrostatic run."""
 
+import numba
 import numpy as np
 import pytest
 
 from cosim.studies.fluid_problems import run_still_water
 
 DEPTH = 0.5
+
+
+#: Numba threads of the 10-s tank: the order of the parallel sums is part of a
+#: chaotic run's start (one start's peak moves with the thread count,
+#: docs/results/stability.md), so the run is the same on every machine that
+#: has them
+TANK_THREADS = 2
+
+
+@pytest.fixture
+def tank_threads():
+    """Run on TANK_THREADS Numba threads, the caller's count restored after."""
+    if numba.config.NUMBA_NUM_THREADS < TANK_THREADS:
+        pytest.skip(f"the 10-s tank is measured on {TANK_THREADS} Numba threads and this "
+                    f"machine has {numba.config.NUMBA_NUM_THREADS}")
+    before = numba.get_num_threads()
+    numba.set_num_threads(TANK_THREADS)
+    yield
+    numba.set_num_threads(before)
 
 
 @pytest.mark.parametrize("walls", [
@@ -19,7 +39,7 @@ DEPTH = 0.5
         "0.117); from three starts 1e-4 l0 apart 0.111-0.133 against 0.113-0.139 "
         "(docs/results/stability.md)")),
 ])
-def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, record_property):
+def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, tank_threads, record_property):
     out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5, walls=walls)
     assert out["lost"] == 0
     windows = np.array_split(out["bottom"] / out["expected"], 10)
