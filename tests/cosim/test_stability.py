@@ -120,7 +120,7 @@ def test_a_step_beyond_the_courant_limit_is_split_not_crashed(walls, record_prop
 
 
 @pytest.mark.parametrize("walls", ["particles", "surfaces"])
-def test_gaps_of_one_particle_between_blocks_and_walls(walls):
+def test_gaps_of_one_particle_between_blocks_and_walls(walls, record_property):
     """Two 0.5 m blocks 0.1 m (= l0) from each other and from the side walls,
     sliding in a 0.6 m bore: no fluid gets into a block, nothing leaks through
     a wall, the blocks do not wander sideways, and water passes the gaps —
@@ -135,8 +135,11 @@ def test_gaps_of_one_particle_between_blocks_and_walls(walls):
     wet = s.kind == Kind.FLUID
     behind = wet & (s.position[:, 0] > sim.frames.center[:, 0].max() + 0.25)
     y = s.position[:, 1]
+    record_property("fastest fluid m/s", round(worst["speed"], 2))
     for lo, hi in ((0.0, 0.1), (0.6, 0.7), (1.2, 1.3)):
-        assert np.count_nonzero(behind & (y > lo) & (y < hi)) > 0
+        passed = np.count_nonzero(behind & (y > lo) & (y < hi))
+        record_property(f"fluid behind the gap at y = {lo:g}-{hi:g} m", passed)
+        assert passed > 0
 
 
 @pytest.mark.parametrize("walls", ["particles", "surfaces"])

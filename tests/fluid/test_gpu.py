@@ -50,8 +50,17 @@ def block_3d():
     return fluid.concatenate([water, walls]), s, domain
 
 
+def record_differences(record_property, device, host) -> None:
+    """Record the largest device − host difference of positions, velocities
+    and pressures, relative to the largest value (docs/results/validation.md)."""
+    for name in ("position", "velocity", "pressure"):
+        mine, theirs = getattr(device, name), getattr(host, name)
+        record_property(f"{name} difference",
+                        float(np.abs(mine - theirs).max() / np.abs(theirs).max()))
+
+
 @pytest.mark.parametrize("scene", [column_2d, block_3d])
-def test_twenty_steps_match_the_cpu(scene):
+def test_twenty_steps_match_the_cpu(scene, record_property):
     """20 steps of 0.01 s: the 2D column splits its later steps in two
     (Courant), the 3D block loses particles over the rim."""
     state, settings, domain = scene()
@@ -71,6 +80,7 @@ def test_twenty_steps_match_the_cpu(scene):
     out = download(device)
     assert host.removed == (0 if scene is column_2d else 3)
     assert host.step == (28 if scene is column_2d else 20)
+    record_differences(record_property, out, host)
     # the same particles in the same order (the same re-sorts by cell)
     assert out.removed == host.removed and out.step == host.step
     assert np.array_equal(out.tag, host.tag)
@@ -352,7 +362,7 @@ def block_3d_surfaces():
 
 
 @pytest.mark.parametrize("scene", [column_2d_surfaces, block_3d_surfaces])
-def test_surface_walls_match_the_cpu(scene):
+def test_surface_walls_match_the_cpu(scene, record_property):
     """20 steps of 0.01 s with the faces and a fixed box as surfaces: the same
     particles, positions and pressures within 1e-9, the box's wrench too."""
     state, settings, domain, boxes = scene()
@@ -361,7 +371,7 @@ def test_surface_walls_match_the_cpu(scene):
     host = state.copy()
     device = upload(state)
     frames = fluid.BodyFrames.at_rest([boxes[0][1].center])
-    peak = 0.0
+    peak = worst = 0.0
     for _ in range(20):
         a = cpu.advance(host, 0.01, frames)
         b = gpu.advance(device, 0.01, frames)
@@ -370,7 +380,11 @@ def test_surface_walls_match_the_cpu(scene):
         peak = max(peak, scale)
         assert np.abs(b.force - a.force).max() <= 1e-9 * max(scale, 1e-30)
         assert np.abs(b.torque - a.torque).max() <= 1e-9 * max(np.abs(a.torque).max(), 1e-30)
+        worst = max(worst, float(np.abs(b.force - a.force).max()))
     out = download(device)
+    record_differences(record_property, out, host)
+    record_property("substeps", host.step)
+    record_property("box force difference", worst / peak)
     assert peak > 1.0, "the water is meant to reach the box (N, N/m in 2D)"
     assert out.removed == host.removed and out.step == host.step
     assert np.array_equal(out.tag, host.tag)
