@@ -60,6 +60,12 @@ def run_checked(sim, end_time, every_step=None):
     (0.1, 0.004, "boxes"),
     pytest.param(0.05, 0.002, "particles", marks=pytest.mark.slow),
     pytest.param(0.05, 0.002, "surfaces", marks=pytest.mark.slow),
+    # a measured failure of the experimental box surface (numerics.fixed_blocks),
+    # strict so that it reports the day it is mended
+    pytest.param(0.05, 0.002, "boxes", marks=[pytest.mark.slow, pytest.mark.xfail(
+        strict=True, reason="the fixed block as a box surface (experimental, not the "
+        "default; open issue: walls without wall particles): at l0 = 0.05 m its highest "
+        "patch pressure, 227 kPa, exceeds the 178 kPa bound (docs/results/validation.md)")]),
 ])
 def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
     sim = Simulation(override(bore_on_block(spacing, dt, end_time=2.5, length=7.0),  # its end wall too
