@@ -61,11 +61,14 @@ def run_checked(sim, end_time, every_step=None):
     pytest.param(0.05, 0.002, "particles", marks=pytest.mark.slow),
     pytest.param(0.05, 0.002, "surfaces", marks=pytest.mark.slow),
     # a measured failure of the experimental box surface (numerics.fixed_blocks),
-    # strict so that it reports the day it is mended
+    # kept so that it runs, strict so that it reports the day it is mended; the
+    # default block of particles passes the same case beside either wall model
     pytest.param(0.05, 0.002, "boxes", marks=[pytest.mark.slow, pytest.mark.xfail(
-        strict=True, reason="the fixed block as a box surface (experimental, not the "
-        "default; open issue: walls without wall particles): at l0 = 0.05 m its highest "
-        "patch pressure, 227 kPa, exceeds the 178 kPa bound (docs/results/validation.md)")]),
+        strict=True, reason="the fixed block as a box surface (numerics.fixed_blocks = "
+        "'surfaces', experimental, not the default; open issue: walls without wall "
+        "particles): at l0 = 0.05 m its highest patch pressure, 227 kPa, exceeds the "
+        "178 kPa bound, where the block of particles reads 171 kPa beside particle walls "
+        "and 126 kPa beside surface walls (docs/results/validation.md)")]),
 ])
 def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
     sim = Simulation(override(bore_on_block(spacing, dt, end_time=2.5, length=7.0),  # its end wall too

@@ -378,9 +378,10 @@ def test_surface_walls_match_the_cpu(scene, record_property):
         assert [s.unknowns for s in b.steps] == [s.unknowns for s in a.steps]
         scale = np.abs(a.force).max()
         peak = max(peak, scale)
-        assert np.abs(b.force - a.force).max() <= 1e-9 * max(scale, 1e-30)
+        difference = float(np.abs(b.force - a.force).max())
+        assert difference <= 1e-9 * max(scale, 1e-30)
         assert np.abs(b.torque - a.torque).max() <= 1e-9 * max(np.abs(a.torque).max(), 1e-30)
-        worst = max(worst, float(np.abs(b.force - a.force).max()))
+        worst = max(worst, difference)
     out = download(device)
     record_differences(record_property, out, host)
     record_property("substeps", host.step)

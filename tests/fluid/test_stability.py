@@ -18,13 +18,11 @@ TANK_THREADS = 2
 
 @pytest.fixture
 def tank_threads():
-    """Run on TANK_THREADS Numba threads, the caller's count restored after."""
-    if numba.config.NUMBA_NUM_THREADS < TANK_THREADS:
-        pytest.skip(f"the 10-s tank is measured on {TANK_THREADS} Numba threads and this "
-                    f"machine has {numba.config.NUMBA_NUM_THREADS}")
+    """Run on TANK_THREADS Numba threads, or as many as Numba has if fewer; the
+    caller's count restored after. Yields the count used."""
     before = numba.get_num_threads()
-    numba.set_num_threads(TANK_THREADS)
-    yield
+    numba.set_num_threads(min(TANK_THREADS, numba.config.NUMBA_NUM_THREADS))
+    yield numba.get_num_threads()
     numba.set_num_threads(before)
 
 
@@ -40,6 +38,13 @@ def tank_threads():
         "(docs/results/stability.md)")),
 ])
 def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, tank_threads, record_property):
+    if walls == "surfaces" and tank_threads < TANK_THREADS:
+        # the particle walls stay under every bound from every start measured,
+        # so they run on any count; the surface walls' failure is this start's
+        # on TANK_THREADS threads (on 1 it peaks under the bound), and a strict
+        # expected failure that passed would fail the suite
+        pytest.skip(f"the surface walls' expected failure is of a {TANK_THREADS}-thread run and "
+                    f"Numba has {tank_threads} thread here (docs/results/stability.md)")
     out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5, walls=walls)
     assert out["lost"] == 0
     windows = np.array_split(out["bottom"] / out["expected"], 10)
