@@ -28,8 +28,15 @@ force histories (10 ms means, times after arrival) at every spacing.
 files named ``CASE_lL0_surfaces.h5``; --walls boxes makes Case 1's fixed
 block a box surface too (``numerics.fixed_blocks``; ``CASE_lL0_boxes.h5``).
 
+--shifts S… runs each spacing once per shift, every block's start moved S m
+downstream (a change no measurement could see; run files ``…_shiftS.h5``),
+and prints, per spacing, each figure's mean and spread (max − min) over the
+shifts: the round-off floor under which a difference between spacings or
+wall models says nothing. The changes between spacings are then those of
+the means.
+
     python examples/block_convergence_3d.py --out runs/conv3d [--spacings 0.125 0.1 0.05] [--plot fx.png]
-                                            [--walls surfaces]
+                                            [--walls surfaces] [--shifts 0 1e-6 2e-6]
 """
 
 from __future__ import annotations
@@ -57,11 +64,12 @@ CURRENT_AFTER = 0.4
 
 
 def run_file(case: str, spacing: float, out_dir: str, until: float | None = None,
-             walls: str = "particles") -> str:
-    """The run of ``case`` at ``spacing`` with the wall model ``walls``:
-    finished or reaching ``until`` (s), else run (or resumed); a new run ends
-    at ``until`` (None: the preset's end)."""
-    suffix = "" if walls == "particles" else f"_{walls}"
+             walls: str = "particles", shift: float = 0.0) -> str:
+    """The run of ``case`` at ``spacing`` with the wall model ``walls`` and every
+    block's start moved ``shift`` (m) downstream: finished or reaching ``until``
+    (s), else run (or resumed); a new run ends at ``until`` (None: the
+    preset's end)."""
+    suffix = ("" if walls == "particles" else f"_{walls}") + (f"_shift{shift:g}" if shift else "")
     path = os.path.join(out_dir, f"{case}_l{spacing:g}{suffix}.h5")
 
     def scene():
@@ -73,10 +81,17 @@ def run_file(case: str, spacing: float, out_dir: str, until: float | None = None
             changes.append(f"water.0.max=[16.0, 5.0, {FILM}]")
         if case == "case1":
             changes.append("numerics.fixed_block_forces=true")
-        return cosim.case(case, "quick", changes)
+        made = cosim.case(case, "quick", changes)
+        return cosim.override(made, [shifted(b.name, b.center, shift) for b in made.block])
 
     cosim.run_or_resume(path, scene, until)
     return path
+
+
+def shifted(name: str, center, shift: float) -> str:
+    """The override that moves block ``name``'s ``center`` (m, (3,)) ``shift`` m downstream."""
+    x, y, z = center
+    return f"block.{name}.center=[{x + shift!r}, {y!r}, {z!r}]"
 
 
 def load(run) -> dict:
@@ -121,6 +136,7 @@ def stacks(run, at: float) -> dict:
         uppers.append({"stack": float(moved), **upper})
     return {"arrival": outcome["arrival"], "time": at, "uppers": uppers,
             "stack_min": min(u["stack"] for u in uppers),
+            "stack_mean": float(np.mean([u["stack"] for u in uppers])),
             "utilisation_max": max(u["max_utilisation"] for u in uppers),
             "tipping_min": min(u["min_tipping"] for u in uppers),
             "lift_off_min": min(u["min_lift_off"] for u in uppers)}
@@ -156,23 +172,33 @@ def plot_loads(runs: dict, path: str) -> None:
     plt.close(fig)
 
 
+#: the figures whose changes between spacings (and spread over shifts) are printed
+KEYS = {"case1": ["peak", "steady", "impulse"],
+        "case2": ["displacement", "onset", *(f"after_{lag}" for lag in AFTER_ONSET),
+                  "current_velocity", "current_flux"],
+        "case4": ["stack_min", "stack_mean", "utilisation_max", "tipping_min", "lift_off_min",
+                  "current_velocity", "current_flux"]}
+
+
 def print_rows(case: str, rows: list[dict]) -> None:
-    """One line per spacing (and per upper block in Case 4), then the changes."""
+    """One line per run (and per upper block in Case 4); then, per spacing run
+    with several shifts, each figure's mean and spread; then the changes."""
     print(case)
     for r in rows:
+        label = f"l0 {r['spacing']:g}" + (f", shift {r['shift']:g} m" if r["shift"] else "")
         if case == "case1":
-            print(f"  l0 {r['spacing']:g}: Fx peak {r['peak'] / 1e3:.2f} kN at "
+            print(f"  {label}: Fx peak {r['peak'] / 1e3:.2f} kN at "
                   f"{r['peak_time']:.3f} s, mean 0.5–1.5 s {r['steady'] / 1e3:.2f} kN, "
                   f"impulse 0–1.5 s {r['impulse'] / 1e3:.2f} kN s (arrival {r['arrival']:.3f} s)")
         elif case == "case2":
             onset = "never" if r["onset"] is None else f"{r['onset']:.3f} s"
             after = ", ".join(f"{r[f'after_{lag}']:.3f} m {lag:g} s after it"
                               for lag in AFTER_ONSET if r[f"after_{lag}"] is not None)
-            print(f"  l0 {r['spacing']:g}: displacement {r['displacement']:.3f} m at "
+            print(f"  {label}: displacement {r['displacement']:.3f} m at "
                   f"{r['time']:.2f} s, onset {onset} (arrival {r['arrival']:.3f} s)"
                   + (f"; {after}" if after else ""))
         else:
-            print(f"  l0 {r['spacing']:g} (to {r['time']:.2f} s, arrival {r['arrival']:.3f} s):")
+            print(f"  {label} (to {r['time']:.2f} s, arrival {r['arrival']:.3f} s):")
             for u in r["uppers"]:
                 print(f"    {u['name']} on {u['base']}: stack moved {u['stack']:.3f} m, "
                       f"{'FELL' if u['fell'] else 'on its base'}, utilisation "
@@ -183,18 +209,44 @@ def print_rows(case: str, rows: list[dict]) -> None:
             print(f"    the current ahead: depth {r['current_depth']:.3f} m, velocity "
                   f"{r['current_velocity']:.3f} m/s (its lowest {APPROACH_BAND:g} m "
                   f"{r['current_floor']:.2f}), momentum flux {r['current_flux']:.2f} m³/s²")
-    flow = ["current_velocity", "current_flux"]
-    keys = {"case1": ["peak", "steady", "impulse"], "case2": ["displacement", "onset",
-                                                   *(f"after_{lag}" for lag in AFTER_ONSET),
-                                                   *flow],
-            "case4": ["stack_min", "utilisation_max", "tipping_min", "lift_off_min", *flow]}[case]
-    print("\n".join(changes(rows, keys)), flush=True)
+    means = ensemble_means(rows, KEYS[case])
+    for mean in means:
+        if mean["runs"] > 1:
+            print(f"  l0 {mean['spacing']:g}, {mean['runs']} shifts: " + ", ".join(
+                f"{k} {mean[k]:.4g} ± {mean[k + '_spread'] / 2:.2g} "
+                f"({100 * mean[k + '_spread'] / abs(mean[k]):.1f} % spread)"
+                for k in KEYS[case] if mean.get(k)))
+            if case == "case4":
+                print("    stacks: " + ", ".join(
+                    f"{m:.3f} ± {w / 2:.3f}" for m, w in zip(mean["stacks"],
+                                                          mean["stacks_spread"])))
+    print("\n".join(changes(means, KEYS[case])), flush=True)
 
 
-def changes(rows: list[dict], keys: list[str]) -> list[str]:
-    """The relative change of each key between consecutive spacings."""
+def ensemble_means(rows: list[dict], keys: list[str]) -> list[dict]:
+    """Per spacing of ``rows`` (in their order): the number of runs and each of
+    ``keys``' mean and spread (max − min) over them (None where a run lacks it);
+    for Case 4 also each stack's."""
     out = []
-    for a, b in zip(rows, rows[1:]):
+    for spacing in dict.fromkeys(r["spacing"] for r in rows):
+        group = [r for r in rows if r["spacing"] == spacing]
+        mean = {"spacing": spacing, "runs": len(group)}
+        for k in keys:
+            values = [r[k] for r in group]
+            ok = all(v is not None for v in values)
+            mean[k] = float(np.mean(values)) if ok else None
+            mean[k + "_spread"] = float(np.ptp(values)) if ok else None
+        if "uppers" in group[0]:
+            moved = np.array([[u["stack"] for u in r["uppers"]] for r in group])
+            mean["stacks"], mean["stacks_spread"] = moved.mean(axis=0), np.ptp(moved, axis=0)
+        out.append(mean)
+    return out
+
+
+def changes(means: list[dict], keys: list[str]) -> list[str]:
+    """The relative change of each key between consecutive spacings' means."""
+    out = []
+    for a, b in zip(means, means[1:]):
         parts = [f"{k} {100 * (b[k] - a[k]) / abs(a[k]):+.1f} %" for k in keys
                  if a.get(k) and b.get(k) is not None]
         out.append(f"  l0 {a['spacing']:g} → {b['spacing']:g}: " + ", ".join(parts))
@@ -211,6 +263,8 @@ def main() -> None:
                         "runs end at; a run stopped after it is read as it is")
     parser.add_argument("--walls", choices=list(WALL_MODELS), default="particles",
                         help="the wall model (numerics.walls; boxes: fixed blocks too)")
+    parser.add_argument("--shifts", type=float, nargs="+", default=[0.0],
+                        help="run each spacing once per shift (m) of every block's start")
     parser.add_argument("--json", help="write the results here")
     parser.add_argument("--plot", help="write Case 1's force histories here (PNG)")
     args = parser.parse_args()
@@ -218,16 +272,18 @@ def main() -> None:
     results = {}
     spacings = sorted(args.spacings, reverse=True)
     for case in args.cases:
-        runs = [cosim.open_run(run_file(case, spacing, args.out, args.at, args.walls))
-                for spacing in spacings]
+        settings = [(spacing, shift) for spacing in spacings for shift in args.shifts]
+        runs = [cosim.open_run(run_file(case, spacing, args.out, args.at, args.walls, shift))
+                for spacing, shift in settings]
         at = args.at or min(float(r.body("b0").time[-1]) for r in runs)
         measure = {"case1": lambda run: load(run),
                    "case2": lambda run: {**motion(run, at), **current(run, at)},
                    "case4": lambda run: {**stacks(run, at), **current(run, at)}}[case]
-        rows = [{"spacing": spacing, **measure(run)}
-                for spacing, run in zip(spacings, runs)]
+        rows = [{"spacing": spacing, "shift": shift, **measure(run)}
+                for (spacing, shift), run in zip(settings, runs)]
         if case == "case1" and args.plot:
-            plot_loads(dict(zip(spacings, runs)), args.plot)
+            plot_loads({spacing: run for (spacing, shift), run in zip(settings, runs)
+                        if shift == args.shifts[0]}, args.plot)
         for run in runs:
             run.close()
         results[case] = rows
