@@ -12,6 +12,9 @@ times after the bore's arrival at the blocks (cosim.studies.findings.arrival_tim
   from its start) and the displacement 0.3, 0.5 and 0.7 s after the onset (the
   onset itself scatters by tenths of a second between runs that differ by
   round-off, docs/results/convergence.md; the motion after it much less);
+- Cases 2 and 4: the late slide, each block's (stack's) mean speed over the
+  LATE s that end at --at, when the current carries it (a difference in the
+  displacement at --at is one of the onset plus one of this speed);
 - Case 4 (three stacks, Case friction 0.4 / 0.3, uplift on): up to --at, each
   stack's displacement and, for its upper block while on its base, the
   largest friction utilisation of the interface and the smallest tipping
@@ -58,6 +61,8 @@ FILM = 0.1
 ONSET = 0.01
 #: Case 2's displacement is also read this long (s) after its onset
 AFTER_ONSET = (0.3, 0.5, 0.7)
+#: s: the late slide is the mean speed over this long, ending at --at
+LATE = 0.6
 #: s after the arrival: the current is read from here on, once the bore's front
 #: has passed the blocks
 CURRENT_AFTER = 0.4
@@ -122,7 +127,14 @@ def motion(run, at: float) -> dict:
     arrival = arrival_time(run)
     return {"arrival": arrival, "time": at,
             "displacement": float(np.interp(at, body.time, moved)),
+            "late_speed": late_speed(body.time, moved, at),
             "onset": onset - arrival if onset is not None else None, **after}
+
+
+def late_speed(time: np.ndarray, moved: np.ndarray, at: float) -> float:
+    """The mean speed (m/s) over the LATE s that end at ``at`` (s) of a body
+    whose distance from its start is ``moved`` (m) at ``time`` (s)."""
+    return float((np.interp(at, time, moved) - np.interp(at - LATE, time, moved)) / LATE)
 
 
 def stacks(run, at: float) -> dict:
@@ -132,11 +144,13 @@ def stacks(run, at: float) -> dict:
     uppers = []
     for upper in outcome["uppers"]:
         base = run.body(upper["base"])
-        moved = np.interp(at, base.time, base.position[:, 0] - base.position[0, 0])
-        uppers.append({"stack": float(moved), **upper})
+        moved = base.position[:, 0] - base.position[0, 0]
+        uppers.append({"stack": float(np.interp(at, base.time, moved)),
+                       "speed": late_speed(base.time, moved, at), **upper})
     return {"arrival": outcome["arrival"], "time": at, "uppers": uppers,
             "stack_min": min(u["stack"] for u in uppers),
             "stack_mean": float(np.mean([u["stack"] for u in uppers])),
+            "speed_mean": float(np.mean([u["speed"] for u in uppers])),
             "utilisation_max": max(u["max_utilisation"] for u in uppers),
             "tipping_min": min(u["min_tipping"] for u in uppers),
             "lift_off_min": min(u["min_lift_off"] for u in uppers)}
@@ -174,10 +188,10 @@ def plot_loads(runs: dict, path: str) -> None:
 
 #: the figures whose changes between spacings (and spread over shifts) are printed
 KEYS = {"case1": ["peak", "steady", "impulse"],
-        "case2": ["displacement", "onset", *(f"after_{lag}" for lag in AFTER_ONSET),
-                  "current_velocity", "current_flux"],
-        "case4": ["stack_min", "stack_mean", "utilisation_max", "tipping_min", "lift_off_min",
-                  "current_velocity", "current_flux"]}
+        "case2": ["displacement", "late_speed", "onset",
+                  *(f"after_{lag}" for lag in AFTER_ONSET), "current_velocity", "current_flux"],
+        "case4": ["stack_min", "stack_mean", "speed_mean", "utilisation_max", "tipping_min",
+                  "lift_off_min", "current_velocity", "current_flux"]}
 
 
 def print_rows(case: str, rows: list[dict]) -> None:
@@ -195,12 +209,14 @@ def print_rows(case: str, rows: list[dict]) -> None:
             after = ", ".join(f"{r[f'after_{lag}']:.3f} m {lag:g} s after it"
                               for lag in AFTER_ONSET if r[f"after_{lag}"] is not None)
             print(f"  {label}: displacement {r['displacement']:.3f} m at "
-                  f"{r['time']:.2f} s, onset {onset} (arrival {r['arrival']:.3f} s)"
+                  f"{r['time']:.2f} s, late slide {r['late_speed']:.3f} m/s, "
+                  f"onset {onset} (arrival {r['arrival']:.3f} s)"
                   + (f"; {after}" if after else ""))
         else:
             print(f"  {label} (to {r['time']:.2f} s, arrival {r['arrival']:.3f} s):")
             for u in r["uppers"]:
                 print(f"    {u['name']} on {u['base']}: stack moved {u['stack']:.3f} m, "
+                      f"late slide {u['speed']:.3f} m/s, "
                       f"{'FELL' if u['fell'] else 'on its base'}, utilisation "
                       f"{u['max_utilisation']:.3f} ({u['utilisation_time']:.2f} s), tipping "
                       f"{u['min_tipping']:.2f} {u['tipping_edge']} ({u['tipping_time']:.2f} s), "
