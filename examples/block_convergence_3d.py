@@ -51,6 +51,7 @@ import os
 import numpy as np
 
 import cosim
+from cosim.studies.convergence import shift_blocks
 from cosim.studies.findings import APPROACH_BAND, approach_flow, arrival_time, stack_outcome
 from cosim.studies.loads import running_mean
 from cosim.studies.validation import WALL_MODELS
@@ -86,17 +87,10 @@ def run_file(case: str, spacing: float, out_dir: str, until: float | None = None
             changes.append(f"water.0.max=[16.0, 5.0, {FILM}]")
         if case == "case1":
             changes.append("numerics.fixed_block_forces=true")
-        made = cosim.case(case, "quick", changes)
-        return cosim.override(made, [shifted(b.name, b.center, shift) for b in made.block])
+        return shift_blocks(cosim.case(case, "quick", changes), shift)
 
     cosim.run_or_resume(path, scene, until)
     return path
-
-
-def shifted(name: str, center, shift: float) -> str:
-    """The override that moves block ``name``'s ``center`` (m, (3,)) ``shift`` m downstream."""
-    x, y, z = center
-    return f"block.{name}.center=[{x + shift!r}, {y!r}, {z!r}]"
 
 
 def load(run) -> dict:

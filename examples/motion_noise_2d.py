@@ -39,6 +39,7 @@ import numpy as np
 import cosim
 import fluid
 from cosim.simulation import Simulation
+from cosim.studies.convergence import shift_blocks
 from cosim.studies.validation import BLOCK_ONSET, bore_on_block
 
 T_END = 2.5
@@ -50,9 +51,7 @@ def measure(spacing: float, shift: float, threads: int) -> dict:
     onset (s) and the wall time (s); a run the solver stops (a leak, a NaN)
     has no displacement and says why in ``failed``."""
     numba.set_num_threads(threads)
-    base = bore_on_block(spacing, 0.002, T_END, motion="dynamic")
-    x, y, z = base.block[0].center
-    sim = Simulation(cosim.override(base, [f"block.b0.center=[{x + shift!r}, {y}, {z}]"]))
+    sim = Simulation(shift_blocks(bore_on_block(spacing, 0.002, T_END, motion="dynamic"), shift))
     start = sim.frames.center[0][0]
     onset = None
     started = time.perf_counter()

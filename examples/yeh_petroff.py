@@ -31,6 +31,7 @@ import os
 import numpy as np
 
 import cosim
+from cosim.studies.convergence import shift_blocks
 from cosim.studies.loads import compare, experiment, yeh_petroff
 from cosim.studies.validation import WALL_MODELS
 
@@ -46,15 +47,9 @@ def level(spacing: float, out_dir: str, until: float, walls: str = "particles",
     resumed (``wall_s`` is then the wall time of this call's part)."""
     suffix = ("" if walls == "particles" else f"_{walls}") + (f"_shift{shift:g}" if shift else "")
     path = os.path.join(out_dir, f"yeh_petroff_{spacing:g}{suffix}.h5")
-
-    def scene():
-        flume = yeh_petroff(spacing)
-        x, y, z = flume.block[0].center
-        return cosim.override(flume, [f"output.checkpoint_every={CHECKPOINT_EVERY}",
-                                      f"block.column.center=[{x + shift!r}, {y!r}, {z!r}]",
-                                      *WALL_MODELS[walls]])
-
-    summary = cosim.run_or_resume(path, scene, until)
+    summary = cosim.run_or_resume(path, lambda: shift_blocks(cosim.override(
+        yeh_petroff(spacing), [f"output.checkpoint_every={CHECKPOINT_EVERY}",
+                               *WALL_MODELS[walls]]), shift), until)
     wall, particles = (summary.wall_seconds, summary.particles) if summary else (None, None)
     run = cosim.open_run(path)
     body = run.body("column")
