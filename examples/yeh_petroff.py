@@ -3,8 +3,8 @@
 Runs the flume of cosim.studies.loads at each spacing (run files in --out,
 checkpointed every 0.1 s; a finished one, or one that reaches --until s, is
 read, not run again; a stopped one is resumed) and prints the clock shift, the
-peak and the quasi-steady streamwise force against the experiment's, the
-impulse over the first second, and the change between levels; --plot writes
+peak and the quasi-steady streamwise force and the impulse over the first
+second against the experiment's, and the change between levels; --plot writes
 the force histories beside the experiment.
 
 --walls surfaces runs the flume's walls as surfaces (``numerics.walls``), into
@@ -14,7 +14,7 @@ a box surface too (``numerics.fixed_blocks``; ``yeh_petroff_L0_boxes.h5``).
 --shifts S… runs each spacing once per shift, the column moved S m
 downstream (a change no measurement could see; run files ``…_shiftS.h5``),
 and prints, per spacing, the mean and spread (max − min) over the shifts of
-the peak's and the quasi-steady force's errors: how much of a difference
+the peak's, the quasi-steady force's and the impulse's errors: how much of a difference
 between spacings or wall models is round-off. The plot shows the first
 shift's runs.
 
@@ -60,10 +60,10 @@ def level(spacing: float, out_dir: str, until: float, walls: str = "particles",
 
 
 def spread_line(spacing: float, rows: list[dict]) -> str:
-    """The mean and spread (max − min, points of %) over ``rows`` of the peak's
-    and the quasi-steady force's errors at ``spacing``."""
+    """The mean and spread (max − min, points of %) over ``rows`` of the peak's,
+    the quasi-steady force's and the impulse's errors at ``spacing``."""
     parts = []
-    for key in ("peak_error", "steady_error"):
+    for key in ("peak_error", "steady_error", "impulse_error"):
         values = 100 * np.array([r[key] for r in rows])
         parts.append(f"{key} {values.mean():+.1f} % (spread {np.ptp(values):.1f} points)")
     return f"l0 {spacing:g} m, {len(rows)} shifts: " + ", ".join(parts)

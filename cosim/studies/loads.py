@@ -74,7 +74,8 @@ def running_mean(time: np.ndarray, values: np.ndarray, width: float) -> np.ndarr
 
 def compare(time: np.ndarray, force: np.ndarray) -> dict:
     """The simulated F_x(t) (s, N) against the experiment: the clock shift
-    (s, added to the simulation's), peak and quasi-steady force of both and
+    (s, added to the simulation's), the peak and the quasi-steady force and
+    the impulse over the first second after the onset (N s) of both, and
     their relative errors."""
     ref = experiment()
     smooth = running_mean(time, force, SMOOTHING)
@@ -89,8 +90,12 @@ def compare(time: np.ndarray, force: np.ndarray) -> dict:
     peak_exp = float(ref[window(ref[:, 0], 0.0, PEAK_WINDOW), 1].max())
     steady_sim = float(force[window(t, *STEADY)].mean())
     steady_exp = float(ref[window(ref[:, 0], *STEADY), 1].mean())
+    first = window(t, 0.0, STEADY[1])
+    first_exp = window(ref[:, 0], 0.0, STEADY[1])
+    impulse_sim = float(np.trapezoid(force[first], t[first]))
+    impulse_exp = float(np.trapezoid(ref[first_exp, 1], ref[first_exp, 0]))
     return {"shift": shift, "peak": peak_sim, "peak_experiment": peak_exp,
             "peak_error": peak_sim / peak_exp - 1.0, "steady": steady_sim,
             "steady_experiment": steady_exp, "steady_error": steady_sim / steady_exp - 1.0,
-            "impulse": float(np.trapezoid(force[window(t, 0.0, STEADY[1])],
-                                          t[window(t, 0.0, STEADY[1])]))}
+            "impulse": impulse_sim, "impulse_experiment": impulse_exp,
+            "impulse_error": impulse_sim / impulse_exp - 1.0}

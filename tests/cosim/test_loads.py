@@ -15,7 +15,7 @@ def test_the_experiment_ships_with_the_package():
 
 def test_a_shifted_copy_of_the_experiment_compares_as_equal():
     """The experiment resampled every ms and started 0.2 s earlier: the shift
-    found is the 0.2 s, and peak and quasi-steady force match to a few %."""
+    found is the 0.2 s, and peak, quasi-steady force and impulse match to a few %."""
     ref = experiment()
     order = np.argsort(ref[:, 0], kind="stable")
     t = np.arange(0.0, 2.5, 0.001)
@@ -23,7 +23,8 @@ def test_a_shifted_copy_of_the_experiment_compares_as_equal():
     out = compare(t, force)
     assert out["shift"] == pytest.approx(0.2, abs=0.01)  # the 10 ms mean moves the onset
     assert abs(out["peak_error"]) < 0.05 and abs(out["steady_error"]) < 0.03
-    assert out["impulse"] > 0
+    assert abs(out["impulse_error"]) < 0.03
+    assert out["impulse_experiment"] == pytest.approx(13.39, abs=0.01)
 
 
 def test_the_flume_scene():
