@@ -4,8 +4,8 @@ Runs the flume of cosim.studies.loads at each spacing (run files in --out,
 checkpointed every 0.1 s; a finished one, or one that reaches --until s, is
 read, not run again; a stopped one is resumed) and prints the clock shift, the
 peak and the quasi-steady streamwise force and the impulse over the first
-second against the experiment's, and the change between levels; --plot writes
-the force histories beside the experiment.
+second against the experiment's, one JSON line per run; --plot writes the
+force histories beside the experiment.
 
 --walls surfaces runs the flume's walls as surfaces (``numerics.walls``), into
 run files named ``yeh_petroff_L0_surfaces.h5``; --walls boxes makes the column
