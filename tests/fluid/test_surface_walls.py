@@ -39,25 +39,16 @@ def test_2d_still_water_as_with_particle_walls():
     assert surfaces[3] == 0 and surfaces[4] > 0.0
 
 
-def test_3d_still_water_at_ten_layers_as_with_particle_walls(record_property):
-    """Ten layers deep, as the 2D check and the Cases' 1 m bore at l0 = 0.1 m.
-    Shallower columns read the surfaces' bottom row higher (six and eight
-    layers: docs/results/validation.md); at twelve layers both models are
-    within 1 % (the slow test below)."""
-    particles = still_water(3, "particles", 0.1, 1.0, 0.004, 1.5)
-    surfaces = still_water(3, "surfaces", 0.1, 1.0, 0.004, 1.5)
-    for name, row in (("particles", particles), ("surfaces", surfaces)):
-        record_property(f"{name}_bottom", row[0])
-        record_property(f"{name}_peak", row[1])
-    assert surfaces[0] == pytest.approx(1.0, abs=0.02)
-    assert surfaces[1] <= particles[1] * 1.05
-    assert surfaces[3] == 0 and surfaces[4] > 0.0
-
-
-@pytest.mark.slow
-def test_3d_still_water_as_with_particle_walls(record_property):
-    particles = still_water(3, "particles", 0.05, 0.6, 0.002, 1.5)
-    surfaces = still_water(3, "surfaces", 0.05, 0.6, 0.002, 1.5)
+@pytest.mark.parametrize("spacing,depth,dt", [
+    pytest.param(0.1, 1.0, 0.004, id="ten_layers"),
+    pytest.param(0.05, 0.6, 0.002, id="twelve_layers", marks=pytest.mark.slow),
+])
+def test_3d_still_water_as_with_particle_walls(spacing, depth, dt, record_property):
+    """Ten layers deep, as the 2D check and the Cases' 1 m bore at l0 = 0.1 m,
+    and twelve (slow). Shallower columns read the surfaces' bottom row higher
+    (six and eight layers: docs/results/validation.md)."""
+    particles = still_water(3, "particles", spacing, depth, dt, 1.5)
+    surfaces = still_water(3, "surfaces", spacing, depth, dt, 1.5)
     for name, row in (("particles", particles), ("surfaces", surfaces)):
         record_property(f"{name}_bottom", row[0])
         record_property(f"{name}_peak", row[1])
