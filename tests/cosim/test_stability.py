@@ -64,11 +64,14 @@ def run_checked(sim, end_time, every_step=None):
     # kept so that it runs, strict so that it reports the day it is mended; the
     # default block of particles passes the same case beside either wall model
     pytest.param(0.05, 0.002, "boxes", marks=[pytest.mark.slow, pytest.mark.xfail(
-        strict=True, reason="the fixed block as a box surface (numerics.fixed_blocks = "
-        "'surfaces', experimental, not the default; open issue: walls without wall "
-        "particles): at l0 = 0.05 m its highest patch pressure, 227 kPa, exceeds the "
-        "178 kPa bound, where the block of particles reads 171 kPa beside particle walls "
-        "and 126 kPa beside surface walls (docs/results/validation.md)")]),
+        strict=True, raises=AssertionError,
+        reason="the fixed block as a box surface (numerics.fixed_blocks = 'surfaces', "
+        "experimental, not the default; open issue: walls without wall particles): at "
+        "l0 = 0.05 m its highest patch pressure, 227 kPa on 2 Numba threads (278 on 1), "
+        "exceeds the 178 kPa bound, where "
+        "the block of particles reads 171 kPa beside particle walls and 126 kPa beside "
+        "surface walls; every other assertion is met, and the pressure is asserted last "
+        "(docs/results/validation.md)")]),
 ])
 def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
     sim = Simulation(override(bore_on_block(spacing, dt, end_time=2.5, length=7.0),  # its end wall too
@@ -89,14 +92,15 @@ def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
     assert worst["min_pressure"] >= 0.0
     # no particle far beyond the front speed (the figures: docs/results/stability.md)
     assert worst["speed"] < 1.25 * FRONT_SPEED
-    # the peak pressure below twice the front's stagnation pressure ρu²
-    # plus hydrostatic over the whole wall height (178 kPa)
-    assert worst["pressure"] < 2 * RHO * FRONT_SPEED ** 2 + RHO * G * 2.5
     # the block is pushed downstream; the peak stays under the surge force of FEMA P-646,
     # 4.5 ρgh² = 44 kN/m for a 1 m bore
     flux = RHO * BORE_SPEED ** 2 * BORE_DEPTH + 0.5 * RHO * G * BORE_DEPTH ** 2
     assert late.mean() > 0.1 * flux
     assert peak < 4.5 * RHO * G * BORE_DEPTH ** 2
+    # the peak pressure below twice the front's stagnation pressure ρu²
+    # plus hydrostatic over the whole wall height (178 kPa); last, as the box
+    # surface's expected failure at 0.05 m is of it alone
+    assert worst["pressure"] < 2 * RHO * FRONT_SPEED ** 2 + RHO * G * 2.5
 
 
 @pytest.mark.parametrize("walls", ["particles", "surfaces"])

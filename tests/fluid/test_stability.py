@@ -26,25 +26,24 @@ def tank_threads():
     numba.set_num_threads(before)
 
 
-@pytest.mark.parametrize("walls", [
-    "particles",
-    # a measured failure of the experimental, non-default surface walls, kept
-    # so that it runs, strict so that it reports the day it is mended
-    pytest.param("surfaces", marks=pytest.mark.xfail(
-        strict=True, reason="surface walls (numerics.walls = 'surfaces', experimental, not "
-        "the default; open issue: walls without wall particles): from this start the fastest "
-        "particle reaches 0.167 sqrt(gH) in 10 s against the 0.15 bound (the particle walls "
-        "0.117); from three starts 1e-4 l0 apart 0.111-0.133 against 0.113-0.139 "
-        "(docs/results/stability.md)")),
-])
-def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, tank_threads, record_property):
-    if walls == "surfaces" and tank_threads < TANK_THREADS:
-        # the particle walls stay under every bound from every start measured,
-        # so they run on any count; the surface walls' failure is this start's
-        # on TANK_THREADS threads (on 1 it peaks under the bound), and a strict
-        # expected failure that passed would fail the suite
-        pytest.skip(f"the surface walls' expected failure is of a {TANK_THREADS}-thread run and "
-                    f"Numba has {tank_threads} thread here (docs/results/stability.md)")
+#: a measured failure of the experimental, non-default surface walls from the
+#: suite's start on TANK_THREADS threads, kept so that it runs, strict so that
+#: it reports the day it is mended; on fewer threads the same start stays under
+#: every bound (docs/results/stability.md), and the case runs as a plain test
+SURFACES_TANK_XFAIL = pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
+    f"issue: walls without wall particles): on {TANK_THREADS} Numba threads, from this start "
+    "the fastest particle reaches 0.167 sqrt(gH) in 10 s against the 0.15 bound (the particle "
+    "walls 0.117); from three starts 1e-4 l0 apart 0.111-0.133 against 0.113-0.139; every "
+    "other bound is met (docs/results/stability.md)")
+
+
+@pytest.mark.parametrize("walls", ["particles", "surfaces"])
+def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, tank_threads, request,
+                                                         record_property):
+    if walls == "surfaces" and tank_threads == TANK_THREADS:
+        request.applymarker(SURFACES_TANK_XFAIL)
     out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5, walls=walls)
     assert out["lost"] == 0
     windows = np.array_split(out["bottom"] / out["expected"], 10)
@@ -63,9 +62,10 @@ def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, tank_threads, re
     # bounded pressure noise: the bottom row's mean, once settled
     assert settled.std() < 0.05
     # no growing circulation, which plain MPS (gradient_correction = 0) shows
-    # (the figures: docs/results/stability.md)
-    assert out["peak_speed"] < 0.15 * np.sqrt(9.81 * DEPTH)
+    # (the figures: docs/results/stability.md); the peak last, as the surface
+    # walls' expected failure is of it alone
     assert speeds[4].mean() < 1.3 * speeds[2].mean()
+    assert out["peak_speed"] < 0.15 * np.sqrt(9.81 * DEPTH)
 
 
 @pytest.mark.slow
