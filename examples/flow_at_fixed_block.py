@@ -7,8 +7,11 @@ means over 0.75–2.5 s (after the impact): the water's depth over the 0.5 m
 upstream and downstream of the block (by particle count: particles × l0² /
 0.5 m), the highest fluid within 1.5 l0 of the upstream face (the run-up),
 the depth, mean streamwise velocity and flux of the water over the block's
-top (x 4.3–4.7 m), and the mean load F_x (kN/m). A model that slows the
-water over the top holds more back upstream, and the block carries it.
+top (x 4.3–4.7 m), its lowest layer (within one spacing of the top): how
+full it is (its water over its volume) and how fast that water runs — where
+the flow leaves the top at the leading edge, the layer is part empty and
+slow — and the mean load F_x (kN/m). A model that slows the water over the
+top holds more back upstream, and the block carries it.
 
     python examples/flow_at_fixed_block.py [--spacing 0.1] [--walls particles surfaces boxes]
 """
@@ -39,8 +42,9 @@ TOP = (4.3, 4.7)
 
 def flow(walls: str, spacing: float) -> dict:
     """Means over AFTER–END s of the run with the wall model ``walls`` at
-    ``spacing`` (m): depths (m), run-up (m), velocity over the top (m/s), its
-    flux (m²/s) and the load (N/m)."""
+    ``spacing`` (m): depths (m), run-up (m), velocity over the top and of its
+    lowest layer (m/s), its flux (m²/s), the lowest layer's fill (its water's
+    share of it) and the load (N/m)."""
     dt = 0.004 if spacing > 0.07 else 0.002  # the stability suite's steps
     sim = Simulation(override(bore_on_block(spacing, dt, end_time=END, length=7.0),
                               WALL_MODELS[walls]))
@@ -49,7 +53,9 @@ def flow(walls: str, spacing: float) -> dict:
         sim.step()
         if sim.time >= AFTER:
             rows.append(sample(sim, spacing))
-    return {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+    means = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
+    means["low_velocity"] = means["low_flux"] / means["low_fill"] if means["low_fill"] else 0.0
+    return means
 
 
 def sample(sim, spacing: float) -> dict:
@@ -66,11 +72,15 @@ def sample(sim, spacing: float) -> dict:
     over = wet & (x > TOP[0]) & (x < TOP[1]) & (z > HEIGHT)
     top_depth = over.sum() * area / (TOP[1] - TOP[0])
     top_velocity = float(s.velocity[over, 0].mean()) if over.any() else 0.0
+    low = over & (z < HEIGHT + spacing)
+    low_fill = low.sum() * area / ((TOP[1] - TOP[0]) * spacing)
     return {"upstream": depth(FACES[0] - REACH, FACES[0]),
             "downstream": depth(FACES[1], FACES[1] + REACH),
             "run_up": float(z[face].max()) if face.any() else 0.0,
             "top_depth": top_depth, "top_velocity": top_velocity,
-            "top_flux": top_depth * top_velocity, "load": float(sim.last_force[0][0])}
+            "top_flux": top_depth * top_velocity, "low_fill": low_fill,
+            "low_flux": s.velocity[low, 0].sum() * area / ((TOP[1] - TOP[0]) * spacing),
+            "load": float(sim.last_force[0][0])}
 
 
 def main() -> None:
@@ -80,13 +90,15 @@ def main() -> None:
                         default=list(WALL_MODELS))
     args = parser.parse_args()
     print(f"l0 = {args.spacing:g} m\n| walls | upstream depth (m) | downstream (m) | run-up (m) "
-          "| over the top: depth (m) | velocity (m/s) | flux (m²/s) | load (kN/m) |\n"
-          "|---|---|---|---|---|---|---|---|")
+          "| over the top: depth (m) | velocity (m/s) | flux (m²/s) "
+          "| lowest layer: fill | velocity (m/s) | load (kN/m) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|")
     for walls in args.walls:
         f = flow(walls, args.spacing)
         print(f"| {walls} | {f['upstream']:.3f} | {f['downstream']:.3f} | {f['run_up']:.3f} | "
               f"{f['top_depth']:.3f} | {f['top_velocity']:.3f} | {f['top_flux']:.3f} | "
-              f"{f['load'] / 1e3:.2f} |", flush=True)
+              f"{f['low_fill']:.2f} | {f['low_velocity']:.3f} | {f['load'] / 1e3:.2f} |",
+              flush=True)
 
 
 if __name__ == "__main__":
