@@ -97,7 +97,8 @@ def classify(particles, rows, n_star, table, test, out, wall_asymmetry):
 
     Free surface (FLUID): on the surface where n* < β n0, unless
     (asymmetry_n0 > 0) its neighbours surround it, |Σ w_ij r_ij/|r_ij|| <
-    asymmetry_n0. Wetted (WALL/BODY): an unknown where n* ≥ β n0 and some
+    asymmetry_n0 with n* at least half of β n0
+    (:data:`fluid.pointwise.SURROUNDED`). Wetted (WALL/BODY): an unknown where n* ≥ β n0 and some
     particle of a water kind lies within re_lap (a boundary particle no water
     can feel is left out); below β n0, or without a neighbour list of its
     own, it is dry and imposes p = 0. Imposed (INFLOW): its known pressure.

@@ -351,6 +351,14 @@ def feels_water_at(position, start, index, kind, water, i, re_lap):
     return False
 
 
+#: the share of β n0 below which no neighbourhood surrounds a FLUID particle,
+#: whatever its asymmetry: the asymmetry never exceeds n*, so below the
+#: threshold (times n0) every particle would pass the test, and spray so
+#: admitted is a pressure unknown whose row has almost no weight
+#: (docs/results/validation.md)
+SURROUNDED = 0.5
+
+
 def classify_at(position, kind, awake, start, index, n_star, pressure_role, water, i, surface_i,
                 beta_n0, re_n, re_lap, asymmetry_n0, sx, sy, sz):
     """Particle i's role in the PPE (see ``fluid.kernels.classify``):
@@ -368,7 +376,7 @@ def classify_at(position, kind, awake, start, index, n_star, pressure_role, wate
         return False, False, role != P_FREE_SURFACE
     dense = n_star[i] >= beta_n0
     if role == P_FREE_SURFACE:
-        if not dense and asymmetry_n0 > 0.0:
+        if not dense and asymmetry_n0 > 0.0 and n_star[i] >= SURROUNDED * beta_n0:
             dense = asymmetry_at(position, start, index, i, re_n, sx, sy, sz) < asymmetry_n0
         return dense, not dense, not dense
     if dense:

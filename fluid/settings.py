@@ -31,11 +31,12 @@ class Settings:
         radius_laplacian: r_e of the Laplacian (viscosity and PPE), in l0;
             ``None`` means 3.1 in 2D and 2.1 in 3D.
         surface_beta: free surface where n* < β n0.
-        surface_asymmetry: a particle below β n0 is still inside the fluid
-            when its neighbours surround it: ``|Σ_j w_ij r_ij/|r_ij|| / n0`` below
-            this value (0 on a full lattice, 0.25–0.32 on a flat free surface;
-            the rarefied interior particles that plain β marks stay ≤ 0.05 in
-            still water, docs/results/validation.md). A false surface particle drops the
+        surface_asymmetry: a particle below β n0 (but not below half of it)
+            is still inside the fluid when its neighbours surround it:
+            ``|Σ_j w_ij r_ij/|r_ij|| / n0`` below this value (0 on a full
+            lattice, 0.25–0.32 on a flat free surface; the rarefied interior
+            particles that plain β marks stay ≤ 0.05 in still water,
+            docs/results/validation.md). A false surface particle drops the
             pressure around it to 0 for a step. ``None`` turns the test off.
         pressure_source: ``"standard"`` (number-density deviation) or
             ``"mixed"`` (velocity divergence plus a weak density term).

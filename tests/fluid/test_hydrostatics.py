@@ -91,6 +91,26 @@ def test_rarefied_interior_particles_are_not_free_surface(asymmetry, false_surfa
     assert (deep > 0) == false_surface
 
 
+@pytest.mark.parametrize("dimension", [2, 3])
+def test_spray_is_free_surface_whatever_its_asymmetry(dimension):
+    """Spray above still water — a pair and a row of three, 1.5 l0 apart —
+    has far less than β n0 and, as |Σ w r/‖r‖| ≤ n*, an asymmetry below the
+    threshold times n0: it is free surface at p = 0, not a pressure unknown
+    whose row has next to no weight (docs/results/validation.md)."""
+    spacing, depth = 0.1, 0.4
+    state, solver = still_tank(dimension, spacing, depth, 1.0)
+    y = 0.55 if dimension == 3 else 0.0
+    x = np.array([0.25, 0.40, 0.60, 0.75, 0.90])
+    spray = np.column_stack([x, np.full(5, y), np.full(5, depth + 0.35)])
+    first = state.size
+    state = fluid.concatenate([state, fluid.make_state(spray, np.full(5, Kind.FLUID))])
+    solver.step(state, 0.002)
+    drops = state.tag >= first  # the step may reorder the particles
+    assert np.count_nonzero(drops) == 5
+    assert state.free_surface[drops].all()
+    assert np.all(state.pressure[drops] == 0.0)
+
+
 def test_submerged_fixed_box_feels_archimedes_2d():
     size = (0.4, 0.4, 0.4)
     state, solver, frames = submerged_box(2, 0.05, 1.2, 2.0, (1.0, 0.0, 0.5), size)
