@@ -9,6 +9,24 @@ import pytest
 # must be set before Numba is first imported
 os.environ.setdefault("NUMBA_ENABLE_CUDASIM", "1")
 
+#: Numba threads of the chaotic runs whose peaks a test holds to a bound: the
+#: order of the parallel sums is part of such a run's start (a peak moves with
+#: the thread count, docs/results/stability.md), so the run is the same on
+#: every machine that has them
+PINNED_THREADS = 2
+
+
+@pytest.fixture
+def pinned_threads():
+    """Run on PINNED_THREADS Numba threads, or as many as Numba has if fewer;
+    the caller's count restored after. Yields the count used."""
+    import numba  # not at the top: NUMBA_ENABLE_CUDASIM must be set first
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(min(PINNED_THREADS, numba.config.NUMBA_NUM_THREADS))
+    yield numba.get_num_threads()
+    numba.set_num_threads(before)
+
 
 @pytest.fixture(autouse=True, scope="session")
 def _private_rate_cache(tmp_path_factory):

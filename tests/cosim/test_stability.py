@@ -12,6 +12,7 @@ from fluid import Kind
 from cosim.studies.loads import running_mean
 from cosim.studies.validation import (WALL_MODELS, bore_on_block, column_on_block,
                                       drop_light_box, gaps_3d, mechanical_energy)
+from tests.conftest import PINNED_THREADS
 
 RHO, G = 1000.0, 9.81
 BORE_DEPTH, BORE_SPEED = 1.0, 2.5
@@ -54,26 +55,32 @@ def run_checked(sim, end_time, every_step=None):
     return worst
 
 
+#: a measured failure of the experimental, non-default surface walls at l0 =
+#: 0.05 m on PINNED_THREADS threads, kept so that it runs, strict so that it
+#: reports the day it is mended; on one thread the same case stays under every
+#: bound, and runs as a plain test
+SURFACES_BORE_XFAIL = pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
+    f"issue: walls without wall particles): at l0 = 0.05 m on {PINNED_THREADS} Numba threads "
+    "the block's highest pressure, 193 kPa on its lee face at 1.72 s, exceeds the 178 kPa "
+    "bound, where the particle walls read 169 kPa and the block as a box surface 138 kPa; "
+    "every other assertion is met, and the pressure is asserted last "
+    "(docs/results/validation.md)")
+
+
 @pytest.mark.parametrize("spacing,dt,walls", [
     (0.1, 0.004, "particles"),
     (0.1, 0.004, "surfaces"),
     (0.1, 0.004, "boxes"),
     pytest.param(0.05, 0.002, "particles", marks=pytest.mark.slow),
     pytest.param(0.05, 0.002, "surfaces", marks=pytest.mark.slow),
-    # a measured failure of the experimental box surface (numerics.fixed_blocks),
-    # kept so that it runs, strict so that it reports the day it is mended; the
-    # default block of particles passes the same case beside either wall model
-    pytest.param(0.05, 0.002, "boxes", marks=[pytest.mark.slow, pytest.mark.xfail(
-        strict=True, raises=AssertionError,
-        reason="the fixed block as a box surface (numerics.fixed_blocks = 'surfaces', "
-        "experimental, not the default; open issue: walls without wall particles): at "
-        "l0 = 0.05 m its highest patch pressure, 227 kPa on 2 Numba threads (278 on 1), "
-        "exceeds the 178 kPa bound, where "
-        "the block of particles reads 171 kPa beside particle walls and 126 kPa beside "
-        "surface walls; every other assertion is met, and the pressure is asserted last "
-        "(docs/results/validation.md)")]),
+    pytest.param(0.05, 0.002, "boxes", marks=pytest.mark.slow),
 ])
-def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
+def test_bore_into_a_fixed_block(spacing, dt, walls, pinned_threads, request,
+                                 record_property):
+    if (spacing, walls) == (0.05, "surfaces") and pinned_threads == PINNED_THREADS:
+        request.applymarker(SURFACES_BORE_XFAIL)
     sim = Simulation(override(bore_on_block(spacing, dt, end_time=2.5, length=7.0),  # its end wall too
                               WALL_MODELS[walls]))
     worst = run_checked(sim, 2.5)
@@ -98,8 +105,8 @@ def test_bore_into_a_fixed_block(spacing, dt, walls, record_property):
     assert late.mean() > 0.1 * flux
     assert peak < 4.5 * RHO * G * BORE_DEPTH ** 2
     # the peak pressure below twice the front's stagnation pressure ρu²
-    # plus hydrostatic over the whole wall height (178 kPa); last, as the box
-    # surface's expected failure at 0.05 m is of it alone
+    # plus hydrostatic over the whole wall height (178 kPa); last, as the
+    # surface walls' expected failure at 0.05 m is of it alone
     assert worst["pressure"] < 2 * RHO * FRONT_SPEED ** 2 + RHO * G * 2.5
 
 

@@ -1,48 +1,31 @@
 """Hard fluid cases stay numerically stable: a long hydrostatic run."""
 
-import numba
 import numpy as np
 import pytest
 
 from cosim.studies.fluid_problems import run_still_water
+from tests.conftest import PINNED_THREADS
 
 DEPTH = 0.5
 
 
-#: Numba threads of the 10-s tank: the order of the parallel sums is part of a
-#: chaotic run's start (one start's peak moves with the thread count,
-#: docs/results/stability.md), so the run is the same on every machine that
-#: has them
-TANK_THREADS = 2
-
-
-@pytest.fixture
-def tank_threads():
-    """Run on TANK_THREADS Numba threads, or as many as Numba has if fewer; the
-    caller's count restored after. Yields the count used."""
-    before = numba.get_num_threads()
-    numba.set_num_threads(min(TANK_THREADS, numba.config.NUMBA_NUM_THREADS))
-    yield numba.get_num_threads()
-    numba.set_num_threads(before)
-
-
 #: a measured failure of the experimental, non-default surface walls from the
-#: suite's start on TANK_THREADS threads, kept so that it runs, strict so that
+#: suite's start on PINNED_THREADS threads, kept so that it runs, strict so that
 #: it reports the day it is mended; on fewer threads the same start stays under
 #: every bound (docs/results/stability.md), and the case runs as a plain test
 SURFACES_TANK_XFAIL = pytest.mark.xfail(
     strict=True, raises=AssertionError,
     reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
-    f"issue: walls without wall particles): on {TANK_THREADS} Numba threads, from this start "
+    f"issue: walls without wall particles): on {PINNED_THREADS} Numba threads, from this start "
     "the fastest particle reaches 0.167 sqrt(gH) in 10 s against the 0.15 bound (the particle "
     "walls 0.117); from three starts 1e-4 l0 apart 0.111-0.133 against 0.113-0.139; every "
     "other bound is met (docs/results/stability.md)")
 
 
 @pytest.mark.parametrize("walls", ["particles", "surfaces"])
-def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, tank_threads, request,
+def test_hydrostatic_tank_for_ten_seconds_does_not_drift(walls, pinned_threads, request,
                                                          record_property):
-    if walls == "surfaces" and tank_threads == TANK_THREADS:
+    if walls == "surfaces" and pinned_threads == PINNED_THREADS:
         request.applymarker(SURFACES_TANK_XFAIL)
     out = run_still_water(2, 0.05, DEPTH, 1.0, 0.002, 10.0, settle=0.5, walls=walls)
     assert out["lost"] == 0
