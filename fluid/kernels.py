@@ -98,14 +98,15 @@ def classify(particles, rows, n_star, table, test, out, wall_asymmetry):
     Free surface (FLUID): on the surface where n* < β n0, unless
     (asymmetry_n0 > 0) its neighbours surround it, |Σ w_ij r_ij/|r_ij|| <
     asymmetry_n0 with n* at least half of β n0
-    (:data:`fluid.pointwise.SURROUNDED`). Wetted (WALL/BODY): an unknown where n* ≥ β n0 and some
-    particle of a water kind lies within re_lap (a boundary particle no water
-    can feel is left out); below β n0, or without a neighbour list of its
-    own, it is dry and imposes p = 0. Imposed (INFLOW): its known pressure.
-    None (DUMMY), and dense boundary particles out of the water's reach, are
-    left out of the PPE. A dormant particle with a role imposes its frozen
-    pressure and keeps its surface flag. ``wall_asymmetry`` (N, 3): the
-    surface walls' Σ w r/‖r‖ (dimensionless), or (0, 3) for none.
+    (:data:`fluid.pointwise.SURROUNDED`). Wetted (WALL/BODY): an unknown
+    where n* ≥ β n0 and some particle of a water kind lies within re_lap (a
+    boundary particle no water can feel is left out); below β n0, or without
+    a neighbour list of its own, it is dry and imposes p = 0. Imposed
+    (INFLOW): its known pressure. None (DUMMY), and dense boundary particles
+    out of the water's reach, are left out of the PPE. A dormant particle
+    with a role imposes its frozen pressure and keeps its surface flag.
+    ``wall_asymmetry`` (N, 3): the surface walls' Σ w r/‖r‖ (dimensionless),
+    or (0, 3) for none.
     """
     position, kind, awake = particles.position, particles.kind, particles.awake
     start, index = rows.start, rows.index
