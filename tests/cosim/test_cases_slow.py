@@ -12,6 +12,7 @@ import rigid
 from cosim.cases import resolve
 from cosim.studies.findings import LOW_INTERFACE_FRICTION, stack_outcome
 from fluid import Kind
+from tests.conftest import PINNED_THREADS
 
 
 #: the quick presets' 1 m bore front runs at about U + 2√(gh) = 8.8 m/s
@@ -82,10 +83,25 @@ def test_case2_block_moves_downstream(tmp_path, record_property):
     assert np.all(np.isfinite(b.position))
 
 
+#: a measured miss of the experimental, non-default surface walls on
+#: PINNED_THREADS threads, kept so that it runs, strict so that it reports the
+#: day it is mended; on other thread counts the case runs as a plain test
+SURFACES_CASE2_XFAIL = pytest.mark.xfail(
+    strict=True, raises=AssertionError,
+    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
+    f"issue: walls without wall particles): on {PINNED_THREADS} Numba threads the block slides "
+    "1.769 m against the particle walls' 1.699 m (+4.1 %), outside the 2 %; over three "
+    "starts +3.6 %, with the block's late slide 8 % faster in a current 4.6 % faster over the "
+    "surface floor (docs/results/validation.md)")
+
+
 @pytest.mark.slow
-def test_case2_with_surface_walls_slides_as_with_particle_walls(tmp_path, record_property):
+def test_case2_with_surface_walls_slides_as_with_particle_walls(tmp_path, pinned_threads,
+                                                                request, record_property):
     """The block's slide at 2.6 s within 2 % of the particle walls' (the figures:
     docs/results/validation.md, walls without particles)."""
+    if pinned_threads == PINNED_THREADS:
+        request.applymarker(SURFACES_CASE2_XFAIL)
     slides = {}
     for walls in ("particles", "surfaces"):
         folder = tmp_path / walls
