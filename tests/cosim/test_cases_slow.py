@@ -84,8 +84,10 @@ def test_case2_block_moves_downstream(tmp_path, record_property):
 
 
 #: a measured miss of the experimental, non-default surface walls on
-#: PINNED_THREADS threads, kept so that it runs, strict so that it reports the
-#: day it is mended; on other thread counts the case runs as a plain test
+#: PINNED_THREADS threads (the test's one assertion), kept so that it runs,
+#: strict so that it reports the day it is mended; a machine with one thread
+#: runs it as a plain test, whose result there is not measured (the gap is
+#: +3.6 % over three starts, so it is expected to fail there too)
 SURFACES_CASE2_XFAIL = pytest.mark.xfail(
     strict=True, raises=AssertionError,
     reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
