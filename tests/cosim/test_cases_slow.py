@@ -222,7 +222,10 @@ def test_the_readme_python_example_runs_from_any_directory(tmp_path, record_prop
     seconds = time.perf_counter() - started
     record_property("seconds", round(seconds, 1))
     run = cosim.open_run(tmp_path / "case2.h5")
-    assert run.complete and run.scene.info.end_time == 2.0
+    # the end time the README's override asks for, not one written here again
+    end_time = float(re.search(r"scene\.end_time=([0-9.]+)", code).group(1))
+    assert run.complete and run.scene.info.end_time == end_time
+    assert run.body("b0").time[-1] == pytest.approx(end_time)
 
 
 @pytest.mark.slow
