@@ -13,6 +13,12 @@ the flow leaves the top at the leading edge, the layer is part empty and
 slow — and the mean load F_x (kN/m). A model that slows the water over the
 top holds more back upstream, and the block carries it.
 
+The load is then read once more the same way for every model, by the box
+model's face patches (fluid.boundaries.surfaces.FaceProbes) on that model's
+own fluid: in total and on the upstream and the lee face. The load as the
+model reads it against this one is how the load is read; this one between
+models is how their flows differ at the block.
+
     python examples/flow_at_fixed_block.py [--spacing 0.1] [--walls particles surfaces boxes]
 """
 
@@ -26,6 +32,7 @@ from cosim import override
 from cosim.simulation import Simulation
 from cosim.studies.validation import WALL_MODELS, bore_on_block
 from fluid import Kind
+from fluid.boundaries.surfaces import FaceProbes
 
 #: s: the means are taken from here (after the impact) to the end
 AFTER = 0.75
@@ -38,21 +45,29 @@ HEIGHT = 0.5
 REACH = 0.5
 #: m: the part of the block's top the water over it is read on
 TOP = (4.3, 4.7)
+#: (1, 6): the block as a box, centre and size (m), as bore_on_block places it
+BOX = np.array([[4.5, 0.0, 0.25, 0.5, 1.0, 0.5]])
+#: the scene's axes, x and z (2D)
+AXES = np.array([0, 2], dtype=np.int64)
 
 
 def flow(walls: str, spacing: float) -> dict:
     """Means over AFTER–END s of the run with the wall model ``walls`` at
     ``spacing`` (m): depths (m), run-up (m), velocity over the top and of its
     lowest layer (m/s), its flux (m²/s), the lowest layer's fill (its water's
-    share of it) and the load (N/m)."""
+    share of it), the load (N/m) and the face patches' reading of it, in
+    total, on the upstream and on the lee face (N/m)."""
     dt = 0.004 if spacing > 0.07 else 0.002  # the stability suite's steps
     sim = Simulation(override(bore_on_block(spacing, dt, end_time=END, length=7.0),
                               WALL_MODELS[walls]))
+    fluid = sim.solver.settings
+    probes = FaceProbes(BOX, spacing, fluid.radius_density * spacing, AXES, fluid.density,
+                        fluid.gravity)
     rows = []
     while sim.time < END - 1e-9:
         sim.step()
         if sim.time >= AFTER:
-            rows.append(sample(sim, spacing))
+            rows.append(sample(sim, spacing) | patch_loads(sim.state, probes))
     means = {k: float(np.mean([r[k] for r in rows])) for k in rows[0]}
     means["low_velocity"] = means["low_flux"] / means["low_fill"] if means["low_fill"] else 0.0
     return means
@@ -83,6 +98,15 @@ def sample(sim, spacing: float) -> dict:
             "load": float(sim.last_force[0][0])}
 
 
+def patch_loads(state, probes: FaceProbes) -> dict:
+    """F_x (N/m) on the block read by ``probes`` from the fluid of ``state``:
+    in total, on the upstream face and on the lee face."""
+    f_x = -probes.pressures(state) * probes.area[:, 0]
+    upstream, lee = probes.area[:, 0] < 0.0, probes.area[:, 0] > 0.0
+    return {"patches": float(f_x.sum()), "patches_upstream": float(f_x[upstream].sum()),
+            "patches_lee": float(f_x[lee].sum())}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spacing", type=float, default=0.1)
@@ -91,13 +115,16 @@ def main() -> None:
     args = parser.parse_args()
     print(f"l0 = {args.spacing:g} m\n| walls | upstream depth (m) | downstream (m) | run-up (m) "
           "| over the top: depth (m) | velocity (m/s) | flux (m²/s) "
-          "| lowest layer: fill | velocity (m/s) | load (kN/m) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|")
+          "| lowest layer: fill | velocity (m/s) | load (kN/m) "
+          "| read by the patches: load | upstream face | lee face (kN/m) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for walls in args.walls:
         f = flow(walls, args.spacing)
         print(f"| {walls} | {f['upstream']:.3f} | {f['downstream']:.3f} | {f['run_up']:.3f} | "
               f"{f['top_depth']:.3f} | {f['top_velocity']:.3f} | {f['top_flux']:.3f} | "
-              f"{f['low_fill']:.2f} | {f['low_velocity']:.3f} | {f['load'] / 1e3:.2f} |",
+              f"{f['low_fill']:.2f} | {f['low_velocity']:.3f} | {f['load'] / 1e3:.2f} | "
+              f"{f['patches'] / 1e3:.2f} | {f['patches_upstream'] / 1e3:.2f} | "
+              f"{f['patches_lee'] / 1e3:.2f} |",
               flush=True)
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from fluid import Kind, SimulationError
 from .fluid_problems import shallow_water_bore
+from .references import G
 
 from ..scene import override, scene_from_dict
 from ..simulation import Simulation
@@ -92,8 +93,10 @@ def run_free_bore(spacing: float = 0.1, dt: float = 0.002, station: float = FREE
     m/s), ``arrival`` (s: the column first holds the mean of the film and
     h*), the exact ``expected`` (the dict of
     cosim.studies.fluid_problems.shallow_water_bore, ``arrival`` added), the relative
-    errors ``depth_error``, ``velocity_error`` and the ``wall_s``. ``walls``
-    is the scene's ``numerics.walls``.
+    errors ``depth_error``, ``velocity_error``, ``volume_flux_error`` (of h u)
+    and ``momentum_flux_error`` (of h u² + g h²/2, what a block downstream
+    meets), the fluxes from the window's mean depth and velocity, and the
+    ``wall_s``. ``walls`` is the scene's ``numerics.walls``.
     """
     scene = replace(override(bore_on_block(spacing, dt, window[1], motion="fixed"),
                              [f'numerics.walls="{walls}"']), block=[])
@@ -116,9 +119,13 @@ def run_free_bore(spacing: float = 0.1, dt: float = 0.002, station: float = FREE
             depths.append(depth)
             speeds.append(float(sim.state.velocity[column, 0].mean()))
     depth, velocity = float(np.mean(depths)), float(np.mean(speeds))
+    h, u = exact["depth"], exact["velocity"]
     return {"depth": depth, "velocity": velocity, "arrival": arrival, "expected": exact,
-            "depth_error": depth / exact["depth"] - 1.0,
-            "velocity_error": velocity / exact["velocity"] - 1.0,
+            "depth_error": depth / h - 1.0,
+            "velocity_error": velocity / u - 1.0,
+            "volume_flux_error": depth * velocity / (h * u) - 1.0,
+            "momentum_flux_error": (depth * velocity ** 2 + 0.5 * G * depth ** 2)
+            / (h * u ** 2 + 0.5 * G * h ** 2) - 1.0,
             "wall_s": time.perf_counter() - started}
 
 

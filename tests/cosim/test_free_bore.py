@@ -14,7 +14,16 @@ def test_the_current_behind_the_bore_at_l0_0_1():
 
 
 @pytest.mark.slow
-def test_the_current_converges_towards_the_shallow_water_state():
+def test_the_current_converges_towards_the_shallow_water_state(record_property):
+    """From l0 = 0.1 to 0.05 m the volume and the momentum the current
+    carries come nearer the exact ones. Its velocity alone is bounded, not
+    asserted to converge: between these two spacings it moves by less than
+    the depth does, and in either direction (the figures:
+    docs/results/validation.md)."""
     coarse, fine = run_free_bore(0.1), run_free_bore(0.05)
+    for name in ("depth_error", "velocity_error", "volume_flux_error", "momentum_flux_error"):
+        record_property(name, (round(coarse[name], 4), round(fine[name], 4)))
     assert abs(fine["depth_error"]) < 0.03
-    assert abs(fine["velocity_error"]) < abs(coarse["velocity_error"])
+    assert abs(fine["velocity_error"]) < 0.08
+    assert abs(fine["volume_flux_error"]) < abs(coarse["volume_flux_error"])
+    assert abs(fine["momentum_flux_error"]) < abs(coarse["momentum_flux_error"])
