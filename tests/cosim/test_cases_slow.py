@@ -87,13 +87,13 @@ def test_case2_block_moves_downstream(tmp_path, record_property):
 #: PINNED_THREADS threads (the test's one assertion), kept so that it runs,
 #: strict so that it reports the day it is mended; a machine with one thread
 #: runs it as a plain test, whose result there is not measured (the gap is
-#: +3.6 % over three starts, so it is expected to fail there too)
+#: +5.1 % over three starts, so it is expected to fail there too)
 SURFACES_CASE2_XFAIL = pytest.mark.xfail(
     strict=True, raises=AssertionError,
     reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
     f"issue: walls without wall particles): on {PINNED_THREADS} Numba threads the block slides "
     "1.769 m against the particle walls' 1.699 m (+4.1 %), outside the 2 %; over three "
-    "starts +3.6 %, with the block's late slide 8 % faster in a current 4.6 % faster over the "
+    "starts +5.1 %, with the block's late slide 8 % faster in a current 4.5 % faster over the "
     "surface floor (docs/results/validation.md)")
 
 
