@@ -15,9 +15,10 @@ top holds more back upstream, and the block carries it.
 
 The load is then read once more the same way for every model, by the box
 model's face patches (fluid.boundaries.surfaces.FaceProbes) on that model's
-own fluid: in total and on the upstream and the lee face. The load as the
-model reads it against this one is how the load is read; this one between
-models is how their flows differ at the block.
+own fluid: in total and on the upstream and the lee face. A model's own
+load against this reading shows what its way of reading the load adds;
+this reading from one model to the next shows how their flows differ at
+the block.
 
     python examples/flow_at_fixed_block.py [--spacing 0.1] [--walls particles surfaces boxes]
 """

@@ -10,6 +10,7 @@ def test_the_current_behind_the_bore_at_l0_0_1():
     # the figures: docs/results/validation.md
     assert abs(out["depth_error"]) < 0.04
     assert abs(out["velocity_error"]) < 0.08
+    assert abs(out["momentum_flux_error"]) < 0.15
     assert out["arrival"] == pytest.approx(out["expected"]["arrival"], abs=0.1)
 
 
