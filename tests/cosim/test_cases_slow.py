@@ -83,27 +83,27 @@ def test_case2_block_moves_downstream(tmp_path, record_property):
     assert np.all(np.isfinite(b.position))
 
 
-#: a measured miss of the experimental, non-default surface walls on
-#: PINNED_THREADS threads (the test's one assertion), kept so that it runs,
-#: strict so that it reports the day it is mended; a machine with one thread
-#: runs it as a plain test, whose result there is not measured (the gap is
-#: +5.1 % over three starts, so it is expected to fail there too)
+#: a measured miss of the experimental, non-default surface walls (the
+#: test's one assertion), kept so that it runs and strict so that it reports
+#: the day it is mended. It is no round-off: over three starts the gap is
+#: +5.1 % with half-spreads under 1 %, so it is marked on any thread count
 SURFACES_CASE2_XFAIL = pytest.mark.xfail(
     strict=True, raises=AssertionError,
     reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
     f"issue: walls without wall particles): on {PINNED_THREADS} Numba threads the block slides "
     "1.769 m against the particle walls' 1.699 m (+4.1 %), outside the 2 %; over three "
     "starts +5.1 %, with the block's late slide 8 % faster in a current 4.5 % faster over the "
-    "surface floor (docs/results/validation.md)")
+    "surface floor. What is met instead: the gap is the current's, which the free bore puts "
+    "nearer the exact one over the surface floor, and in Case 4 it closes with the spacing "
+    "(+3.5 % at 0.125 m, +2.6 % at 0.1 m; docs/results/validation.md)")
 
 
 @pytest.mark.slow
+@SURFACES_CASE2_XFAIL
 def test_case2_with_surface_walls_slides_as_with_particle_walls(tmp_path, pinned_threads,
-                                                                request, record_property):
+                                                                record_property):
     """The block's slide at 2.6 s within 2 % of the particle walls' (the figures:
     docs/results/validation.md, walls without particles)."""
-    if pinned_threads == PINNED_THREADS:
-        request.applymarker(SURFACES_CASE2_XFAIL)
     slides = {}
     for walls in ("particles", "surfaces"):
         folder = tmp_path / walls
