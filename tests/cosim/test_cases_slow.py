@@ -89,8 +89,9 @@ def test_case2_block_moves_downstream(tmp_path, record_property):
 #: +5.1 % with half-spreads under 1 %, so it is marked on any thread count
 SURFACES_CASE2_XFAIL = pytest.mark.xfail(
     strict=True, raises=AssertionError,
-    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
-    f"issue: walls without wall particles): on {PINNED_THREADS} Numba threads the block slides "
+    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default "
+    "while a check of docs/results/validation.md is unmet): on "
+    f"{PINNED_THREADS} Numba threads the block slides "
     "1.769 m against the particle walls' 1.699 m (+4.1 %), outside the 2 %; over three "
     "starts +5.1 %, with the block's late slide 8 % faster in a current 4.5 % faster over the "
     "surface floor. What is met instead: the gap is the current's, which the free bore puts "

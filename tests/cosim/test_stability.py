@@ -61,8 +61,9 @@ def run_checked(sim, end_time, every_step=None):
 #: bound, and runs as a plain test
 SURFACES_BORE_XFAIL = pytest.mark.xfail(
     strict=True, raises=AssertionError,
-    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
-    f"issue: walls without wall particles): at l0 = 0.05 m on {PINNED_THREADS} Numba threads "
+    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default "
+    "while a check of docs/results/validation.md is unmet): at l0 = 0.05 m on "
+    f"{PINNED_THREADS} Numba threads "
     "the block's highest pressure, 193 kPa on its lee face at 1.72 s, exceeds the 178 kPa "
     "bound, where the particle walls read 169 kPa and the block as a box surface 138 kPa; "
     "every other assertion is met, and the pressure is asserted last "

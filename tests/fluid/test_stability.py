@@ -15,8 +15,9 @@ DEPTH = 0.5
 #: every bound (docs/results/stability.md), and the case runs as a plain test
 SURFACES_TANK_XFAIL = pytest.mark.xfail(
     strict=True, raises=AssertionError,
-    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default; open "
-    f"issue: walls without wall particles): on {PINNED_THREADS} Numba threads, from this start "
+    reason="surface walls (numerics.walls = 'surfaces', experimental, not the default "
+    "while a check of docs/results/validation.md is unmet): on "
+    f"{PINNED_THREADS} Numba threads, from this start "
     "the fastest particle reaches 0.167 sqrt(gH) in 10 s against the 0.15 bound (the particle "
     "walls 0.117); from three starts 1e-4 l0 apart 0.111-0.133 against 0.113-0.139; every "
     "other bound is met (docs/results/stability.md)")
