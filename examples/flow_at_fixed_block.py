@@ -46,10 +46,6 @@ HEIGHT = 0.5
 REACH = 0.5
 #: m: the part of the block's top the water over it is read on
 TOP = (4.3, 4.7)
-#: (1, 6): the block as a box, centre and size (m), as bore_on_block places it
-BOX = np.array([[4.5, 0.0, 0.25, 0.5, 1.0, 0.5]])
-#: the scene's axes, x and z (2D)
-AXES = np.array([0, 2], dtype=np.int64)
 
 
 def flow(walls: str, spacing: float) -> dict:
@@ -59,11 +55,12 @@ def flow(walls: str, spacing: float) -> dict:
     share of it), the load (N/m) and the face patches' reading of it, in
     total, on the upstream and on the lee face (N/m)."""
     dt = 0.004 if spacing > 0.07 else 0.002  # the stability suite's steps
-    sim = Simulation(override(bore_on_block(spacing, dt, end_time=END, length=7.0),
-                              WALL_MODELS[walls]))
-    fluid = sim.solver.settings
-    probes = FaceProbes(BOX, spacing, fluid.radius_density * spacing, AXES, fluid.density,
-                        fluid.gravity)
+    scene = override(bore_on_block(spacing, dt, end_time=END, length=7.0), WALL_MODELS[walls])
+    sim = Simulation(scene)
+    block, s = scene.block[0], sim.solver.settings
+    probes = FaceProbes(np.array([[*block.center, *block.size]]), spacing,
+                        s.radius_density * spacing, np.array(s.lattice.axes, dtype=np.int64),
+                        s.density, s.gravity)
     rows = []
     while sim.time < END - 1e-9:
         sim.step()
